@@ -1,0 +1,101 @@
+"""Every choice the paper leaves open, in one place.
+
+Kutsuzawa & Hayashibe (2022) leave masses, damping, gears, timestep, start pose and many
+optimiser settings unspecified. Where the authors' published code fixes them we follow the
+code (spec §9); where it does not either, the choice is ours. Each constant says which.
+Nothing else in the package hard-codes these numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+# --- arm geometry (spec §1, §9) -------------------------------------------------------
+SHOULDER_POS = (-0.15, 0.0, 0.6)  # code: shoulder joint in the world frame
+UPPER_ARM_LENGTH = 0.36  # paper table 4, original arm
+FOREARM_LENGTH = 0.27  # paper table 4, original arm
+HAND_OFFSET = 0.09  # code: finger frame ahead of the wrist; the hand point is its origin
+ARM_LENGTHS = {  # paper table 4: (shoulder-to-elbow, elbow-to-wrist) in m
+    "original": (0.36, 0.27),
+    "shorter": (0.31, 0.22),
+    "longer": (0.41, 0.32),
+}
+DENSITY = 1000.0  # code: inertias from geoms at water density
+UPPER_ARM_RADIUS = 0.05  # code
+FOREARM_RADIUS = 0.035  # code
+# Ours: the code's capsules stop short of the joints; these gaps reproduce its masses
+# (3.2 kg upper arm, 1.05 kg forearm) from the link lengths, so other arms scale with them.
+UPPER_ARM_CAPSULE_GAP = 0.02
+FOREARM_CAPSULE_GAP = 0.044
+PALM_HALF_SIZE = (0.035, 0.025, 0.02)  # ours: a 0.14 kg box, as the code's palm weighs
+FINGER_RADIUS = 0.012  # ours: two capsules of 0.04 kg each, 0.08 kg as the code's fingers
+FINGER_LENGTH = 0.0725
+
+JOINT_NAMES = (
+    "shoulder_abduction",
+    "shoulder_flexion",
+    "shoulder_rotation",
+    "elbow_flexion",
+    "forearm_pronation",
+    "wrist_abduction",
+    "wrist_flexion",
+)
+JOINT_AXES = ((1, 0, 0), (0, -1, 0), (0, 0, 1), (0, -1, 0), (-1, 0, 0), (0, 0, 1), (0, -1, 0))
+JOINT_RANGES = (  # paper table 1 (rad)
+    (-1.57, 0.70),
+    (-0.85, 1.57),
+    (-0.85, 0.85),
+    (-1.50, 1.05),
+    (-1.50, 1.57),
+    (-0.50, 0.50),
+    (-1.05, 1.05),
+)
+ARMATURE = 0.1  # code, every joint
+JOINT_DAMPING = (5.0, 5.0, 5.0, 5.0, 5.0, 1.0, 1.0)  # code: shoulder/elbow 5, wrist 1
+MOTOR_GEARS = (100.0, 100.0, 100.0, 70.0, 70.0, 30.0, 30.0)  # code: N m at |ctrl| = 1
+TIMESTEP = 0.01  # code: one Euler physics step per 10 ms control step
+GRAVITY = -9.8  # code
+N_JOINTS = 7
+
+# --- task (spec §2, §3) ----------------------------------------------------------------
+EPISODE_STEPS = 100  # T, t_finish
+TARGET_STEP = 50  # t_target
+CONTROL_DT = 0.01
+K1_VELOCITY = 0.002
+K2_EFFORT = 0.2  # with the code's gears and actions in control units (spec §9)
+TARGET_RADIUS = 0.15  # l
+UPPER_RAISE = 0.05  # z
+HAND_HOME = (0.21, 0.0, 0.24)  # code: hand at the zero pose; the paper prints x and z swapped
+# Code: the k1 term uses the 7 joint velocities; "hand" is the paper's text (option).
+DEFAULT_VELOCITY_TERM = "joint"
+# Code: the targets run clockwise from -y; "paper" is the text's eqs. 2.4-2.10 (option).
+DEFAULT_DIRECTION_CONVENTION = "code"
+# Ours: the hand is read at the state after each step. "authors" reproduces mujoco-py's
+# reading of xpos straight after mj_step, which lags one step (option).
+DEFAULT_HAND_READING = "after_step"
+
+# --- synergies (spec §5, §9) -------------------------------------------------------------
+NMF_INIT = "nndsvd"  # code
+NMF_SOLVER = "cd"  # code: coordinate descent, Frobenius loss
+NMF_MAX_ITER = 1000  # code, for the synergies used by the generalisation
+NMF_MAX_ITER_R2 = 10000  # code, for the R^2 curve
+MAX_SYNERGIES = 8  # code: L_h and L_s range over 0..8
+
+# --- generalisation (spec §6, §9) -------------------------------------------------------
+CMA_SIGMA0 = 1e-3  # paper
+CMA_GENERATIONS = 500  # paper's figures and the code
+CMA_REPEATS = 3  # code: each error-map cell is 3 runs x 8 targets
+# pycma needs at least 2 dimensions. For L' = 1 we do as the authors: search in 2-D and
+# use the first coordinate only (the second is ignored by the decoder).
+CMA_MIN_DIMENSION = 2
+
+
+def cma_population_size(n_dims: int) -> int:
+    """Paper: 4 + floor(3 ln L')."""
+    return 4 + int(math.floor(3 * math.log(max(n_dims, 1))))
+
+
+# --- PPO (spec §4, §9); the presets themselves live in training/presets.py -------------
+PPO_HIDDEN = (256, 256)
+PPO_LOG_STD_INIT = -0.5  # code
+DEFAULT_ACTIVATION = "tanh"  # paper's text; the authors' command ran "relu" (option)

@@ -1,0 +1,82 @@
+"""Batched forward kinematics of the hand point, in numpy, read off the MjModel.
+
+The closed-loop vector environment needs the hand position of every environment after every
+step. ``mj_kinematics`` per ``MjData`` would be a Python loop; for a serial chain of hinges
+the same transform is a handful of batched matrix products (tested equal to MuJoCo's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .arm import hand_site_id
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, q)
+    return m.reshape(3, 3)
+
+
+def _axis_rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: (B,3) unit axes and (B,) angles -> (B,3,3) rotation matrices."""
+    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
+    c, s = np.cos(angle), np.sin(angle)
+    t = 1 - c
+    return np.stack(
+        [
+            np.stack([t * x * x + c, t * x * y - s * z, t * x * z + s * y], -1),
+            np.stack([t * x * y + s * z, t * y * y + c, t * y * z - s * x], -1),
+            np.stack([t * x * z - s * y, t * y * z + s * x, t * z * z + c], -1),
+        ],
+        -2,
+    )
+
+
+@dataclass(frozen=True)
+class HandKinematics:
+    """The chain world -> hand site as constant offsets and hinge joints."""
+
+    bodies: tuple[tuple[np.ndarray, np.ndarray, tuple[tuple[int, np.ndarray, np.ndarray], ...]], ...]
+    site_pos: np.ndarray
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> "HandKinematics":
+        site = hand_site_id(model)
+        chain = []
+        b = int(model.site_bodyid[site])
+        while b != 0:
+            chain.append(b)
+            b = int(model.body_parentid[b])
+        bodies = []
+        for b in reversed(chain):
+            joints = []
+            for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+                if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+                    raise ValueError("HandKinematics supports hinge joints only")
+                joints.append((int(model.jnt_qposadr[j]), model.jnt_pos[j].copy(), model.jnt_axis[j].copy()))
+            bodies.append((model.body_pos[b].copy(), _quat_to_mat(model.body_quat[b]), tuple(joints)))
+        return cls(tuple(bodies), model.site_pos[site].copy())
+
+    def hand_position(self, qpos: np.ndarray) -> np.ndarray:
+        """Hand point (B,3) for joint angles qpos (B,nq), as mj_kinematics computes it."""
+        qpos = np.atleast_2d(qpos)
+        n = qpos.shape[0]
+        pos = np.zeros((n, 3))
+        rot = np.broadcast_to(np.eye(3), (n, 3, 3))
+        for body_pos, body_rot, joints in self.bodies:
+            pos = pos + rot @ body_pos
+            rot = rot @ body_rot
+            for adr, jpos, jaxis in joints:
+                anchor = pos + rot @ jpos
+                r = _axis_rotations(rot @ jaxis, qpos[:, adr])
+                pos = anchor + np.einsum("bij,bj->bi", r, pos - anchor)
+                rot = r @ rot
+        return pos + rot @ self.site_pos
+
+    def hand_velocity(self, qpos: np.ndarray, qvel: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+        """Hand velocity J(q) qdot by a central difference along qdot (hinges only: nq == nv)."""
+        return (self.hand_position(qpos + eps * qvel) - self.hand_position(qpos - eps * qvel)) / (2 * eps)

@@ -1,0 +1,173 @@
+"""Parameter models, one per job kind, with their bounds.
+
+The same models validate the HTTP API, drive the worker and back the command line, so a
+bound is written once. A *reference* field (``policy``, ``source``) names an input made by
+an earlier step: a file path on the command line, an id in the job service.
+Bounds are there so no request can ask for a year of compute.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from . import choices
+
+TargetSetName = Literal["horizontal", "sagittal", "frontal", "upper"]
+ArmName = Literal["original", "shorter", "longer"]
+Reference = Annotated[str, Field(min_length=1, max_length=512)]
+Coordinate = Annotated[float, Field(ge=-2.0, le=2.0, allow_inf_nan=False)]
+
+MAX_TRAIN_STEPS = 50_000_000
+MAX_TARGETS = 64
+MAX_GENERATIONS = 5000
+MAX_REPEATS = 10
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ArmParams(StrictModel):
+    """Link lengths (m) of the arm; ``name`` picks a row of the paper's table 4."""
+
+    name: ArmName = "original"
+    upper_arm_length: Annotated[float, Field(ge=0.15, le=0.6)] | None = None
+    forearm_length: Annotated[float, Field(ge=0.1, le=0.5)] | None = None
+
+    def lengths(self) -> tuple[float, float]:
+        upper, fore = choices.ARM_LENGTHS[self.name]
+        return (self.upper_arm_length or upper, self.forearm_length or fore)
+
+
+class TaskParams(StrictModel):
+    """Which targets to reach and which variant of the paper's reward to use."""
+
+    target_set: TargetSetName = "horizontal"
+    n_directions: Literal[8, 32] = 8
+    targets: Annotated[list[tuple[Coordinate, Coordinate, Coordinate]], Field(max_length=MAX_TARGETS)] | None = Field(
+        default=None, description="User-given targets (m, world frame); overrides target_set."
+    )
+    velocity_term: Literal["joint", "hand"] = choices.DEFAULT_VELOCITY_TERM
+    direction_convention: Literal["code", "paper"] = choices.DEFAULT_DIRECTION_CONVENTION
+    hand_reading: Literal["after_step", "authors"] = choices.DEFAULT_HAND_READING
+
+    @field_validator("targets")
+    @classmethod
+    def _at_least_one(cls, v):
+        if v is not None and len(v) == 0:
+            raise ValueError("targets must hold at least one [x, y, z] point")
+        return v
+
+
+class TrainParams(StrictModel):
+    """PPO training of one policy (paper §2.3)."""
+
+    preset: Literal["fast", "paper", "smoke"] = "fast"
+    arm: ArmParams = ArmParams()
+    task: TaskParams = TaskParams()
+    total_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(
+        default=None, description="Environment steps; default: the preset's."
+    )
+    n_envs: Annotated[int, Field(ge=1, le=256)] | None = None
+    activation: Literal["tanh", "relu"] = choices.DEFAULT_ACTIVATION
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    checkpoint_every: Annotated[int, Field(ge=1, le=10_000)] = Field(
+        default=10, description="Save a checkpoint every N PPO updates."
+    )
+    torch_threads: Annotated[int, Field(ge=1, le=64)] = 2
+
+
+class EvaluateParams(StrictModel):
+    """Run a policy deterministically on a target set (paper table 3, policy rows)."""
+
+    policy: Reference
+    arm: ArmParams | None = Field(default=None, description="Default: the policy's own arm.")
+    task: TaskParams = TaskParams()
+
+
+class ExtractParams(StrictModel):
+    """NMF synergies from a policy's actions on its learned targets (paper §2.3)."""
+
+    policy: Reference
+    task: TaskParams | None = Field(default=None, description="Default: the policy's own targets.")
+    max_synergies: Annotated[int, Field(ge=1, le=choices.MAX_SYNERGIES)] = choices.MAX_SYNERGIES
+    max_iter: Annotated[int, Field(ge=10, le=20_000)] = choices.NMF_MAX_ITER
+    max_iter_r2: Annotated[int, Field(ge=10, le=20_000)] = choices.NMF_MAX_ITER_R2
+
+
+class CMAParams(StrictModel):
+    """CMA-ES over activations h = |x| (paper §2.4)."""
+
+    generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = choices.CMA_GENERATIONS
+    sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = choices.CMA_SIGMA0
+    popsize: Annotated[int, Field(ge=2, le=200)] | None = Field(
+        default=None, description="Default: 4 + floor(3 ln L')."
+    )
+    answer: Literal["mean", "best"] = Field(
+        default="mean", description="The code keeps |mean| of the last distribution; 'best' keeps the best sample seen."
+    )
+    repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] = 1
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+
+
+class RepertoryRef(StrictModel):
+    """The first ``n_synergies`` synergies of one extraction."""
+
+    source: Reference
+    n_synergies: Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]
+
+
+class GeneralizeParams(StrictModel):
+    """Combine repertories W' = [W_1 ... W_k] and tune activations per target."""
+
+    repertories: Annotated[list[RepertoryRef], Field(min_length=1, max_length=4)]
+    arm: ArmParams = ArmParams()
+    task: TaskParams = TaskParams(target_set="frontal")
+    cma: CMAParams = CMAParams()
+
+    @model_validator(mode="after")
+    def _some_synergies(self):
+        if sum(r.n_synergies for r in self.repertories) < 1:
+            raise ValueError("repertories: the n_synergies must add up to at least 1")
+        return self
+
+
+class SweepParams(StrictModel):
+    """Error map over (L_h, L_s) grids, each cell mean +/- s.d. over repeats x targets."""
+
+    sources: Annotated[list[Reference], Field(min_length=2, max_length=2)] = Field(
+        description="Two extractions: the first gives L_h, the second L_s."
+    )
+    arm: ArmParams = ArmParams()
+    task: TaskParams = TaskParams(target_set="frontal")
+    lh_values: Annotated[list[Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]], Field(min_length=1, max_length=9)] = list(range(9))
+    ls_values: Annotated[list[Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]], Field(min_length=1, max_length=9)] = list(range(9))
+    cma: CMAParams = CMAParams(repeats=choices.CMA_REPEATS)
+
+
+class ExperimentParams(StrictModel):
+    """The paper end to end: two policies, synergies, sweeps, table 3, figures."""
+
+    preset: Literal["smoke", "fast", "paper"] = "smoke"
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    horizontal_policy: Reference | None = Field(default=None, description="Load instead of training.")
+    sagittal_policy: Reference | None = Field(default=None, description="Load instead of training.")
+    train_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = None
+    generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] | None = None
+    repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] | None = None
+    grid_max: Annotated[int, Field(ge=1, le=choices.MAX_SYNERGIES)] | None = Field(
+        default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's."
+    )
+    arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
+
+
+JOB_PARAMS: dict[str, type[StrictModel]] = {
+    "train": TrainParams,
+    "evaluate": EvaluateParams,
+    "extract": ExtractParams,
+    "generalize": GeneralizeParams,
+    "sweep": SweepParams,
+    "experiment": ExperimentParams,
+}

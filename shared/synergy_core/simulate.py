@@ -1,0 +1,147 @@
+"""Batched native simulation: many arms stepped in C threads by ``mujoco.rollout``.
+
+One ``BatchSimulator`` keeps a persistent thread pool and one ``MjData`` per thread. Both
+the open-loop evaluation (whole torque sequences, CMA-ES populations) and the closed-loop
+vector environment (one control step at a time) go through it, so both equal a plain
+``mj_step`` loop (tested).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from .kinematics import HandKinematics
+from .task import ReachingTask, effort_cost, hand_and_velocity
+
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+
+
+def default_threads() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+class BatchSimulator:
+    """Persistent ``mujoco.rollout`` pool over one model.
+
+    The full-physics state is [time, qpos, qvel] for this arm (no activations, mocap or
+    plugins); ``qpos``/``qvel`` slice it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, nthread: int | None = None):
+        self.model = model
+        self.nthread = nthread or default_threads()
+        self.datas = [mujoco.MjData(model) for _ in range(self.nthread)]
+        self._pool = rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
+        self.nstate = mujoco.mj_stateSize(model, STATE_SPEC)
+        t = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME.value)
+        self.qpos_slice = slice(t, t + model.nq)
+        self.qvel_slice = slice(t + model.nq, t + model.nq + model.nv)
+        self._models: list[mujoco.MjModel] = []
+        self._sensordata = np.empty((0, 0, model.nsensordata))
+        home = mujoco.MjData(model)
+        self._home_state = np.empty(self.nstate)
+        mujoco.mj_getState(model, home, self._home_state, STATE_SPEC)
+
+    def home_states(self, n: int) -> np.ndarray:
+        """The start pose (all joints 0, at rest) for n arms: (n, nstate)."""
+        return np.tile(self._home_state, (n, 1))
+
+    def run(self, initial_state: np.ndarray, controls: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """States after each step, (B, T, nstate), for controls (B, T, nu) from initial_state."""
+        b, t, _ = controls.shape
+        if out is None:
+            out = np.empty((b, t, self.nstate))
+        if len(self._models) != b:
+            self._models = [self.model] * b
+        # Shapes are ours to guarantee, so skip the wrapper's per-call checks: at one step
+        # a call they cost more than the physics of a small batch.
+        self._pool.rollout(
+            self._models,
+            self.datas,
+            np.ascontiguousarray(initial_state, dtype=np.float64),
+            np.ascontiguousarray(controls, dtype=np.float64),
+            nstep=t,
+            state=out,
+            sensordata=self._no_sensors(b, t),
+            chunk_size=max(1, b // (4 * self.nthread)),
+            skip_checks=True,
+        )
+        return out
+
+    def _no_sensors(self, b: int, t: int) -> np.ndarray:
+        if self._sensordata.shape[:2] != (b, t):
+            self._sensordata = np.empty((b, t, self.model.nsensordata))
+        return self._sensordata
+
+    def close(self) -> None:
+        self._pool.close()
+
+    def __enter__(self) -> "BatchSimulator":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """Open-loop results: controls (B,T,7), hand (B,T+1,3), joint angles/velocities (B,T+1,7)."""
+
+    controls: np.ndarray
+    hand: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+
+
+def simulate_controls(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray) -> Trajectories:
+    """Apply torque sequences open loop from the start pose; the hand from step 0 to T."""
+    controls = np.clip(controls, -1.0, 1.0)
+    b, t, _ = controls.shape
+    states = sim.run(sim.home_states(b), controls)
+    start = sim.home_states(1)[0]
+    qpos = np.concatenate([np.broadcast_to(start[sim.qpos_slice], (b, 1, sim.model.nq)), states[..., sim.qpos_slice]], 1)
+    qvel = np.concatenate([np.broadcast_to(start[sim.qvel_slice], (b, 1, sim.model.nv)), states[..., sim.qvel_slice]], 1)
+    hand = kin.hand_position(qpos.reshape(-1, sim.model.nq)).reshape(b, t + 1, 3)
+    return Trajectories(controls=controls, hand=hand, qpos=qpos, qvel=qvel)
+
+
+def reading_index(step: int, task: ReachingTask) -> int:
+    """Index into a (T+1)-long trajectory at which step ``step`` is read."""
+    return step - 1 if task.hand_reading == "authors" else step
+
+
+def reach_errors_cm(hand: np.ndarray, targets: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (cm) to the target after t_target and to q_initial after t_finish, per row."""
+    at_target = hand[:, reading_index(task.t_target, task)]
+    at_finish = hand[:, reading_index(task.t_finish, task)]
+    return (
+        100 * np.linalg.norm(targets - at_target, axis=-1),
+        100 * np.linalg.norm(task.home - at_finish, axis=-1),
+    )
+
+
+def open_loop_returns(
+    sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, targets: np.ndarray, task: ReachingTask
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return G (eq. 2.15) of each torque sequence for its target, and both errors (cm).
+
+    Only the two scored steps need the hand, so the kinematics run on 2B rows, not B(T+1).
+    """
+    controls = np.clip(controls, -1.0, 1.0)
+    b = controls.shape[0]
+    states = sim.run(sim.home_states(b), controls)
+    start = sim.home_states(1)[0]
+    g = -effort_cost(controls, task).sum(axis=1)
+    hands = []
+    for step, goal in ((task.t_target, targets), (task.t_finish, task.home)):
+        i = reading_index(step, task)
+        s = states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate))
+        hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
+        g -= np.sum((goal - hand) ** 2, axis=-1) + task.k1 * np.sum(vel**2, axis=-1)
+        hands.append(hand)
+    return g, 100 * np.linalg.norm(targets - hands[0], axis=-1), 100 * np.linalg.norm(task.home - hands[1], axis=-1)

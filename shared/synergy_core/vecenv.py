@@ -1,0 +1,125 @@
+"""Closed-loop batched environment for PPO: an SB3 ``VecEnv`` stepping all arms natively.
+
+All episodes have the same fixed length T and start together, so the envs stay in lock
+step: one ``mujoco.rollout`` call of one step advances every arm, observations and rewards
+are numpy over the batch, and the hand kinematics run only at the two scored steps.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from . import choices
+from .arm import ArmSpec, build_model
+from .kinematics import HandKinematics
+from .params import ArmParams, TaskParams
+from .simulate import BatchSimulator
+from .task import OBS_DIM, ReachingTask, hand_and_velocity, observation, reward, step_goal
+
+
+class ReachVecEnv(VecEnv):
+    """``n_envs`` arms; each episode draws its target uniformly from the task's set.
+
+    ``info`` at the end of an episode carries SB3's ``terminal_observation`` and
+    ``episode`` ({r, l}) plus ``target_error_cm`` and ``home_error_cm``.
+    """
+
+    def __init__(
+        self,
+        n_envs: int,
+        task: TaskParams | None = None,
+        arm: ArmParams | None = None,
+        seed: int = 0,
+        nthread: int | None = None,
+    ):
+        self.arm = ArmSpec.from_params(arm)
+        self.model = build_model(self.arm)
+        self.kin = HandKinematics.from_model(self.model)
+        self.task = ReachingTask.from_params(task or TaskParams(), self.arm)
+        self.sim = BatchSimulator(self.model, nthread)
+        self.render_mode = None
+        super().__init__(
+            n_envs,
+            spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32),
+            spaces.Box(-1.0, 1.0, (choices.N_JOINTS,), np.float32),
+        )
+        self._rng = np.random.default_rng(seed)
+        self._actions = np.zeros((n_envs, choices.N_JOINTS))
+        self._state_out = np.empty((n_envs, 1, self.sim.nstate))
+        self._start_episodes()
+
+    def _start_episodes(self) -> None:
+        self._state = self.sim.home_states(self.num_envs)
+        self._target_index = self._rng.integers(len(self.task.targets), size=self.num_envs)
+        self._targets = self.task.targets[self._target_index]
+        self._step = 0
+        self._returns = np.zeros(self.num_envs)
+        self._target_error = np.full(self.num_envs, np.nan)
+
+    def _obs(self) -> np.ndarray:
+        s = self._state
+        return observation(s[:, self.sim.qpos_slice], s[:, self.sim.qvel_slice], self._targets, self._step, self.task.t_finish)
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        self._rng = np.random.default_rng(seed)
+        return [seed] * self.num_envs
+
+    def reset(self) -> np.ndarray:
+        if self._seeds[0] is not None:
+            self.seed(self._seeds[0])
+        self._reset_seeds()
+        self._start_episodes()
+        return self._obs()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
+
+    def step_wait(self):
+        before = self._state
+        after = self.sim.run(before, self._actions[:, None, :], out=self._state_out)[:, 0].copy()
+        self._state = after
+        self._step += 1
+        goal = step_goal(self._step, self._targets, self.task)
+        hand = vel = None
+        if goal is not None:
+            read = before if self.task.hand_reading == "authors" else after
+            hand, vel = hand_and_velocity(self.kin, read[:, self.sim.qpos_slice], read[:, self.sim.qvel_slice], self.task)
+            if self._step == self.task.t_target:
+                self._target_error = 100 * np.linalg.norm(goal - hand, axis=-1)
+        rewards = reward(self._actions, self.task, goal, hand, vel)
+        self._returns += rewards
+        obs = self._obs()
+        if self._step < self.task.t_finish:
+            return obs, rewards.astype(np.float32), np.zeros(self.num_envs, bool), [{} for _ in range(self.num_envs)]
+        home_error = 100 * np.linalg.norm(self.task.home - hand, axis=-1)
+        infos = [
+            {
+                "terminal_observation": obs[i],
+                "episode": {"r": float(self._returns[i]), "l": self.task.t_finish},
+                "target_error_cm": float(self._target_error[i]),
+                "home_error_cm": float(home_error[i]),
+                "target_index": int(self._target_index[i]),
+            }
+            for i in range(self.num_envs)
+        ]
+        self._start_episodes()
+        return self._obs(), rewards.astype(np.float32), np.ones(self.num_envs, bool), infos
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self, attr_name)] * len(self._get_indices(indices))
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        return [getattr(self, method_name)(*method_args, **method_kwargs)] * len(self._get_indices(indices))
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False] * len(self._get_indices(indices))
