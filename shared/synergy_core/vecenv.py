@@ -24,6 +24,8 @@ from .task import OBS_DIM, ReachingTask, hand_and_velocity, observation, reward,
 class ReachVecEnv(VecEnv):
     """``n_envs`` arms; each episode draws its target uniformly from the task's set.
 
+    With ``fixed_targets`` env i always reaches target i (n_envs == number of targets),
+    as evaluation does.
     ``info`` at the end of an episode carries SB3's ``terminal_observation`` and
     ``episode`` ({r, l}) plus ``target_error_cm`` and ``home_error_cm``.
     """
@@ -35,6 +37,7 @@ class ReachVecEnv(VecEnv):
         arm: ArmParams | None = None,
         seed: int = 0,
         nthread: int | None = None,
+        fixed_targets: bool = False,
     ):
         self.arm = ArmSpec.from_params(arm)
         self.model = build_model(self.arm)
@@ -42,6 +45,9 @@ class ReachVecEnv(VecEnv):
         self.task = ReachingTask.from_params(task or TaskParams(), self.arm)
         self.sim = BatchSimulator(self.model, nthread)
         self.render_mode = None
+        if fixed_targets and n_envs != len(self.task.targets):
+            raise ValueError(f"fixed_targets needs n_envs == {len(self.task.targets)} targets, got {n_envs}")
+        self._fixed = fixed_targets
         super().__init__(
             n_envs,
             spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32),
@@ -54,7 +60,8 @@ class ReachVecEnv(VecEnv):
 
     def _start_episodes(self) -> None:
         self._state = self.sim.home_states(self.num_envs)
-        self._target_index = self._rng.integers(len(self.task.targets), size=self.num_envs)
+        n = len(self.task.targets)
+        self._target_index = np.arange(n) if self._fixed else self._rng.integers(n, size=self.num_envs)
         self._targets = self.task.targets[self._target_index]
         self._step = 0
         self._returns = np.zeros(self.num_envs)
