@@ -104,7 +104,8 @@ class ExtractionResult(_Arrays):
 @dataclass
 class GeneralizationResult(_Arrays):
     """CMA-ES per target over R repeats: h (R,N,L'), torques (R,N,T,7), hand (R,N,T+1,3),
-    errors (R,N) in cm, and the progress of the search: fitness (R,G,N) of the mean."""
+    errors (R,N) in cm, and the search's progress: the best sample's return G and target
+    error per generation (R,G,N), and h of the mean at ``snapshot_generations`` (R,N,S,L')."""
 
     targets: np.ndarray
     h: np.ndarray
@@ -114,6 +115,8 @@ class GeneralizationResult(_Arrays):
     home_error_cm: np.ndarray
     fitness_history: np.ndarray
     error_history_cm: np.ndarray
+    mean_snapshots: np.ndarray
+    snapshot_generations: list[int]
     n_synergies: list[int]
     generations: int
 
@@ -132,6 +135,7 @@ class SweepResult(_Arrays):
     home_error_mean: np.ndarray
     home_error_std: np.ndarray
     cell_errors_cm: np.ndarray  # (len lh, len ls, R, N) target errors; NaN where L' = 0
+    cell_home_errors_cm: np.ndarray  # the same at q_initial after t_finish
 
     def best_cell(self) -> tuple[int, int]:
         i, j = np.unravel_index(np.nanargmin(self.target_error_mean), self.target_error_mean.shape)
