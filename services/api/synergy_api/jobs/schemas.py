@@ -1,0 +1,129 @@
+"""Request and response bodies of /jobs. The request is a union discriminated by ``kind``
+whose ``params`` are the core's own parameter models, so OpenAPI shows every bound and a
+422 names the field (``body.train.params.total_steps``) and the limit."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from synergy_core.params import (
+    EvaluateParams,
+    ExperimentParams,
+    ExtractParams,
+    GeneralizeParams,
+    SweepParams,
+    TrainParams,
+)
+
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+JobKind = Literal["train", "evaluate", "extract", "generalize", "sweep", "experiment"]
+
+
+class _Submit(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class TrainJob(_Submit):
+    kind: Literal["train"]
+    params: TrainParams = Field(default_factory=TrainParams)
+
+
+class EvaluateJob(_Submit):
+    kind: Literal["evaluate"]
+    params: EvaluateParams
+
+
+class ExtractJob(_Submit):
+    kind: Literal["extract"]
+    params: ExtractParams
+
+
+class GeneralizeJob(_Submit):
+    kind: Literal["generalize"]
+    params: GeneralizeParams
+
+
+class SweepJob(_Submit):
+    kind: Literal["sweep"]
+    params: SweepParams
+
+
+class ExperimentJob(_Submit):
+    kind: Literal["experiment"]
+    params: ExperimentParams = Field(default_factory=ExperimentParams)
+
+
+JobCreate = Annotated[
+    TrainJob | EvaluateJob | ExtractJob | GeneralizeJob | SweepJob | ExperimentJob, Field(discriminator="kind")
+]
+
+SUBMIT_EXAMPLES: dict[str, dict[str, Any]] = {
+    "experiment": {"summary": "The paper end to end, smoke budget", "value": {"kind": "experiment", "params": {"preset": "smoke"}}},
+    "train": {
+        "summary": "Train a small horizontal policy",
+        "value": {"kind": "train", "params": {"preset": "smoke", "total_steps": 2000, "task": {"target_set": "horizontal"}}},
+    },
+    "extract": {"summary": "Synergies of a policy (id from a train job)", "value": {"kind": "extract", "params": {"policy": "<policy or train-job id>"}}},
+    "generalize": {
+        "summary": "Combine 5 horizontal and 4 sagittal synergies on the frontal targets",
+        "value": {
+            "kind": "generalize",
+            "params": {
+                "repertories": [{"source": "<synergy-set id>", "n_synergies": 5}, {"source": "<synergy-set id>", "n_synergies": 4}],
+                "task": {"target_set": "frontal"},
+                "cma": {"generations": 3},
+            },
+        },
+    },
+}
+
+
+class Link(BaseModel):
+    id: uuid.UUID
+    url: str
+
+
+class OutputLink(Link):
+    type: str
+
+
+class ChildJob(Link):
+    kind: str
+    role: str | None
+    status: JobStatus
+    progress: float
+
+
+class JobSummary(BaseModel):
+    id: uuid.UUID
+    url: str
+    kind: str
+    status: JobStatus
+    progress: float = Field(ge=0.0, le=1.0)
+    message: str
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    parent_id: uuid.UUID | None
+
+
+class JobOut(JobSummary):
+    params: dict[str, Any]
+    role: str | None
+    metrics: dict[str, Any] | None
+    error: str | None
+    updated_at: datetime
+    attempts: int
+    cancel_requested: bool
+    parent: Link | None
+    children: list[ChildJob]
+    outputs: list[OutputLink]
+
+
+class JobPage(BaseModel):
+    items: list[JobSummary]
+    next_cursor: str | None = Field(description="Pass as ?cursor= for the next (older) page; null on the last page.")

@@ -1,0 +1,149 @@
+"""Submitting, reading and cancelling jobs: the rules between HTTP and the store."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import uuid
+from typing import TYPE_CHECKING, Any
+
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
+
+from synergy_store import jobs as store
+from synergy_store.broker import send_run
+from synergy_store.models import Job, Policy, SynergySetRow
+from synergy_store.outputs import resolve
+
+from ..errors import ApiError, invalid, not_found
+from .schemas import ChildJob, JobOut, JobSummary, Link, OutputLink
+
+if TYPE_CHECKING:
+    from celery import Celery
+
+log = logging.getLogger("synergy.api")
+
+OUTPUT_URLS = {
+    "policy": "/policies/{}",
+    "evaluation": "/evaluations/{}",
+    "synergy_set": "/synergies/{}",
+    "generalization": "/generalizations/{}",
+    "sweep": "/sweeps/{}",
+    "experiment": "/experiments/{}",
+}
+
+
+def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
+    """Every id a request names must exist now, so a typo is a 422 and not a failed job."""
+
+    def need(table: type, ref: str | None, loc: list[str | int], what: str) -> Any:
+        if ref is None:
+            return None
+        row = resolve(s, table, ref)
+        if row is None:
+            raise invalid(["body", kind, "params", *loc], f"no {what} with id {ref!r} (give its id or the id of the job that made it)")
+        return row
+
+    if kind in ("evaluate", "extract"):
+        need(Policy, params["policy"], ["policy"], "policy")
+    elif kind == "generalize":
+        for i, rep in enumerate(params["repertories"]):
+            row = need(SynergySetRow, rep["source"], ["repertories", i, "source"], "synergy set")
+            if rep["n_synergies"] > row.max_synergies:
+                raise invalid(["body", kind, "params", "repertories", i, "n_synergies"], f"must be at most {row.max_synergies}, the synergies extracted in {row.id}")
+    elif kind == "sweep":
+        rows = [need(SynergySetRow, ref, ["sources", i], "synergy set") for i, ref in enumerate(params["sources"])]
+        for name, row in zip(("lh_values", "ls_values"), rows):
+            if max(params[name]) > row.max_synergies:
+                raise invalid(["body", kind, "params", name], f"values must be at most {row.max_synergies}, the synergies extracted in {row.id}")
+    elif kind == "experiment":
+        need(Policy, params.get("horizontal_policy"), ["horizontal_policy"], "policy")
+        need(Policy, params.get("sagittal_policy"), ["sagittal_policy"], "policy")
+
+
+def submit(
+    writer: sessionmaker[Session], celery: "Celery", kind: str, params: dict[str, Any], idempotency_key: str | None
+) -> tuple[Job, bool]:
+    """Write the job, commit, and only then enqueue it (a worker must find the row).
+    Returns (job, created); a replayed Idempotency-Key gives the first job back."""
+    digest = store.request_hash(kind, params)
+    try:
+        with writer() as s, s.begin():
+            if idempotency_key:
+                old = store.by_idempotency_key(s, idempotency_key)
+                if old is not None:
+                    return _replay(old, digest), False
+            check_references(s, kind, params)
+            job = store.create_job(s, kind, params, idempotency_key=idempotency_key)
+    except IntegrityError:
+        # Two requests with one new key raced; the other won. Answer as a replay.
+        with writer() as s:
+            old = store.by_idempotency_key(s, idempotency_key or "")
+            if old is None:
+                raise
+            return _replay(old, digest), False
+    try:
+        send_run(celery, job.id, job.queue)
+    except Exception as e:  # the row is the truth; a worker's recovery sweep re-sends it
+        log.error("could not enqueue job %s: %s", job.id, type(e).__name__)
+    return job, True
+
+
+def _replay(old: Job, digest: str) -> Job:
+    if old.request_hash != digest:
+        raise ApiError(409, f"Idempotency-Key already used for another request (job {old.id}); use a new key for a new request")
+    return old
+
+
+def summary(job: Job) -> JobSummary:
+    return JobSummary(
+        id=job.id,
+        url=f"/jobs/{job.id}",
+        kind=job.kind,
+        status=job.status,  # type: ignore[arg-type]
+        progress=min(max(job.progress, 0.0), 1.0),
+        message=job.message,
+        created_at=job.created_at,
+        started_at=job.started_at,
+        finished_at=job.finished_at,
+        parent_id=job.parent_id,
+    )
+
+
+def detail(s: Session, job_id: uuid.UUID) -> JobOut:
+    job = s.get(Job, job_id)
+    if job is None:
+        raise not_found("job", job_id)
+    kids = store.children(s, job_id)
+    return JobOut(
+        **summary(job).model_dump(),
+        params=job.params,
+        role=job.role,
+        metrics=job.metrics,
+        error=job.error,
+        updated_at=job.updated_at,
+        attempts=job.attempts,
+        cancel_requested=job.cancel_requested,
+        parent=Link(id=job.parent_id, url=f"/jobs/{job.parent_id}") if job.parent_id else None,
+        children=[
+            ChildJob(id=k.id, url=f"/jobs/{k.id}", kind=k.kind, role=k.role, status=k.status, progress=k.progress)  # type: ignore[arg-type]
+            for k in kids
+        ],
+        outputs=[OutputLink(type=t, id=i, url=OUTPUT_URLS[t].format(i)) for t, i in store.outputs_of(s, job_id)],
+    )
+
+
+def etag(out: JobOut) -> str:
+    body = json.dumps(out.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return '"' + hashlib.sha256(body.encode()).hexdigest()[:32] + '"'
+
+
+def cancel(writer: sessionmaker[Session], job_id: uuid.UUID) -> None:
+    with writer() as s, s.begin():
+        try:
+            store.request_cancel(s, job_id)
+        except KeyError:
+            raise not_found("job", job_id) from None
+        except store.Conflict as e:
+            raise ApiError(409, str(e)) from None

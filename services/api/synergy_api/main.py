@@ -1,0 +1,53 @@
+"""The FastAPI application. ``create_app`` is a factory (``uvicorn --factory``) so tests
+and the command line build it on the settings they choose; importing this module starts
+nothing and imports no science beyond the parameter models."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
+
+from synergy_store.broker import make_celery
+from synergy_store.db import session_factory
+from synergy_store.settings import Settings, get_settings
+
+from . import errors, health
+from .jobs.endpoints import router as jobs_router
+from .results.endpoints import router as results_router
+
+DESCRIPTION = """Submit, run, watch and query the motor-synergy pipeline of Kutsuzawa & Hayashibe
+(2022): train PPO policies, extract NMF synergies, generalise to new targets by CMA-ES over
+combined repertories, sweep (L_h, L_s), or run the whole paper as one `experiment` job.
+
+`POST /jobs` answers 202 with the job; poll `GET /jobs/{id}` (with `?wait=` to long-poll),
+then follow its `outputs` links."""
+
+
+def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
+    settings = settings or get_settings()
+    app = FastAPI(title="synergy job service", version="0.1.0", description=DESCRIPTION)
+    app.state.settings = settings
+    app.state.read_sessions = session_factory(settings.database_url)
+    app.state.write_sessions = session_factory(settings.database_url, write=True)
+    app.state.celery = celery if celery is not None else make_celery(settings)
+    errors.install(app)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["*"], expose_headers=["ETag", "Location"])
+
+    limit = settings.max_request_bytes
+
+    @app.middleware("http")
+    async def cap_body(request: Request, call_next: Any) -> Any:
+        # Refuse big bodies by their declared length before anything reads them.
+        length = request.headers.get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > limit):
+            return JSONResponse({"detail": "request body too large", "message": f"request body over {limit} bytes"}, status_code=413)
+        return await call_next(request)
+
+    app.include_router(health.router)
+    app.include_router(jobs_router)
+    app.include_router(results_router)
+    return app

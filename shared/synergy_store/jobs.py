@@ -1,0 +1,278 @@
+"""Job rows: create, claim, heartbeat, finish, cancel, list. Every state change is a
+conditional UPDATE, so two workers (or a worker and a cancelling client) never both win."""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import uuid
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Any
+
+from sqlalchemy import and_, or_, select, update
+from sqlalchemy.orm import Session
+
+from .models import FINISHED, OUTPUT_TABLES, Job, utcnow
+
+TRAIN_QUEUE = "train"
+COMPUTE_QUEUE = "compute"
+QUEUES = (TRAIN_QUEUE, COMPUTE_QUEUE)
+
+
+def queue_for(kind: str) -> str:
+    """Training takes hours; everything else minutes. Separate queues keep short jobs moving."""
+    return TRAIN_QUEUE if kind == "train" else COMPUTE_QUEUE
+
+
+def request_hash(kind: str, params: dict[str, Any]) -> str:
+    """Hash of the validated request, so an Idempotency-Key replay can be compared."""
+    body = json.dumps({"kind": kind, "params": params}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def create_job(
+    s: Session,
+    kind: str,
+    params: dict[str, Any],
+    *,
+    parent_id: uuid.UUID | None = None,
+    role: str | None = None,
+    idempotency_key: str | None = None,
+    submitted_by: str | None = None,
+) -> Job:
+    job = Job(
+        id=uuid.uuid4(),
+        kind=kind,
+        params=params,
+        status="queued",
+        parent_id=parent_id,
+        role=role,
+        queue=queue_for(kind),
+        idempotency_key=idempotency_key,
+        request_hash=request_hash(kind, params),
+        submitted_by=submitted_by,
+        message="queued",
+    )
+    s.add(job)
+    s.flush()
+    return job
+
+
+def get_job(s: Session, job_id: uuid.UUID) -> Job | None:
+    return s.get(Job, job_id)
+
+
+def by_idempotency_key(s: Session, key: str) -> Job | None:
+    return s.scalars(select(Job).where(Job.idempotency_key == key)).first()
+
+
+def children(s: Session, job_id: uuid.UUID) -> list[Job]:
+    return list(s.scalars(select(Job).where(Job.parent_id == job_id).order_by(Job.created_at, Job.id)))
+
+
+def claim(s: Session, job_id: uuid.UUID, owner: str, lease_seconds: float) -> bool:
+    """queued -> running for ``owner``; also takes over a running job whose lease lapsed
+    (its worker died). Returns whether this caller now holds the job."""
+    now = utcnow()
+    res = s.execute(
+        update(Job)
+        .where(
+            Job.id == job_id,
+            Job.cancel_requested.is_(False),
+            or_(Job.status == "queued", and_(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)),
+        )
+        .values(
+            status="running",
+            lease_owner=owner,
+            lease_expires_at=now + timedelta(seconds=lease_seconds),
+            attempts=Job.attempts + 1,
+            started_at=now,
+            updated_at=now,
+            message="running",
+        )
+        .execution_options(synchronize_session=False)
+    )
+    return res.rowcount == 1
+
+
+@dataclass
+class Beat:
+    owned: bool
+    cancel_requested: bool
+
+
+def heartbeat(
+    s: Session,
+    job_id: uuid.UUID,
+    owner: str,
+    lease_seconds: float,
+    progress: float | None = None,
+    message: str | None = None,
+    metrics: dict[str, Any] | None = None,
+) -> Beat:
+    """Renew the lease and write progress; tell the worker whether it should stop."""
+    now = utcnow()
+    values: dict[str, Any] = {"lease_expires_at": now + timedelta(seconds=lease_seconds), "updated_at": now}
+    if progress is not None:
+        values["progress"] = min(max(float(progress), 0.0), 1.0)
+    if message is not None:
+        values["message"] = message[:2000]
+    if metrics is not None:
+        values["metrics"] = metrics
+    res = s.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner)
+        .values(**values)
+        .execution_options(synchronize_session=False)
+    )
+    cancel = s.scalar(select(Job.cancel_requested).where(Job.id == job_id))
+    return Beat(owned=res.rowcount == 1, cancel_requested=bool(cancel))
+
+
+def finish(
+    s: Session,
+    job_id: uuid.UUID,
+    owner: str | None,
+    status: str,
+    *,
+    message: str = "",
+    error: str | None = None,
+) -> bool:
+    """running -> a final status, only for the lease holder (``owner`` None: an
+    orchestrating job, which no worker holds while its children run)."""
+    assert status in FINISHED
+    now = utcnow()
+    cond = [Job.id == job_id, Job.status == "running"]
+    cond.append(Job.lease_owner == owner if owner is not None else Job.lease_owner.is_(None))
+    values: dict[str, Any] = dict(status=status, finished_at=now, updated_at=now, message=message or status, error=error, lease_owner=None, lease_expires_at=None)
+    if status == "succeeded":
+        values["progress"] = 1.0
+    res = s.execute(update(Job).where(*cond).values(**values).execution_options(synchronize_session=False))
+    return res.rowcount == 1
+
+
+def release_to_parent(s: Session, job_id: uuid.UUID, owner: str, stage: str, state: dict[str, Any] | None, message: str) -> bool:
+    """The worker that started an orchestrating job lets go of it: its children now run,
+    and the job waits (running, no lease) for them to finish."""
+    res = s.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner)
+        .values(lease_owner=None, lease_expires_at=None, stage=stage, state=state, message=message, updated_at=utcnow())
+        .execution_options(synchronize_session=False)
+    )
+    return res.rowcount == 1
+
+
+def advance_stage(s: Session, job_id: uuid.UUID, from_stage: str, to_stage: str, state: dict[str, Any] | None = None, progress: float | None = None, message: str | None = None) -> bool:
+    """Move an orchestrating job on by one stage; of several callers exactly one wins."""
+    values: dict[str, Any] = {"stage": to_stage, "updated_at": utcnow()}
+    if state is not None:
+        values["state"] = state
+    if progress is not None:
+        values["progress"] = progress
+    if message is not None:
+        values["message"] = message
+    res = s.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "running", Job.stage == from_stage, Job.lease_owner.is_(None))
+        .values(**values)
+        .execution_options(synchronize_session=False)
+    )
+    return res.rowcount == 1
+
+
+class Conflict(Exception):
+    pass
+
+
+def descendants(s: Session, job_id: uuid.UUID) -> list[uuid.UUID]:
+    out: list[uuid.UUID] = []
+    frontier = [job_id]
+    while frontier:
+        ids = list(s.scalars(select(Job.id).where(Job.parent_id.in_(frontier))))
+        out += ids
+        frontier = ids
+    return out
+
+
+def request_cancel(s: Session, job_id: uuid.UUID) -> None:
+    """Cooperative cancel of a job and all its descendants: a queued job ends now; a
+    running one is flagged and its worker stops at its next check. Raises Conflict on a
+    finished job; repeating it on an unfinished one is harmless."""
+    job = s.get(Job, job_id)
+    if job is None:
+        raise KeyError(job_id)
+    if job.status in FINISHED:
+        raise Conflict(f"job {job_id} already {job.status}; nothing to cancel")
+    now = utcnow()
+    ids = [job_id, *descendants(s, job_id)]
+    s.execute(
+        update(Job)
+        .where(Job.id.in_(ids), Job.status == "queued")
+        .values(status="cancelled", cancel_requested=True, finished_at=now, updated_at=now, message="cancelled before it started")
+        .execution_options(synchronize_session=False)
+    )
+    s.execute(
+        update(Job)
+        .where(Job.id.in_(ids), Job.status == "running")
+        .values(cancel_requested=True, updated_at=now, message="cancel requested")
+        .execution_options(synchronize_session=False)
+    )
+    # An orchestrating job that no worker holds has nobody to notice the flag: end it here.
+    s.execute(
+        update(Job)
+        .where(Job.id.in_(ids), Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))
+        .values(status="cancelled", finished_at=now, message="cancelled")
+        .execution_options(synchronize_session=False)
+    )
+    s.expire_all()
+
+
+def expired_leases(s: Session, now: datetime | None = None) -> list[uuid.UUID]:
+    """Running jobs whose worker stopped renewing (died): for a reaper to re-enqueue."""
+    now = now or utcnow()
+    q = select(Job.id).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)
+    return list(s.scalars(q))
+
+
+def encode_cursor(job: Job) -> str:
+    raw = f"{job.created_at.isoformat()}|{job.id}"
+    return base64.urlsafe_b64encode(raw.encode()).decode().rstrip("=")
+
+
+def decode_cursor(cursor: str) -> tuple[datetime, uuid.UUID]:
+    """Raises ValueError on anything that is not a cursor this API gave out."""
+    try:
+        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
+        ts, jid = raw.split("|", 1)
+        return datetime.fromisoformat(ts), uuid.UUID(jid)
+    except Exception as e:
+        raise ValueError("cursor is not one this API gave out") from e
+
+
+def list_jobs(
+    s: Session, *, status: str | None = None, kind: str | None = None, limit: int = 50, cursor: str | None = None
+) -> tuple[list[Job], str | None]:
+    """Newest first; keyset pagination on (created_at, id) so pages stay stable under inserts."""
+    q = select(Job)
+    if status:
+        q = q.where(Job.status == status)
+    if kind:
+        q = q.where(Job.kind == kind)
+    if cursor:
+        ts, jid = decode_cursor(cursor)
+        q = q.where(or_(Job.created_at < ts, and_(Job.created_at == ts, Job.id < jid)))
+    rows = list(s.scalars(q.order_by(Job.created_at.desc(), Job.id.desc()).limit(limit + 1)))
+    more = len(rows) > limit
+    rows = rows[:limit]
+    return rows, (encode_cursor(rows[-1]) if more and rows else None)
+
+
+def outputs_of(s: Session, job_id: uuid.UUID) -> list[tuple[str, uuid.UUID]]:
+    out: list[tuple[str, uuid.UUID]] = []
+    for name, table in OUTPUT_TABLES.items():
+        for oid in s.scalars(select(table.id).where(table.job_id == job_id)):
+            out.append((name, oid))
+    return out

@@ -1,0 +1,83 @@
+"""Service settings, read from the environment (prefix ``SYNERGY_``) with pydantic-settings.
+
+The defaults are the *embedded* configuration: a SQLite file and a broker kept in another
+SQLite file (kombu's SQLAlchemy transport), both under ``data_dir``, so the whole service
+runs on a fresh machine with nothing but Python. Production sets PostgreSQL and Redis URLs.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="SYNERGY_", extra="ignore")
+
+    data_dir: Path = Field(default=Path("runs/service"), description="Embedded databases and training checkpoints.")
+    database_url: str = Field(default="", description="SQLAlchemy URL; default: SQLite file in data_dir.")
+    broker_url: str = Field(default="", description="Celery broker; default: SQLite-backed broker in data_dir.")
+    result_backend: str | None = Field(default=None, description="Celery result backend; unused by the service itself.")
+    host: str = "127.0.0.1"
+    port: int = Field(default=8000, ge=1, le=65535)
+    embedded_worker: bool | None = Field(
+        default=None, description="`synergy serve` also starts a worker; default: on for the embedded broker."
+    )
+    worker_concurrency: int = Field(default=1, ge=1, le=64)
+    lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
+    heartbeat_seconds: float = Field(default=1.0, gt=0.0, description="Progress writes, lease renewals and cancel checks.")
+    visibility_timeout: int = Field(default=7 * 24 * 3600, description="Redis redelivery delay; longer than any task.")
+    max_wait_seconds: float = Field(default=30.0, ge=0.0, le=300.0, description="Bound on GET /jobs/{id}?wait=.")
+    max_request_bytes: int = Field(default=1_000_000, ge=1_000)
+    cors_origins: list[str] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _embedded_defaults(self) -> "Settings":
+        if not self.database_url:
+            self.database_url = f"sqlite:///{(self.data_dir / 'synergy.sqlite').resolve()}"
+        if not self.broker_url:
+            self.broker_url = f"sqla+sqlite:///{(self.data_dir / 'broker.sqlite').resolve()}"
+        return self
+
+    @property
+    def is_sqlite(self) -> bool:
+        return self.database_url.startswith("sqlite")
+
+    @property
+    def embedded_broker(self) -> bool:
+        """A broker that needs no server (SQLite-backed or in-memory)."""
+        return self.broker_url.startswith(("sqla+sqlite", "memory", "filesystem"))
+
+    @property
+    def runs_embedded_worker(self) -> bool:
+        return self.embedded_broker if self.embedded_worker is None else self.embedded_worker
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.data_dir / "checkpoints"
+
+    def ensure_dirs(self) -> None:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self.checkpoint_dir.mkdir(parents=True, exist_ok=True)
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    return Settings()
+
+
+def redact(url: str) -> str:
+    """A URL without its password, for log lines."""
+    from sqlalchemy.engine import make_url
+
+    try:
+        return make_url(url).render_as_string(hide_password=True)
+    except Exception:  # not a SQLAlchemy URL (redis://, memory://): hide what follows ':' before '@'
+        if "@" in url and "://" in url:
+            scheme, rest = url.split("://", 1)
+            creds, host = rest.rsplit("@", 1)
+            return f"{scheme}://{creds.split(':', 1)[0]}:***@{host}"
+        return url
