@@ -1,0 +1,77 @@
+"""Train one policy with a preset (optionally overriding hyperparameters) and record it.
+
+    .venv/bin/python bench/train_fast.py --preset fast --seed 0 --out results/fast_preset
+    .venv/bin/python bench/train_fast.py --set n_epochs=10 --set learning_rate=5e-4 --out /tmp/run
+
+Writes to --out: learning_curve.json, evaluation.json (per-target errors of the
+deterministic policy on the training targets), policy.zip, config.json, summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from synergy_core.evaluation import evaluate_policy
+from synergy_core.params import TrainParams
+from synergy_core.progress import Reporter
+from synergy_core.training import load_policy, resolve, train_policy
+
+
+def parse_value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--preset", default="fast")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--steps", type=int, default=None)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--activation", default=None)
+    ap.add_argument("--set", action="append", default=[], help="hyperparameter override key=json")
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+
+    extra = {"activation": args.activation} if args.activation else {}
+    params = TrainParams(preset=args.preset, seed=args.seed, total_steps=args.steps, torch_threads=args.threads, **extra)
+    hp = resolve(params)
+    for item in args.set:
+        key, value = item.split("=", 1)
+        if key not in hp:
+            raise SystemExit(f"unknown hyperparameter {key}")
+        hp[key] = parse_value(value)
+    print(json.dumps(hp), flush=True)
+
+    def progress(fraction, message, metrics=None):
+        ev = ""
+        if metrics and "eval_target_error_cm" in metrics:
+            ev = f" | eval {metrics['eval_target_error_cm']:.2f} / {metrics['eval_home_error_cm']:.2f} cm"
+        print(f"{time.strftime('%H:%M:%S')} {metrics.get('wall_s', 0) if metrics else 0:7.1f}s {message}{ev}", flush=True)
+
+    result = train_policy(params, Reporter(progress), hyperparams=hp)
+    evaluation = evaluate_policy(load_policy(result.policy_zip, result.config), params.task, params.arm)
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "policy.zip").write_bytes(result.policy_zip)
+    (args.out / "learning_curve.json").write_text(json.dumps(result.learning_curve, indent=1))
+    (args.out / "config.json").write_text(json.dumps(result.config, indent=1))
+    per_target = {
+        "targets_m": evaluation.targets.tolist(),
+        "target_error_cm": evaluation.target_error_cm.tolist(),
+        "home_error_cm": evaluation.home_error_cm.tolist(),
+        "summary": evaluation.summary(),
+    }
+    (args.out / "evaluation.json").write_text(json.dumps(per_target, indent=1))
+    summary = {"wall_time_s": result.wall_time_s, "steps": result.steps, "seed": args.seed, **evaluation.summary()}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary), flush=True)
+
+
+if __name__ == "__main__":
+    main()

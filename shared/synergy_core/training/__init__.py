@@ -1,0 +1,8 @@
+"""PPO training of reaching policies (paper §2.3): presets, policy, checkpoints."""
+
+from .checkpoint import latest_checkpoint, load_checkpoint
+from .policy import PolicyHandle, load_policy
+from .presets import PRESETS, resolve
+from .train import train_policy
+
+__all__ = ["PRESETS", "PolicyHandle", "latest_checkpoint", "load_checkpoint", "load_policy", "resolve", "train_policy"]

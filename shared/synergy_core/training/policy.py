@@ -1,0 +1,159 @@
+"""The PPO policy network, its fixed input scaling, and loading a trained policy.
+
+Actor and critic are separate MLPs (paper: 2 x 256, tanh; the authors ran ReLU). Two
+additions to SB3's ``ActorCriticPolicy``:
+- ``ObsScaler``: a parameter-free features extractor mapping s = [theta, theta_dot,
+  q_target, phi] to unit scale with constants fixed before training (q_target relative to
+  q_initial in units of l). Being part of the network it travels inside the SB3 zip, so
+  evaluation, resume and synergy extraction need no extra normalisation state, and unlike
+  running statistics it stays finite for targets off the training plane.
+- ``ScaledLRAdam``: Adam whose parameter groups carry an ``lr_scale``, so the critic can run
+  at its own rate (table 2: actor 3e-4, critic 1e-3) although SB3 sets one rate for all.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import PPO
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+from .. import choices
+from ..arm import ArmSpec
+from ..params import TrainParams
+
+# Ours: typical joint speed (rad/s) of reaching movements, the unit theta_dot is scaled to.
+QVEL_SCALE = 2.0
+
+
+def obs_scaling(arm: ArmSpec) -> dict[str, list[float]]:
+    """Offset and scale per observation entry: (s - offset) / scale is of order 1.
+
+    theta in rad is already O(1); theta_dot / QVEL_SCALE; (q_target - q_initial) / l;
+    phi in [0, 1] -> [-1, 1].
+    """
+    n = choices.N_JOINTS
+    offset = [0.0] * (2 * n) + [float(x) for x in arm.hand_home] + [0.5]
+    scale = [1.0] * n + [QVEL_SCALE] * n + [choices.TARGET_RADIUS] * 3 + [0.5]
+    return {"offset": offset, "scale": scale}
+
+
+class ObsScaler(BaseFeaturesExtractor):
+    """(s - offset) / scale with constant buffers; no trainable parameters."""
+
+    def __init__(self, observation_space: gym.spaces.Box, offset: list[float], scale: list[float]):
+        super().__init__(observation_space, features_dim=int(np.prod(observation_space.shape)))
+        self.register_buffer("offset", th.as_tensor(offset, dtype=th.float32))
+        self.register_buffer("scale", th.as_tensor(scale, dtype=th.float32))
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return (observations.flatten(1) - self.offset) / self.scale
+
+
+class ScaledLRAdam(th.optim.Adam):
+    """Adam that multiplies each group's lr by its ``lr_scale`` while stepping.
+
+    SB3 overwrites every group's ``lr`` with its schedule before each update; the scale
+    is kept in the group, survives ``state_dict`` and is applied only inside ``step``.
+    """
+
+    def step(self, closure=None):  # type: ignore[override]
+        saved = [g["lr"] for g in self.param_groups]
+        for g in self.param_groups:
+            g["lr"] = g["lr"] * g.get("lr_scale", 1.0)
+        try:
+            return super().step(closure)
+        finally:
+            for g, lr in zip(self.param_groups, saved):
+                g["lr"] = lr
+
+
+class ReachPolicy(ActorCriticPolicy):
+    """SB3's actor-critic with the critic's parameters in a group at ``vf_lr_scale`` x lr."""
+
+    def __init__(self, *args, vf_lr_scale: float = 1.0, **kwargs):
+        self.vf_lr_scale = vf_lr_scale
+        kwargs.setdefault("optimizer_class", ScaledLRAdam)
+        super().__init__(*args, **kwargs)
+
+    def _build(self, lr_schedule) -> None:
+        super()._build(lr_schedule)
+        critic = list(self.mlp_extractor.value_net.parameters()) + list(self.value_net.parameters())
+        critic_ids = {id(p) for p in critic}
+        actor = [p for p in self.parameters() if id(p) not in critic_ids]
+        self.optimizer = self.optimizer_class(
+            [{"params": actor, "lr_scale": 1.0}, {"params": critic, "lr_scale": self.vf_lr_scale}],
+            lr=lr_schedule(1),
+            **self.optimizer_kwargs,
+        )
+
+
+class LinearSchedule:
+    """lr(p) = lr0 (f + (1 - f) p), p = SB3's progress remaining (1 -> 0); f = final fraction.
+
+    A class, not a closure, so the saved zip refers to it by name.
+    """
+
+    def __init__(self, start: float, final_fraction: float = 1.0):
+        self.start, self.final_fraction = start, final_fraction
+
+    def __call__(self, progress_remaining: float) -> float:
+        f = self.final_fraction
+        return self.start * (f + (1.0 - f) * progress_remaining)
+
+
+def policy_kwargs(hp: dict[str, Any], arm: ArmSpec) -> dict[str, Any]:
+    """SB3 ``policy_kwargs`` for the resolved hyperparameters."""
+    kwargs: dict[str, Any] = {
+        "net_arch": dict(hp["net_arch"]),
+        "activation_fn": {"tanh": th.nn.Tanh, "relu": th.nn.ReLU}[hp["activation"]],
+        "log_std_init": hp["log_std_init"],
+        "ortho_init": hp["ortho_init"],
+        "vf_lr_scale": hp["vf_lr_scale"],
+    }
+    if hp["normalize_obs"]:
+        kwargs["features_extractor_class"] = ObsScaler
+        kwargs["features_extractor_kwargs"] = obs_scaling(arm)
+    return kwargs
+
+
+def sb3_custom_objects(hp: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Rebuild the schedules on load instead of unpickling them (version-proof)."""
+    if hp is None:  # inference only: no learning
+        return {"learning_rate": 0.0, "lr_schedule": LinearSchedule(0.0), "clip_range": LinearSchedule(0.0)}
+    lr = LinearSchedule(hp["learning_rate"], hp["lr_final_fraction"])
+    return {"learning_rate": lr, "lr_schedule": lr, "clip_range": LinearSchedule(hp["clip_range"])}
+
+
+@dataclass
+class PolicyHandle:
+    """A trained policy ready to act: ``predict`` gives the mean action a(s), clipped."""
+
+    model: PPO
+    config: dict[str, Any]
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """Actions (B, 7) in control units for observations (B, 18); the mean by default."""
+        actions, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=deterministic)
+        return np.clip(actions, -1.0, 1.0)
+
+    @property
+    def train_params(self) -> TrainParams:
+        """The parameters the policy was trained with (its arm and targets)."""
+        return TrainParams.model_validate(self.config["params"])
+
+
+def load_policy(policy_zip: bytes, config: dict[str, Any]) -> PolicyHandle:
+    """A ``PolicyHandle`` from ``TrainResult.policy_zip`` and ``TrainResult.config``.
+
+    The observation scaling is inside the network, so ``config`` only travels along
+    (it names the arm and targets the policy was trained on).
+    """
+    model = PPO.load(io.BytesIO(policy_zip), device="cpu", custom_objects=sb3_custom_objects())
+    return PolicyHandle(model=model, config=config)

@@ -1,0 +1,120 @@
+"""PPO hyperparameters per preset (paper §2.3, table 2; spec §4, §9).
+
+Each preset is a flat dict of JSON-able values; ``resolve`` merges it with the few
+``TrainParams`` overrides (total steps, envs) into what ``train_policy`` uses and records.
+SB3 names are kept where they exist (``n_steps``, ``batch_size`` ...); our additions are
+``vf_lr_scale`` (critic lr / actor lr), ``lr_final_fraction`` (linear decay end point),
+``normalize_obs`` (fixed input scaling inside the network, policy.ObsScaler),
+``reward_scale`` (rewards multiplied before PPO sees them) and ``ortho_init``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .. import choices
+from ..params import TrainParams
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # The authors' Spinning Up recipe mapped onto SB3. Where SB3 differs, the comment says how.
+    "paper": {
+        "total_steps": 30_000_000,  # table 2: 3000 epochs x 10 000 steps
+        # 100 envs x 100 steps = 10 000 steps per update = 100 whole episodes, as the code's
+        # "epoch"; lock-step 100-step episodes never cut a rollout mid-episode.
+        "n_envs": 100,
+        "n_steps": 100,
+        "batch_size": 10_000,  # full batch: one gradient step per pass, as Spinning Up
+        # 80 policy iterations. SB3 runs actor and critic from one summed loss, so the critic
+        # also gets 80 (Spinning Up: always 80) and stops with the actor on the KL limit.
+        "n_epochs": 80,
+        # SB3 stops when approx KL > 1.5 target_kl, checked before each gradient step, as
+        # Spinning Up (0.015 = 1.5 x 0.01). SB3's estimator is mean((r - 1) - log r), Spinning
+        # Up's mean(logp_old - logp): same limit, slightly different statistic.
+        "target_kl": 0.01,
+        "gamma": 0.99,
+        "gae_lambda": 0.97,
+        "clip_range": 0.2,
+        # SB3 has one optimizer and one learning rate; we give the critic's parameter group
+        # vf_lr_scale x the rate (1e-3 / 3e-4), so both of table 2's rates hold.
+        "learning_rate": 3e-4,
+        "lr_final_fraction": 1.0,  # constant, as Spinning Up
+        "vf_lr_scale": 1e-3 / 3e-4,
+        # Spinning Up regresses V on the discounted reward-to-go; SB3 on the TD(lambda)
+        # return (advantage + old value). Not configurable in SB3; a documented difference.
+        "vf_coef": 1.0,  # irrelevant to Adam on separate nets but for its epsilon
+        "ent_coef": 0.0,
+        "max_grad_norm": 1e6,  # Spinning Up does not clip gradients
+        "normalize_advantage": True,  # Spinning Up normalises advantages (over the batch)
+        "log_std_init": choices.PPO_LOG_STD_INIT,
+        "ortho_init": False,  # Spinning Up keeps PyTorch's default init
+        "normalize_obs": False,  # the code scales neither observations nor rewards
+        "reward_scale": 1.0,
+        "eval_every": 10,  # ours: deterministic errors in the learning curve every N updates
+    },
+    # Our tuned recipe: sub-cm at the 8 horizontal targets in the least wall time on 2 cores.
+    # Measured in results/fast_preset/ (command, curve, per-target errors, policy).
+    "fast": {
+        "total_steps": 12_000_000,
+        "n_envs": 256,  # lock-step vec env: 256 arms cost little more per step than 16
+        "n_steps": 100,  # one whole episode per env per update (25 600 steps)
+        "batch_size": 6400,  # 4 minibatches: more steps per sample than full batch
+        "n_epochs": 5,  # the update dominates wall time; 5 passes is the sweet spot measured
+        "target_kl": None,  # the KL stop cut late updates short in the paper recipe
+        "gamma": 0.99,
+        "gae_lambda": 0.97,
+        "clip_range": 0.2,
+        "learning_rate": 1e-3,
+        "lr_final_fraction": 0.05,  # linear decay: large steps early, fine ones at the end
+        "vf_lr_scale": 1.0,
+        "vf_coef": 0.5,
+        "ent_coef": 0.0,
+        "max_grad_norm": 0.5,
+        "normalize_advantage": True,
+        "log_std_init": -1.0,  # less exploration noise: effort of noise swamps cm errors
+        "ortho_init": True,
+        # Targets differ by only +-15 cm in the raw obs: fixed scaling (policy.ObsScaler)
+        # lets the net tell them apart; rewards x 20 put the critic's targets near 1 (the
+        # raw returns are ~0.05), which suits Adam's step sizes.
+        "normalize_obs": True,
+        "reward_scale": 20.0,
+        "eval_every": 10,
+    },
+    # A tiny budget for tests and demos; no accuracy expected.
+    "smoke": {
+        "total_steps": 76_800,
+        "n_envs": 64,
+        "n_steps": 100,
+        "batch_size": 1600,
+        "n_epochs": 4,
+        "target_kl": None,
+        "gamma": 0.99,
+        "gae_lambda": 0.97,
+        "clip_range": 0.2,
+        "learning_rate": 1e-3,
+        "lr_final_fraction": 1.0,
+        "vf_lr_scale": 1.0,
+        "vf_coef": 0.5,
+        "ent_coef": 0.0,
+        "max_grad_norm": 0.5,
+        "normalize_advantage": True,
+        "log_std_init": -1.0,
+        "ortho_init": True,
+        "normalize_obs": True,
+        "reward_scale": 20.0,
+        "eval_every": 10,
+    },
+}
+
+def resolve(params: TrainParams) -> dict[str, Any]:
+    """The preset's hyperparameters with ``params`` overrides applied (JSON-able)."""
+    hp = dict(PRESETS[params.preset])
+    if params.n_envs is not None:
+        hp["n_envs"] = params.n_envs
+        # Keep the preset's number of minibatches per update when the batch size changes.
+        minibatches = max(1, PRESETS[params.preset]["n_envs"] * hp["n_steps"] // hp["batch_size"])
+        hp["batch_size"] = max(1, hp["n_envs"] * hp["n_steps"] // minibatches)
+    if params.total_steps is not None:
+        hp["total_steps"] = params.total_steps
+    hp["activation"] = params.activation
+    hp["net_arch"] = {"pi": list(choices.PPO_HIDDEN), "vf": list(choices.PPO_HIDDEN)}
+    return hp

@@ -1,0 +1,199 @@
+"""``train_policy``: SB3 PPO on the lock-step ``ReachVecEnv`` (paper §2.3).
+
+One run = one policy for one target set. Seeded end to end (torch, numpy, the env's
+target draws), so the same parameters give the same numbers, and a run resumed from a
+checkpoint continues exactly as the uninterrupted run would have (RNG states and the
+env's pending episode are part of the checkpoint).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import stable_baselines3
+import torch as th
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from ..arm import ArmSpec
+from ..evaluation import evaluate_policy
+from ..params import TrainParams
+from ..progress import Reporter
+from ..results import TrainResult
+from ..vecenv import ReachVecEnv
+from .callbacks import TrainingCallback
+from .checkpoint import load_checkpoint
+from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
+from .presets import resolve
+
+
+class ScaleReward(VecEnvWrapper):
+    """r -> c r before PPO sees it; the infos' returns and errors stay raw."""
+
+    def __init__(self, venv, scale: float):
+        super().__init__(venv)
+        self.scale = scale
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        return obs, rewards * self.scale, dones, infos
+
+
+def make_env(params: TrainParams, hp: dict[str, Any]) -> tuple[ReachVecEnv, Any]:
+    """The vector env (targets drawn uniformly per episode) and what PPO steps."""
+    base = ReachVecEnv(hp["n_envs"], task=params.task, arm=params.arm, seed=params.seed)
+    env = ScaleReward(base, hp["reward_scale"]) if hp["reward_scale"] != 1.0 else base
+    return base, env
+
+
+def _ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    keys = ("n_steps", "batch_size", "n_epochs", "target_kl", "gamma", "gae_lambda", "vf_coef", "ent_coef")
+    kwargs = {k: hp[k] for k in keys}
+    kwargs.update(max_grad_norm=hp["max_grad_norm"], normalize_advantage=hp["normalize_advantage"])
+    return kwargs
+
+
+def build_model(params: TrainParams, hp: dict[str, Any], env) -> PPO:
+    schedules = sb3_custom_objects(hp)
+    return PPO(
+        ReachPolicy,
+        env,
+        learning_rate=schedules["learning_rate"],
+        clip_range=LinearSchedule(hp["clip_range"]),
+        policy_kwargs=policy_kwargs(hp, ArmSpec.from_params(params.arm)),
+        seed=params.seed,
+        device="cpu",
+        verbose=0,
+        **_ppo_kwargs(hp),
+    )
+
+
+# --- exact resume: RNG and pending-episode state --------------------------------------
+
+
+def _rng_state(base: ReachVecEnv) -> dict[str, Any]:
+    """torch + numpy global RNG (sampling, minibatch shuffles) and the env's target draws.
+
+    The env state reaches into ReachVecEnv's episode fields: at a checkpoint (between
+    updates) every arm is at the start pose, so the targets are all the state there is.
+    """
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    return {
+        "torch": base64.b64encode(th.get_rng_state().numpy().tobytes()).decode(),
+        "numpy": [kind, keys.tolist(), int(pos), int(has_gauss), float(cached)],
+        "env_rng": base._rng.bit_generator.state,
+        "env_target_index": base._target_index.tolist(),
+        "env_step": int(base._step),
+    }
+
+
+def _restore_rng(base: ReachVecEnv, model: PPO, state: dict[str, Any]) -> None:
+    th.set_rng_state(th.from_numpy(np.frombuffer(base64.b64decode(state["torch"]), dtype=np.uint8).copy()))
+    kind, keys, pos, has_gauss, cached = state["numpy"]
+    np.random.set_state((kind, np.array(keys, dtype=np.uint32), pos, has_gauss, cached))
+    if state["env_step"] != 0 or len(state["env_target_index"]) != base.num_envs:
+        return  # a different env layout: let SB3 reset it (inexact but valid resume)
+    base._rng.bit_generator.state = state["env_rng"]
+    base._target_index = np.asarray(state["env_target_index"])
+    base._targets = base.task.targets[base._target_index]
+    model._last_obs = base._obs()  # SB3 then skips its env.reset()
+    model._last_episode_starts = np.ones(base.num_envs, dtype=bool)
+
+
+class _MeanActor:
+    """The policy being trained, acting with its mean (for evaluation during training)."""
+
+    def __init__(self, model: PPO):
+        self.model = model
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        return self.model.predict(obs, deterministic=True)[0]
+
+
+def _eval_fn(model: PPO, params: TrainParams):
+    def run() -> dict[str, float]:
+        result = evaluate_policy(_MeanActor(model), params.task, params.arm)
+        return {
+            "eval_target_error_cm": float(result.target_error_cm.mean()),
+            "eval_home_error_cm": float(result.home_error_cm.mean()),
+        }
+
+    return run
+
+
+def train_config(params: TrainParams, hp: dict[str, Any]) -> dict[str, Any]:
+    """What TrainResult.config records: the parameters, the hyperparameters, versions."""
+    return {
+        "params": params.model_dump(mode="json"),
+        "hyperparams": hp,
+        "obs_scaling": policy_kwargs(hp, ArmSpec.from_params(params.arm)).get("features_extractor_kwargs"),
+        "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
+    }
+
+
+def train_policy(
+    params: TrainParams,
+    reporter: Reporter | None = None,
+    checkpoint_dir: Path | None = None,
+    resume_from: Path | None = None,
+    hyperparams: dict[str, Any] | None = None,
+) -> TrainResult:
+    """Train one PPO policy on ``params.task``'s targets and return it with its curve.
+
+    ``resume_from``: a checkpoint folder or a directory of them (the latest is taken);
+    training goes on to ``total_steps``. ``hyperparams`` replaces the resolved preset
+    (for tuning); by default ``presets.resolve(params)``.
+    Raises ``progress.Cancelled`` when the reporter's cancel check fires.
+    """
+    reporter = reporter or Reporter()
+    hp = hyperparams if hyperparams is not None else resolve(params)
+    th.set_num_threads(params.torch_threads)
+    config = train_config(params, hp)
+    base, env = make_env(params, hp)
+    curve: list[dict[str, float]] = []
+    wall_offset = 0.0
+    try:
+        if resume_from is not None:
+            ckpt = load_checkpoint(resume_from)
+            model = PPO.load(ckpt.model_path, env=env, device="cpu", custom_objects=sb3_custom_objects(hp))
+            curve = list(ckpt.state["learning_curve"])
+            wall_offset = float(ckpt.state["wall_s"])
+            _restore_rng(base, model, ckpt.state["rng"])
+        else:
+            model = build_model(params, hp, env)
+        callback = TrainingCallback(
+            hp["total_steps"],
+            reporter,
+            curve,
+            wall_offset_s=wall_offset,
+            checkpoint_dir=Path(checkpoint_dir) if checkpoint_dir is not None else None,
+            checkpoint_every=params.checkpoint_every,
+            state_fn=lambda: {"config": config, "rng": _rng_state(base)},
+            eval_fn=_eval_fn(model, params) if hp["eval_every"] else None,
+            eval_every=hp["eval_every"] or 1,
+        )
+        t0 = time.monotonic()
+        remaining = max(0, hp["total_steps"] - model.num_timesteps)
+        if remaining > 0:
+            model.learn(remaining, callback=callback, reset_num_timesteps=False)
+        if checkpoint_dir is not None:
+            callback.save()
+        buffer = io.BytesIO()
+        model.save(buffer)
+        return TrainResult(
+            policy_zip=buffer.getvalue(),
+            config=config,
+            learning_curve=curve,
+            steps=int(model.num_timesteps),
+            wall_time_s=wall_offset + time.monotonic() - t0,
+        )
+    finally:
+        env.close()

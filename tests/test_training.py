@@ -1,0 +1,171 @@
+"""PPO training: presets, seeding, learning, checkpoints and exact resume, cancel, loading."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO
+
+from synergy_core import choices
+from synergy_core.params import TrainParams
+from synergy_core.progress import Cancelled, Reporter
+from synergy_core.training import PRESETS, latest_checkpoint, load_checkpoint, load_policy, resolve, train_policy
+from synergy_core.training.checkpoint import save_checkpoint
+from synergy_core.training.policy import ObsScaler, obs_scaling
+from synergy_core.arm import ArmSpec
+
+UPDATE = 16 * 100  # one PPO update with 16 envs
+
+
+def tiny(updates: int, **kw) -> TrainParams:
+    """Smoke preset on 16 envs: each update is 1600 steps (well under a second)."""
+    return TrainParams(preset="smoke", n_envs=16, total_steps=max(1000, updates * UPDATE), torch_threads=1, **kw)
+
+
+def weights(model: PPO) -> dict[str, np.ndarray]:
+    return {k: v.detach().numpy().copy() for k, v in model.policy.state_dict().items()}
+
+
+def model_of(result) -> PPO:
+    return PPO.load(io.BytesIO(result.policy_zip), device="cpu")
+
+
+def test_paper_preset_matches_table_2():
+    hp = PRESETS["paper"]
+    assert hp["n_envs"] * hp["n_steps"] == 10_000 and hp["batch_size"] == 10_000
+    assert hp["n_steps"] % choices.EPISODE_STEPS == 0  # whole episodes per rollout
+    assert (hp["n_epochs"], hp["target_kl"], hp["gamma"], hp["gae_lambda"], hp["clip_range"]) == (80, 0.01, 0.99, 0.97, 0.2)
+    assert hp["learning_rate"] == 3e-4 and hp["learning_rate"] * hp["vf_lr_scale"] == pytest.approx(1e-3)
+    assert hp["total_steps"] == 30_000_000 and hp["log_std_init"] == choices.PPO_LOG_STD_INIT
+
+
+def test_every_preset_has_the_same_keys_and_whole_episodes():
+    keys = set(PRESETS["paper"])
+    for name, hp in PRESETS.items():
+        assert set(hp) == keys, name
+        assert hp["n_steps"] % choices.EPISODE_STEPS == 0, name
+
+
+def test_resolve_applies_overrides_and_keeps_minibatch_count():
+    hp = resolve(TrainParams(preset="fast", n_envs=64, total_steps=5000, activation="relu"))
+    fast = PRESETS["fast"]
+    assert hp["n_envs"] == 64 and hp["total_steps"] == 5000 and hp["activation"] == "relu"
+    assert 64 * hp["n_steps"] // hp["batch_size"] == fast["n_envs"] * fast["n_steps"] // fast["batch_size"]
+    assert hp["net_arch"] == {"pi": [256, 256], "vf": [256, 256]}
+
+
+def test_result_is_a_plain_sb3_zip_with_separate_2x256_nets():
+    result = train_policy(tiny(1))
+    model = PPO.load(io.BytesIO(result.policy_zip))  # no custom objects needed
+    sizes = [m.out_features for m in model.policy.mlp_extractor.policy_net if isinstance(m, th.nn.Linear)]
+    assert sizes == [256, 256]
+    assert isinstance(model.policy.mlp_extractor.value_net[1], th.nn.Tanh)
+    assert result.steps == model.num_timesteps == UPDATE
+    assert result.config["hyperparams"]["n_envs"] == 16
+    assert set(result.learning_curve[0]) >= {"steps", "mean_return", "target_error_cm", "home_error_cm", "wall_s"}
+
+
+def test_observation_scaling_is_inside_the_saved_policy():
+    result = train_policy(tiny(1))
+    extractor = load_policy(result.policy_zip, result.config).model.policy.features_extractor
+    assert isinstance(extractor, ObsScaler)
+    expected = obs_scaling(ArmSpec())
+    np.testing.assert_allclose(extractor.offset.numpy(), expected["offset"], rtol=1e-6)
+    np.testing.assert_allclose(extractor.scale.numpy(), expected["scale"], rtol=1e-6)
+    assert result.config["obs_scaling"] == expected
+
+
+def test_same_seed_same_numbers_other_seed_other_numbers():
+    a, b, c = train_policy(tiny(2)), train_policy(tiny(2)), train_policy(tiny(2, seed=1))
+    assert a.learning_curve[-1]["mean_return"] == b.learning_curve[-1]["mean_return"]
+    wa, wb, wc = weights(model_of(a)), weights(model_of(b)), weights(model_of(c))
+    assert all(np.array_equal(wa[k], wb[k]) for k in wa)
+    assert not all(np.array_equal(wa[k], wc[k]) for k in wa)
+
+
+def test_training_raises_the_return():
+    result = train_policy(TrainParams(preset="smoke", total_steps=64 * 100 * 10, torch_threads=2))
+    returns = [row["mean_return"] for row in result.learning_curve]
+    assert len(returns) == 10
+    assert np.mean(returns[-2:]) > np.mean(returns[:2])
+    assert result.learning_curve[-1]["target_error_cm"] < result.learning_curve[0]["target_error_cm"]
+
+
+def test_policy_handle_predicts_clipped_mean_actions():
+    result = train_policy(tiny(1))
+    handle = load_policy(result.policy_zip, result.config)
+    obs = np.zeros((5, 18), np.float32)
+    a1, a2 = handle.predict(obs), handle.predict(obs)
+    assert a1.shape == (5, 7) and np.array_equal(a1, a2) and np.all(np.abs(a1) <= 1)
+    assert handle.train_params.preset == "smoke"
+
+
+def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_run(tmp_path):
+    full = train_policy(tiny(4), checkpoint_dir=tmp_path / "full")
+    ckpt_dir = tmp_path / "cut"
+    train_policy(tiny(2, checkpoint_every=1), checkpoint_dir=ckpt_dir)
+    latest = latest_checkpoint(ckpt_dir)
+    assert latest is not None and load_checkpoint(latest).steps == 2 * UPDATE
+    saved = PPO.load(latest / "model.zip", device="cpu")
+
+    reports: list[float] = []
+    resumed = train_policy(tiny(4), Reporter(lambda f, m, x=None: reports.append(f)), resume_from=ckpt_dir)
+    assert reports[0] == pytest.approx(3 / 4)  # step count restored: the first report is update 3
+    assert resumed.steps == full.steps == 4 * UPDATE
+    assert [r["steps"] for r in resumed.learning_curve] == [UPDATE * k for k in (1, 2, 3, 4)]
+    # The first two rows come from the checkpoint; the rest match the uninterrupted run
+    # exactly, which needs weights, Adam state, schedules and RNG states all restored.
+    for got, want in zip(resumed.learning_curve, full.learning_curve):
+        assert got["mean_return"] == want["mean_return"]
+    wr, wf = weights(model_of(resumed)), weights(model_of(full))
+    assert all(np.array_equal(wr[k], wf[k]) for k in wf)
+    opt_r, opt_f = model_of(resumed).policy.optimizer.state_dict(), model_of(full).policy.optimizer.state_dict()
+    assert opt_r["state"][0]["step"] == opt_f["state"][0]["step"]
+    assert saved.num_timesteps == 2 * UPDATE
+
+
+def test_resume_of_a_finished_run_changes_nothing(tmp_path):
+    first = train_policy(tiny(1), checkpoint_dir=tmp_path)
+    again = train_policy(tiny(1), resume_from=tmp_path)
+    assert again.steps == first.steps and again.learning_curve == first.learning_curve
+    w1, w2 = weights(model_of(first)), weights(model_of(again))
+    assert all(np.array_equal(w1[k], w2[k]) for k in w1)
+
+
+def test_latest_checkpoint_ignores_partial_and_foreign_folders(tmp_path):
+    assert latest_checkpoint(tmp_path) is None and latest_checkpoint(tmp_path / "missing") is None
+    (tmp_path / ".tmp-abc").mkdir()
+    (tmp_path / "step-000000999999").mkdir()  # no files: an interrupted copy
+    (tmp_path / "notes").mkdir()
+    assert latest_checkpoint(tmp_path) is None
+    with pytest.raises(FileNotFoundError):
+        load_checkpoint(tmp_path)
+
+
+def test_old_checkpoints_are_pruned(tmp_path):
+    train_policy(tiny(5, checkpoint_every=1), checkpoint_dir=tmp_path)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == [f"step-{UPDATE * k:012d}" for k in (3, 4, 5)]
+
+
+def test_cancel_stops_training_with_cancelled():
+    calls: list[float] = []
+    reporter = Reporter(lambda f, m, x=None: calls.append(f), should_cancel=lambda: len(calls) >= 1)
+    with pytest.raises(Cancelled):
+        train_policy(tiny(50), reporter)
+    assert len(calls) == 1  # stopped right after the first update's report
+
+
+def test_save_checkpoint_is_atomic_on_failure(tmp_path):
+    class Broken:
+        num_timesteps = 100
+
+        def save(self, path):
+            raise OSError("disk full")
+
+    with pytest.raises(OSError):
+        save_checkpoint(tmp_path, Broken(), {})
+    assert list(tmp_path.iterdir()) == []
