@@ -1,0 +1,312 @@
+"""``synergy``: one command for every step of the method, and for the job service.
+
+Science subcommands build the same parameter models the HTTP API validates (flags for the
+common fields, ``--params JSON`` for any other), show a progress bar and write their
+outputs to files. ``serve``, ``worker``, ``db`` and ``keys`` belong to the services and
+are imported only when asked for, so science commands start without web or queue code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+SERVICE_COMMANDS = ("serve", "worker", "db", "keys")
+
+
+def _progress_bar(desc: str):
+    from tqdm import tqdm
+
+    from .progress import Reporter
+
+    bar = tqdm(total=1000, desc=desc, unit="‰", dynamic_ncols=True, bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}")
+
+    def report(fraction: float, message: str, metrics: dict | None = None) -> None:
+        bar.n = int(1000 * fraction)
+        bar.set_postfix_str(message[:70], refresh=False)
+        bar.refresh()
+
+    return Reporter(report), bar
+
+
+def _model(cls: type[BaseModel], fields: dict[str, Any], extra_json: str | None) -> BaseModel:
+    data = json.loads(extra_json) if extra_json else {}
+    for key, value in fields.items():
+        if value is None:
+            continue
+        node = data
+        *path, leaf = key.split(".")
+        for part in path:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return cls.model_validate(data)
+
+
+def _print_errors(summary: dict[str, dict[str, float]], label: str = "") -> None:
+    t, h = summary["target_error_cm"], summary["initial_error_cm"]
+    print(f"{label}error at the target {t['mean']:.3f} ± {t['std']:.3f} cm, back home {h['mean']:.3f} ± {h['std']:.3f} cm")
+
+
+def print_table(rows: list[dict]) -> None:
+    """Table 3 as text: one line a row."""
+    print(f"{'target set':<11} {'method':<10} {'source':<20} {'L_h':>3} {'L_s':>3}  {'at target (cm)':>16}  {'at home (cm)':>16}")
+    for r in rows:
+        lh = "" if r["L_h"] is None else r["L_h"]
+        ls = "" if r["L_s"] is None else r["L_s"]
+        src = r["source"] if r.get("arm", "original") == "original" else f"{r['arm']} arm"
+        t, h = r["target_error_cm"], r["initial_error_cm"]
+        print(
+            f"{r['target_set']:<11} {r['method']:<10} {src:<20} {lh!s:>3} {ls!s:>3}  "
+            f"{t['mean']:>7.3f} ± {t['std']:<6.3f}  {h['mean']:>7.3f} ± {h['std']:<6.3f}"
+        )
+
+
+# --- subcommands ------------------------------------------------------------------------
+
+
+def cmd_train(a: argparse.Namespace) -> None:
+    from .experiment.files import save_policy
+    from .params import TrainParams
+    from .training import latest_checkpoint, train_policy
+
+    p = _model(TrainParams, {"preset": a.preset, "task.target_set": a.target_set, "arm.name": a.arm, "total_steps": a.steps, "seed": a.seed}, a.params)
+    out = Path(a.out)
+    ckpt = out / "checkpoints"
+    reporter, bar = _progress_bar(f"train {p.task.target_set}")
+    with bar:
+        result = train_policy(p, reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt) if a.resume else None)
+    path = save_policy(out, "policy", result)
+    last = result.learning_curve[-1] if result.learning_curve else {}
+    print(f"policy: {path} ({result.steps} steps, {result.wall_time_s:.0f} s); last update: {json.dumps(last)}")
+
+
+def cmd_evaluate(a: argparse.Namespace) -> None:
+    from .evaluation import evaluate_policy
+    from .experiment.files import load_policy_file, write_npz
+    from .params import EvaluateParams
+    from .training import load_policy
+
+    p = _model(EvaluateParams, {"policy": a.policy, "task.target_set": a.target_set, "task.n_directions": a.n_directions}, a.params)
+    zip_bytes, config, _ = load_policy_file(Path(p.policy))
+    result = evaluate_policy(load_policy(zip_bytes, config), p.task, p.arm)
+    for i, (t, h) in enumerate(zip(result.target_error_cm, result.home_error_cm)):
+        print(f"target {i:2d}: {t:7.3f} cm at the target, {h:7.3f} cm at home")
+    _print_errors(result.summary())
+    if a.out:
+        print(f"saved {write_npz(Path(a.out), result.arrays())}")
+
+
+def cmd_extract(a: argparse.Namespace) -> None:
+    from .evaluation import evaluate_policy
+    from .experiment.files import load_policy_file, write_npz
+    from .params import ExtractParams
+    from .synergies import extract_synergies
+    from .training import load_policy
+
+    p = _model(ExtractParams, {"policy": a.policy, "max_synergies": a.max_synergies}, a.params)
+    zip_bytes, config, _ = load_policy_file(Path(p.policy))
+    ev = evaluate_policy(load_policy(zip_bytes, config), p.task)
+    result = extract_synergies(ev.actions, p)
+    for n, r2 in enumerate(result.r2_curve, start=1):
+        print(f"L = {n}: R^2 = {r2:.4f}")
+    print(f"saved {write_npz(Path(a.out), result.arrays())}")
+
+
+def _repertories(specs: list[str]):
+    from .experiment.files import read_npz
+    from .params import RepertoryRef
+    from .results import ExtractionResult
+
+    refs, mats = [], []
+    for spec in specs:
+        path, _, n = spec.rpartition(":")
+        if not path:
+            raise SystemExit(f"--repertory {spec!r}: expected FILE.npz:N_SYNERGIES")
+        refs.append(RepertoryRef(source=path, n_synergies=int(n)))
+        mats.append(ExtractionResult.from_arrays(read_npz(Path(path))).repertory(int(n)))
+    return refs, mats
+
+
+def cmd_generalize(a: argparse.Namespace) -> None:
+    from .experiment.files import write_npz
+    from .generalize import generalize
+    from .params import GeneralizeParams
+
+    refs, mats = _repertories(a.repertory)
+    p = _model(GeneralizeParams, {"task.target_set": a.target_set, "cma.generations": a.generations, "cma.repeats": a.repeats, "cma.seed": a.seed}, a.params)
+    p = p.model_copy(update={"repertories": refs}) if refs else p
+    reporter, bar = _progress_bar(f"CMA-ES {p.task.target_set}")
+    with bar:
+        result = generalize(mats, p, reporter)
+    _print_errors(result.summary(), f"L' = {sum(result.n_synergies)}: ")
+    if a.out:
+        print(f"saved {write_npz(Path(a.out), result.arrays())}")
+
+
+def cmd_sweep(a: argparse.Namespace) -> None:
+    from .experiment.files import read_npz, write_json
+    from .params import SweepParams
+    from .results import ExtractionResult
+    from .sweep import sweep
+
+    grid = list(range(a.grid_max + 1)) if a.grid_max is not None else None
+    p = _model(SweepParams, {"sources": a.sources, "task.target_set": a.target_set, "lh_values": grid, "ls_values": grid,
+                             "cma.generations": a.generations, "cma.repeats": a.repeats}, a.params)
+    sources = [ExtractionResult.from_arrays(read_npz(Path(s))) for s in p.sources]
+    reporter, bar = _progress_bar(f"sweep {p.task.target_set}")
+    with bar:
+        result, _ = sweep(sources, p, reporter)
+    print("mean target error (cm), rows L_h, columns L_s:")
+    print("      " + " ".join(f"{ls:>6}" for ls in result.ls_values))
+    for lh, row in zip(result.lh_values, result.target_error_mean):
+        print(f"{lh:>5} " + " ".join("     -" if v != v else f"{v:6.2f}" for v in row))
+    print(f"best cell (L_h, L_s) = {result.best_cell()}")
+    if a.out:
+        print(f"saved {write_json(Path(a.out), result.meta() | result.arrays())}")
+
+
+def cmd_experiment(a: argparse.Namespace) -> None:
+    from .experiment import run_experiment
+    from .params import ExperimentParams
+
+    p = _model(ExperimentParams, {"preset": a.preset, "seed": a.seed, "horizontal_policy": a.horizontal_policy,
+                                  "sagittal_policy": a.sagittal_policy}, a.params)
+    out = Path(a.out)
+    reporter, bar = _progress_bar(f"experiment {p.preset}")
+    with bar:
+        summary = run_experiment(p, out, reporter)
+    print_table(summary["rows"])
+    print(f"\nsummary: {out / 'summary.json'}\nfigures: {out / 'figures'}")
+
+
+def cmd_bench(a: argparse.Namespace) -> None:
+    from .bench import run_benchmarks
+
+    result = run_benchmarks(quick=a.quick)
+    print(json.dumps(result, indent=None if a.json else 2))
+
+
+def cmd_arm(a: argparse.Namespace) -> None:
+    from .arm import ASSET_PATH, ArmSpec, arm_mjcf, write_asset
+    from .params import ArmParams
+
+    spec = ArmSpec.from_params(ArmParams(name=a.name, upper_arm_length=a.upper, forearm_length=a.fore))
+    if a.write:
+        print(f"wrote {write_asset(Path(a.write) if a.write != '-' else ASSET_PATH, spec)}")
+    else:
+        sys.stdout.write(arm_mjcf(spec))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="synergy",
+        description="Motor-synergy generalisation (Kutsuzawa & Hayashibe 2022): train reaching policies, "
+        "extract synergies, combine them to reach new targets. Start with: synergy experiment run --preset smoke --out runs/smoke",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    params_help = "extra parameters as JSON, validated by the same model as the HTTP API (e.g. '{\"cma\": {\"sigma0\": 0.01}}')"
+
+    def add(name: str, fn, help_: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.set_defaults(fn=fn)
+        return p
+
+    p = add("train", cmd_train, "Train a PPO reaching policy; writes OUT/policy.zip, OUT/policy.json and checkpoints.")
+    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--preset", choices=["fast", "paper", "smoke"], default=None)
+    p.add_argument("--arm", choices=["original", "shorter", "longer"], default=None)
+    p.add_argument("--steps", type=int, default=None, help="environment steps (default: the preset's)")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--resume", action="store_true", help="go on from OUT/checkpoints")
+    p.add_argument("--out", required=True)
+    p.add_argument("--params", help=params_help)
+
+    p = add("evaluate", cmd_evaluate, "Run a policy deterministically on a target set and print the errors (cm).")
+    p.add_argument("policy", help="a policy .zip written by 'synergy train' or 'synergy experiment'")
+    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--n-directions", type=int, choices=[8, 32], default=None)
+    p.add_argument("--out", help="save actions, hand trajectories and errors as .npz")
+    p.add_argument("--params", help=params_help)
+
+    p = add("extract", cmd_extract, "Extract NMF synergies (L = 1..8) of a policy on its learned targets; prints R^2.")
+    p.add_argument("policy")
+    p.add_argument("--max-synergies", type=int, default=None)
+    p.add_argument("--out", required=True, help="output .npz (X, W1..W8, H1..H8, r2_curve)")
+    p.add_argument("--params", help=params_help)
+
+    p = add("generalize", cmd_generalize, "Combine synergy repertories and tune their activations with CMA-ES per target.")
+    p.add_argument("--repertory", action="append", default=[], metavar="FILE.npz:N",
+                   help="an extraction and how many of its synergies to use; repeat to combine (W' = [W_1 W_2])")
+    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--generations", type=int, default=None)
+    p.add_argument("--repeats", type=int, default=None)
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--out", help="save h, torques, trajectories, errors and CMA-ES history as .npz")
+    p.add_argument("--params", help=params_help)
+
+    p = add("sweep", cmd_sweep, "Error map over (L_h, L_s): CMA-ES per cell, mean over repeats x targets.")
+    p.add_argument("sources", nargs=2, metavar="EXTRACTION.npz", help="gives L_h, then L_s")
+    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--grid-max", type=int, default=None, help="sweep L_h, L_s over 0..GRID_MAX (default 8)")
+    p.add_argument("--generations", type=int, default=None)
+    p.add_argument("--repeats", type=int, default=None)
+    p.add_argument("--out", help="save the maps as JSON")
+    p.add_argument("--params", help=params_help)
+
+    p = add("experiment", cmd_experiment, "The paper end to end: policies, synergies, error maps, table 3, figures.")
+    esub = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    r = esub.add_parser("run", help="run an experiment into --out (summary.json, figures/, trajectories/, ...)")
+    r.set_defaults(fn=cmd_experiment)
+    r.add_argument("--preset", choices=["smoke", "fast", "paper"], default=None,
+                   help="smoke: minutes, tiny budgets; fast: our tuned PPO + full maps; paper: the paper's budgets")
+    r.add_argument("--seed", type=int, default=None)
+    r.add_argument("--horizontal-policy", help="use this policy .zip instead of training one")
+    r.add_argument("--sagittal-policy", help="use this policy .zip instead of training one")
+    r.add_argument("--out", required=True)
+    r.add_argument("--params", help=params_help)
+
+    p = add("bench", cmd_bench, "Measure simulation, PPO-env and CMA-ES throughput on this machine.")
+    p.add_argument("--json", action="store_true", help="one JSON object on one line")
+    p.add_argument("--quick", action="store_true", help="shorter measurements (less precise)")
+
+    p = add("arm", cmd_arm, "Print the arm's MJCF (or --write it) for any link lengths.")
+    p.add_argument("--name", choices=["original", "shorter", "longer"], default="original")
+    p.add_argument("--upper", type=float, default=None, help="shoulder-to-elbow length (m)")
+    p.add_argument("--fore", type=float, default=None, help="elbow-to-wrist length (m)")
+    p.add_argument("--write", nargs="?", const="-", help="write the file (default: assets/arm7dof.xml)")
+
+    for name, help_ in (
+        ("serve", "Start the HTTP API (and, on the embedded default, a worker)."),
+        ("worker", "Start a Celery worker."),
+        ("db", "Database commands (upgrade)."),
+        ("keys", "Create, list and revoke API keys."),
+    ):
+        s = sub.add_parser(name, help=help_, add_help=False)
+        s.set_defaults(fn=None)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in SERVICE_COMMANDS:
+        from synergy_api.commands import main as service_main  # lazily: science commands never load it
+
+        return int(service_main(argv) or 0)
+    args = build_parser().parse_args(argv)
+    try:
+        args.fn(args)
+    except ValidationError as e:
+        for err in e.errors():
+            loc = ".".join(str(x) for x in err["loc"])
+            print(f"synergy: invalid parameter {loc}: {err['msg']}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

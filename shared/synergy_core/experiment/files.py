@@ -1,0 +1,88 @@
+"""The experiment's folder: policies with sidecar configs, arrays as .npz, tables as JSON."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..params import TrainParams
+from ..results import TrainResult
+
+
+def write_json(path: Path, obj: Any) -> Path:
+    """Write atomically, so an interrupted run never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2, default=_jsonable))
+    os.replace(tmp, path)
+    return path
+
+
+def _jsonable(o: Any):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def read_npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as f:
+        return {k: f[k] for k in f.files}
+
+
+def file_stem(key: str) -> str:
+    """'shorter/horizontal' -> 'shorter__horizontal'."""
+    return key.replace("/", "__")
+
+
+def save_policy(directory: Path, key: str, result: TrainResult) -> Path:
+    """``<key>.zip`` (the SB3 zip) and ``<key>.json`` (config, curve, steps, wall time)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{file_stem(key)}.zip"
+    path.write_bytes(result.policy_zip)
+    meta = {k: v for k, v in result.meta().items() if k != "policy_zip"}
+    write_json(path.with_suffix(".json"), meta | {"policy_zip": path.name})
+    return path
+
+
+def load_policy_file(path: Path, default_params: TrainParams | None = None) -> tuple[bytes, dict[str, Any], dict[str, Any]]:
+    """(zip bytes, config, sidecar) of a policy saved by ``save_policy`` or a bare SB3 zip."""
+    path = Path(path)
+    sidecar_path = path.with_suffix(".json")
+    sidecar = json.loads(sidecar_path.read_text()) if sidecar_path.exists() else {}
+    config = sidecar.get("config") or {"params": (default_params or TrainParams()).model_dump()}
+    return path.read_bytes(), config, sidecar
+
+
+def environment_record() -> dict[str, Any]:
+    """Package versions and the machine, for the record of a run."""
+    versions = {}
+    for name in ("mujoco", "torch", "stable-baselines3", "gymnasium", "scikit-learn", "cma", "numpy"):
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "packages": versions,
+        "command": sys.argv,
+    }

@@ -1,0 +1,102 @@
+"""What one experiment runs: the presets, the policies to train and the maps to sweep."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .. import choices
+from ..params import ArmParams, CMAParams, ExperimentParams, GeneralizeParams, RepertoryRef, SweepParams, TaskParams, TrainParams
+
+TRAINED_SETS = ("horizontal", "sagittal")
+ALL_SETS = ("horizontal", "sagittal", "frontal", "upper")
+NEW_SETS = ("frontal", "upper")
+
+# Per experiment preset: the training preset and the CMA-ES / sweep budgets. "smoke" is
+# sized to finish in minutes on 2 cores; "fast" and "paper" run the paper's full budgets
+# (500 generations, 3 repeats, L_h, L_s = 0..8) and differ in how the policies are trained.
+PRESETS: dict[str, dict] = {
+    "smoke": {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False},
+    "fast": {"train_preset": "fast", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True},
+    "paper": {"train_preset": "paper", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True},
+}
+
+# Table 3's synergy rows: the paper's (L_h, L_s) cells on each new target set.
+PAPER_CELLS = {"frontal": [(5, 4), (5, 0), (0, 8)], "upper": [(5, 5), (8, 0), (0, 6)]}
+# Figure 7: synergies of the shorter and longer arms on the original arm, frontal targets.
+TRANSFER_CELL = (4, 4)
+TRANSFER_ARMS = ("shorter", "longer")
+
+
+def policy_key(arm: str, target_set: str) -> str:
+    """'horizontal' for the original arm, 'shorter/horizontal' for the others."""
+    return target_set if arm == "original" else f"{arm}/{target_set}"
+
+
+@dataclass(frozen=True)
+class ExperimentPlan:
+    params: ExperimentParams
+    train: dict[str, TrainParams]
+    generations: int
+    repeats: int
+    grid_max: int
+    arm_transfer: bool
+
+    @property
+    def cma(self) -> CMAParams:
+        return CMAParams(generations=self.generations, repeats=self.repeats, seed=self.params.seed)
+
+    def sweep_params(self, target_set: str) -> SweepParams:
+        grid = list(range(self.grid_max + 1))
+        return SweepParams(
+            sources=[policy_key("original", s) for s in TRAINED_SETS],
+            task=TaskParams(target_set=target_set),
+            lh_values=grid,
+            ls_values=grid,
+            cma=self.cma,
+        )
+
+    def transfer_params(self, arm: str) -> GeneralizeParams:
+        lh, ls = (min(n, self.grid_max) for n in TRANSFER_CELL)
+        return GeneralizeParams(
+            repertories=[RepertoryRef(source=policy_key(arm, s), n_synergies=n) for s, n in zip(TRAINED_SETS, (lh, ls))],
+            arm=ArmParams(name="original"),
+            task=TaskParams(target_set="frontal"),
+            cma=self.cma,
+        )
+
+    def progress_params(self) -> GeneralizeParams:
+        """The frontal targets at the paper's first cell, one repeat: the search we draw."""
+        lh, ls = self.reported_cells("frontal")[0]
+        return GeneralizeParams(
+            repertories=[RepertoryRef(source=s, n_synergies=n) for s, n in zip(TRAINED_SETS, (lh, ls))],
+            task=TaskParams(target_set="frontal"),
+            cma=self.cma.model_copy(update={"repeats": 1}),
+        )
+
+    def reported_cells(self, target_set: str) -> list[tuple[int, int]]:
+        """The paper's cells on this set, clipped to the grid (small presets sweep less)."""
+        return [(min(lh, self.grid_max), min(ls, self.grid_max)) for lh, ls in PAPER_CELLS.get(target_set, [])]
+
+
+def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
+    preset = PRESETS[params.preset]
+    transfer = preset["arm_transfer"] if params.arm_transfer is None else params.arm_transfer
+    arms = ["original"] + (list(TRANSFER_ARMS) if transfer else [])
+    train = {}
+    for a, arm in enumerate(arms):
+        for s, target_set in enumerate(TRAINED_SETS):
+            train[policy_key(arm, target_set)] = TrainParams(
+                preset=preset["train_preset"],
+                arm=ArmParams(name=arm),
+                task=TaskParams(target_set=target_set),
+                total_steps=params.train_steps,
+                seed=params.seed + 2 * a + s,  # one seed per policy, as the authors ran
+            )
+    return ExperimentPlan(
+        params=params,
+        train=train,
+        generations=params.generations or preset["generations"],
+        repeats=params.repeats or preset["repeats"],
+        grid_max=params.grid_max if params.grid_max is not None else min(preset["grid_max"], choices.MAX_SYNERGIES),
+        arm_transfer=transfer,
+    )

@@ -1,0 +1,114 @@
+"""Run the paper end to end on this machine, one step after another, into a folder.
+
+The job service runs the same steps as child jobs on many workers; both build the plan
+with ``plan_experiment`` and the table with ``summary_rows``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from ..evaluation import evaluate_policy
+from ..generalize import generalize
+from ..params import ArmParams, ExperimentParams, ExtractParams, TaskParams
+from ..progress import Reporter
+from ..results import EvaluationResult, ExtractionResult
+from ..sweep import sweep
+from ..synergies import extract_synergies
+from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
+from . import files
+from .plan import ALL_SETS, TRAINED_SETS, ExperimentPlan, plan_experiment
+from .report import write_figures
+from .summary import summary_rows
+
+# Share of the progress bar per stage (training dominates every preset).
+STAGES = {"train": 0.55, "evaluate": 0.6, "sweep": 0.93, "transfer": 0.97, "figures": 1.0}
+
+
+def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter) -> tuple[PolicyHandle, dict[str, Any]]:
+    """Load the given policy, or train it (resuming from this folder's checkpoints)."""
+    given = {"horizontal": plan.params.horizontal_policy, "sagittal": plan.params.sagittal_policy}.get(key)
+    if given:
+        zip_bytes, config, sidecar = files.load_policy_file(Path(given), plan.train[key])
+        return load_policy(zip_bytes, config), sidecar
+    checkpoints = out / "checkpoints" / files.file_stem(key)
+    result = train_policy(plan.train[key], reporter, checkpoint_dir=checkpoints, resume_from=latest_checkpoint(checkpoints))
+    files.save_policy(out / "policies", key, result)
+    sidecar = {k: v for k, v in result.meta().items() if k != "policy_zip"}
+    return load_policy(result.policy_zip, result.config), sidecar
+
+
+def extract_from(handle: PolicyHandle) -> tuple[EvaluationResult, ExtractionResult]:
+    """Synergies of a policy from its 8 trials on its own learned targets."""
+    ev = evaluate_policy(handle)
+    return ev, extract_synergies(ev.actions, ExtractParams(policy="in-memory"))
+
+
+def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | None = None) -> dict[str, Any]:
+    """Train (or load), evaluate, extract, sweep, transfer, tabulate and draw. Returns the summary."""
+    reporter = reporter or Reporter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = plan_experiment(params)
+    t_start, timings = time.monotonic(), {}
+    record = files.environment_record() | {"params": params.model_dump(), "plan": {k: v.model_dump() for k, v in plan.train.items()}}
+    files.write_json(out / "run.json", record | {"status": "running"})
+
+    handles, sidecars = {}, {}
+    keys = list(plan.train)
+    for i, key in enumerate(keys):
+        part = reporter.sub(STAGES["train"] * i / len(keys), STAGES["train"] * (i + 1) / len(keys))
+        part(0.0, f"policy {key}")
+        handles[key], sidecars[key] = obtain_policy(plan, key, out, part)
+    timings["train_s"] = time.monotonic() - t_start
+
+    reporter(STAGES["train"], "evaluating policies and extracting synergies")
+    evaluations = {
+        (source, target_set): evaluate_policy(handles[source], TaskParams(target_set=target_set), ArmParams())
+        for source in TRAINED_SETS
+        for target_set in ALL_SETS
+    }
+    directions32 = {s: evaluate_policy(handles[s], TaskParams(target_set=s, n_directions=32), ArmParams()) for s in TRAINED_SETS}
+    extractions = {key: extract_from(h)[1] for key, h in handles.items()}
+    for key, ex in extractions.items():
+        files.write_npz(out / "synergies" / f"{files.file_stem(key)}.npz", ex.arrays())
+    files.write_json(out / "r2_curves.json", {k: ex.r2_curve for k, ex in extractions.items()})
+    timings["evaluate_s"] = time.monotonic() - t_start - timings["train_s"]
+
+    sweeps = {}
+    sources = [extractions[s] for s in TRAINED_SETS]
+    lo = STAGES["evaluate"]
+    for i, target_set in enumerate(ALL_SETS):
+        span = (STAGES["sweep"] - lo) / len(ALL_SETS)
+        result, cells = sweep(sources, plan.sweep_params(target_set), reporter.sub(lo + span * i, lo + span * (i + 1)))
+        sweeps[target_set] = (result, cells)
+        files.write_json(out / "maps" / f"{target_set}.json", result.meta() | {
+            k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")
+        } | {"repeats": plan.repeats, "generations": plan.generations})
+    timings["sweep_s"] = time.monotonic() - t_start - timings["train_s"] - timings["evaluate_s"]
+
+    transfers = {}
+    if plan.arm_transfer:
+        for arm in ("shorter", "longer"):
+            gp = plan.transfer_params(arm)
+            reporter(STAGES["sweep"], f"arm transfer: {arm} arm's synergies on the original arm")
+            transfers[arm] = generalize([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories], gp)
+
+    # One search with its history, for the CMA-ES progress figure.
+    progress_params = plan.progress_params()
+    searched = generalize([extractions[r.source].repertory(r.n_synergies) for r in progress_params.repertories], progress_params)
+
+    rows, trajectories = summary_rows(plan, evaluations, sweeps, transfers)
+    for t in trajectories:
+        files.write_npz(out / "trajectories" / f"{t.name}.npz", t.arrays)
+    summary = {"rows": rows, "preset": params.preset, "seed": params.seed, "generations": plan.generations, "repeats": plan.repeats}
+    files.write_json(out / "summary.json", summary)
+
+    reporter(STAGES["transfer"], "drawing figures")
+    write_figures(out / "figures", plan, sidecars, evaluations, directions32, extractions, sweeps, searched, rows)
+    timings["total_s"] = time.monotonic() - t_start
+    files.write_json(out / "run.json", record | {"status": "succeeded", "timings": timings})
+    reporter(1.0, "experiment done")
+    return summary
