@@ -2,7 +2,7 @@
 
 Revision ID: 0001
 Revises: (none)
-Create Date: 2026-12-12 06:58:33.968754
+Create Date: 2026-12-12
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    
+
     op.create_table('arrays',
     sa.Column('id', sa.Uuid(), nullable=False),
     sa.Column('owner_type', sa.String(length=32), nullable=False),
@@ -93,6 +93,7 @@ def upgrade() -> None:
     sa.Column('n_synergies', sa.JSON(), nullable=False),
     sa.Column('generations', sa.Integer(), nullable=False),
     sa.Column('summary', sa.JSON(), nullable=False),
+    sa.Column('meta', sa.JSON(), nullable=False),
     sa.Column('id', sa.Uuid(), nullable=False),
     sa.Column('job_id', sa.Uuid(), nullable=False),
     sa.Column('created_at', sa.DateTime(timezone=True), nullable=False),
@@ -119,6 +120,7 @@ def upgrade() -> None:
     sa.Column('lh_values', sa.JSON(), nullable=False),
     sa.Column('ls_values', sa.JSON(), nullable=False),
     sa.Column('best_cell', sa.JSON(), nullable=True),
+    sa.Column('meta', sa.JSON(), nullable=False),
     sa.Column('id', sa.Uuid(), nullable=False),
     sa.Column('job_id', sa.Uuid(), nullable=False),
     sa.Column('created_at', sa.DateTime(timezone=True), nullable=False),
@@ -153,11 +155,11 @@ def upgrade() -> None:
     sa.PrimaryKeyConstraint('id', name=op.f('pk_synergy_sets')),
     sa.UniqueConstraint('job_id', name=op.f('uq_synergy_sets_job_id'))
     )
-    
+
 
 
 def downgrade() -> None:
-    
+
     op.drop_table('synergy_sets')
     op.drop_table('evaluations')
     op.drop_table('sweeps')
@@ -175,4 +177,4 @@ def downgrade() -> None:
     op.drop_table('jobs')
     op.drop_table('figures')
     op.drop_table('arrays')
-    
+

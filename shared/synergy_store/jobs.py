@@ -114,7 +114,11 @@ def heartbeat(
 ) -> Beat:
     """Renew the lease and write progress; tell the worker whether it should stop."""
     now = utcnow()
-    values: dict[str, Any] = {"lease_expires_at": now + timedelta(seconds=lease_seconds), "updated_at": now}
+    # Only a change a client can see moves updated_at (and so the ETag); a bare lease
+    # renewal must not wake every long-polling client.
+    values: dict[str, Any] = {"lease_expires_at": now + timedelta(seconds=lease_seconds)}
+    if progress is not None or message is not None or metrics is not None:
+        values["updated_at"] = now
     if progress is not None:
         values["progress"] = min(max(float(progress), 0.0), 1.0)
     if message is not None:

@@ -153,6 +153,7 @@ class Generalization(_Output, Base):
     n_synergies: Mapped[list[Any]] = mapped_column(JSON)
     generations: Mapped[int] = mapped_column(Integer)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
+    meta: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
 
 
 class Sweep(_Output, Base):
@@ -161,6 +162,7 @@ class Sweep(_Output, Base):
     lh_values: Mapped[list[Any]] = mapped_column(JSON)
     ls_values: Mapped[list[Any]] = mapped_column(JSON)
     best_cell: Mapped[list[Any] | None] = mapped_column(JSON, nullable=True)
+    meta: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
 
 
 class Experiment(_Output, Base):

@@ -7,6 +7,7 @@ parts go to ``arrays`` as .npy blobs, the rest to JSON columns.
 from __future__ import annotations
 
 import uuid
+from dataclasses import MISSING, fields
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,17 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+def _rebuild(cls: type, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Any:
+    """A result dataclass from its stored arrays and meta; fields added to the type after
+    the row was written fall back to their defaults (or an empty array)."""
+    names = {f.name for f in fields(cls)}
+    values = {k: v for k, v in {**meta, **arrays}.items() if k in names}
+    for f in fields(cls):
+        if f.name not in values and f.default is MISSING and f.default_factory is MISSING:  # type: ignore[misc]
+            values[f.name] = np.zeros((0,))
+    return cls(**values)
 
 
 def save_policy(s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str) -> Policy:
@@ -94,6 +106,7 @@ def save_generalization(s: Session, job_id: uuid.UUID, result: GeneralizationRes
         n_synergies=[int(n) for n in result.n_synergies],
         generations=int(result.generations),
         summary=_jsonable(result.summary()),
+        meta=_jsonable(result.meta()),
     )
     s.add(row)
     s.flush()
@@ -102,7 +115,7 @@ def save_generalization(s: Session, job_id: uuid.UUID, result: GeneralizationRes
 
 
 def load_generalization(s: Session, row: Generalization) -> GeneralizationResult:
-    return GeneralizationResult(**get_arrays(s, "generalization", row.id), n_synergies=list(row.n_synergies), generations=row.generations)
+    return _rebuild(GeneralizationResult, get_arrays(s, "generalization", row.id), row.meta)
 
 
 def save_sweep(s: Session, job_id: uuid.UUID, result: SweepResult) -> Sweep:
@@ -110,7 +123,7 @@ def save_sweep(s: Session, job_id: uuid.UUID, result: SweepResult) -> Sweep:
         best: list[int] | None = list(result.best_cell())
     except ValueError:  # every cell NaN
         best = None
-    row = Sweep(id=uuid.uuid4(), job_id=job_id, lh_values=list(result.lh_values), ls_values=list(result.ls_values), best_cell=best)
+    row = Sweep(id=uuid.uuid4(), job_id=job_id, lh_values=list(result.lh_values), ls_values=list(result.ls_values), best_cell=best, meta=_jsonable(result.meta()))
     s.add(row)
     s.flush()
     put_arrays(s, "sweep", row.id, result.arrays())
@@ -118,7 +131,7 @@ def save_sweep(s: Session, job_id: uuid.UUID, result: SweepResult) -> Sweep:
 
 
 def load_sweep(s: Session, row: Sweep) -> SweepResult:
-    return SweepResult(lh_values=list(row.lh_values), ls_values=list(row.ls_values), **get_arrays(s, "sweep", row.id))
+    return _rebuild(SweepResult, get_arrays(s, "sweep", row.id), row.meta)
 
 
 def save_experiment(s: Session, job_id: uuid.UUID, rows: list[dict[str, Any]], meta: dict[str, Any]) -> Experiment:

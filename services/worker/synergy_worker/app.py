@@ -1,0 +1,58 @@
+"""The Celery application: ``celery -A synergy_worker.app worker -Q train,compute``.
+
+Two tasks, each carrying only a job id. Everything else is read from the store.
+On start a worker re-sends what the store says should be running but may have no message
+(queued jobs, lapsed leases, orchestrating jobs whose children all finished): duplicates
+are harmless because every run starts with a conditional claim.
+"""
+
+from __future__ import annotations
+
+import logging
+import uuid
+from typing import Any
+
+from celery import signals
+
+from synergy_store.broker import ADVANCE_JOB, RUN_JOB, make_celery
+from synergy_store.settings import Settings, get_settings
+
+from . import engine
+
+log = logging.getLogger("synergy.worker")
+
+_settings: dict[str, Settings] = {}
+
+
+def settings() -> Settings:
+    return _settings.get("current") or get_settings()
+
+
+def configure(new: Settings) -> None:
+    """Point this process's app at other settings (tests, ``synergy worker``)."""
+    _settings["current"] = new
+    app.conf.broker_url = new.broker_url
+    app.conf.broker_transport_options = make_celery(new).conf.broker_transport_options
+
+
+app = make_celery(settings())
+
+
+@app.task(name=RUN_JOB, acks_late=True, reject_on_worker_lost=True, ignore_result=True)
+def run_job(job_id: str) -> str:
+    return engine.run_job(settings(), app, uuid.UUID(job_id))
+
+
+@app.task(name=ADVANCE_JOB, acks_late=True, reject_on_worker_lost=True, ignore_result=True)
+def advance_job(job_id: str) -> str:
+    return engine.advance_job(settings(), app, uuid.UUID(job_id))
+
+
+@signals.worker_ready.connect
+def _recover(sender: Any = None, **_: Any) -> None:
+    try:
+        n = engine.recover(settings(), app)
+        if n:
+            log.info("re-sent %d jobs found waiting in the store", n)
+    except Exception as e:  # recovery is best effort; the worker still serves new messages
+        log.warning("recovery sweep failed: %s", e)

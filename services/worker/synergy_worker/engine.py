@@ -1,0 +1,212 @@
+"""What the two tasks do: ``run_job`` (claim a queued job and run it) and ``advance_job``
+(move an orchestrating job to its next stage once its children have all finished)."""
+
+from __future__ import annotations
+
+import logging
+import uuid
+from datetime import timedelta
+from typing import Any
+
+from sqlalchemy import or_, update
+from sqlalchemy.orm import Session
+
+from synergy_core.progress import Cancelled
+from synergy_store import jobs as store
+from synergy_store.broker import send_advance, send_run
+from synergy_store.db import session_factory
+from synergy_store.models import FINISHED, Job, utcnow
+from synergy_store.settings import Settings
+
+from .flows import FLOWS, Done, Next
+from .runner import Heartbeat, JobContext, LeaseLost, claim, describe, run_claimed, worker_id
+from .steps import STEPS
+
+log = logging.getLogger("synergy.worker")
+
+
+def run_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
+    """Claim and run one job. A message for a job that is gone, finished or held by a live
+    worker is a duplicate: drop it (the store, not the broker, decides who runs what)."""
+    ctx = claim(settings, job_id)
+    if ctx is None:
+        log.info("job %s: not claimable (duplicate message, finished or cancelled)", job_id)
+        return "skipped"
+    writes = session_factory(settings.database_url, write=True)
+    if ctx.kind in FLOWS:
+        start, _ = FLOWS[ctx.kind]
+        return _drive(ctx, writes, celery, lambda c: start(c))
+    step = STEPS.get(ctx.kind)
+    if step is None:
+        with writes() as s, s.begin():
+            store.finish(s, job_id, ctx.owner, "failed", error=f"unknown job kind {ctx.kind!r}")
+        return "failed"
+    status = run_claimed(ctx, writes, step)
+    _notify_parent(settings, celery, job_id)
+    return status
+
+
+def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
+    reads = session_factory(settings.database_url)
+    writes = session_factory(settings.database_url, write=True)
+    with reads() as s:
+        job = s.get(Job, job_id)
+        if job is None or job.status != "running" or job.stage is None or job.kind not in FLOWS:
+            return "skipped"
+        kids = store.children(s, job_id)
+        if any(k.status not in FINISHED for k in kids):
+            return "waiting"
+        stage = job.stage
+    owner = worker_id()
+    now = utcnow()
+    with writes() as s, s.begin():
+        got = s.execute(
+            update(Job)
+            .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
+            .values(lease_owner=owner, lease_expires_at=now + timedelta(seconds=settings.lease_seconds), updated_at=now)
+            .execution_options(synchronize_session=False)
+        ).rowcount
+        if not got:
+            return "skipped"  # another advance won
+        job = s.get(Job, job_id)
+        assert job is not None
+        s.refresh(job)
+        ctx = JobContext(job_id, job.kind, dict(job.params), settings, owner, reads, dict(job.state or {}))
+    mine = set(ctx.state.get("_stage_children", []))
+    stage_kids = {k.role or str(k.id): k for k in kids if str(k.id) in mine}
+    bad = [k for k in stage_kids.values() if k.status != "succeeded"]
+    if bad:
+        k = bad[0]
+        status = "cancelled" if k.status == "cancelled" else "failed"
+        error = None if status == "cancelled" else f"step {k.role} ({k.kind} job {k.id}) failed: {k.error}"
+        with writes() as s, s.begin():
+            _cancel_rest(s, job_id)
+            store.finish(s, job_id, owner, status, message=f"step {k.role} {k.status}", error=error)
+        _notify_parent(settings, celery, job_id)
+        return status
+    _, stages = FLOWS[ctx.kind]
+    return _drive(ctx, writes, celery, lambda c: stages[stage](c, stage_kids))
+
+
+def _drive(ctx: JobContext, writes: Any, celery: Any, fn: Any) -> str:
+    """Run one orchestration step under the lease: either hand out the next children and
+    let go of the job, or write the final outputs."""
+    holder: dict[str, Any] = {}
+
+    def step(c: JobContext) -> Any:
+        result = fn(c)
+        holder["result"] = result
+        if isinstance(result, Done):
+            return result.writer
+        return _spawn(c, result, holder)
+
+    return _drive_impl(ctx, writes, celery, step, holder)
+
+
+def _spawn(ctx: JobContext, nxt: Next, holder: dict[str, Any]) -> Any:
+    def write(s: Session) -> None:
+        ids = []
+        for child in nxt.children:
+            job = store.create_job(s, child.kind, child.params, parent_id=ctx.job_id, role=child.role)
+            ids.append((job.id, job.queue))
+        # The stage's own children: the next advance hands exactly these to the stage function.
+        state = {**nxt.state, "span": list(nxt.span), "_stage_children": [str(i) for i, _ in ids]}
+        if not store.release_to_parent(s, ctx.job_id, ctx.owner, nxt.stage, state, nxt.message):
+            raise RuntimeError("lease lost while handing out children")
+        s.execute(update(Job).where(Job.id == ctx.job_id).values(progress=nxt.span[0]).execution_options(synchronize_session=False))
+        holder["spawned"] = ids
+
+    return write
+
+
+def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: dict[str, Any]) -> str:
+    hb = Heartbeat(ctx, writes)
+    hb.start()
+    error, writer, cancelled = None, None, False
+    try:
+        writer = step(ctx)
+    except Cancelled:
+        cancelled = True
+    except Exception as e:
+        log.exception("job %s: orchestration step failed", ctx.job_id)
+        error = describe(e)
+    finally:
+        hb.stop.set()
+        hb.join()
+    if ctx._lost.is_set():
+        return "lost"
+    result = holder.get("result")
+    try:
+        with writes() as s, s.begin():
+            if writer is not None and error is None and not cancelled:
+                writer(s)
+            if not (isinstance(result, Next) and error is None and not cancelled):  # else: waits for its children
+                status = "cancelled" if cancelled else ("failed" if error else "succeeded")
+                if not store.finish(s, ctx.job_id, ctx.owner, status, message="done" if status == "succeeded" else status, error=error):
+                    raise LeaseLost(ctx.job_id)  # roll the outputs back: the job is not ours
+    except LeaseLost:
+        return "lost"
+    except Exception as e:
+        log.exception("job %s: storing the orchestration step failed", ctx.job_id)
+        with writes() as s, s.begin():
+            store.finish(s, ctx.job_id, ctx.owner, "failed", error=f"storing results failed: {describe(e)}")
+        _notify_parent(ctx.settings, celery, ctx.job_id)
+        return "failed"
+    if isinstance(result, Next) and "spawned" in holder:
+        _enqueue_many(celery, holder["spawned"])
+        if not holder["spawned"]:
+            send_advance(celery, ctx.job_id)
+        return "waiting"
+    _notify_parent(ctx.settings, celery, ctx.job_id)
+    return "failed" if error else ("cancelled" if cancelled else "succeeded")
+
+
+def _enqueue_many(celery: Any, ids: list[tuple[uuid.UUID, str]]) -> None:
+    """Fan the children out as one Celery group (one message each, sent together)."""
+    from celery import group
+
+    from synergy_store.broker import RUN_JOB
+
+    if len(ids) == 1:
+        send_run(celery, ids[0][0], ids[0][1])
+        return
+    sigs = [celery.signature(RUN_JOB, args=[str(i)], queue=q, routing_key=q, immutable=True) for i, q in ids]
+    group(sigs).apply_async()
+
+
+def _cancel_rest(s: Session, job_id: uuid.UUID) -> None:
+    """One step failed: stop its still-running siblings' subtrees (cooperatively)."""
+    for kid in store.children(s, job_id):
+        if kid.status not in FINISHED:
+            try:
+                store.request_cancel(s, kid.id)
+            except store.Conflict:
+                pass
+
+
+def _notify_parent(settings: Settings, celery: Any, job_id: uuid.UUID) -> None:
+    with session_factory(settings.database_url)() as s:
+        job = s.get(Job, job_id)
+        parent = job.parent_id if job is not None and job.status in FINISHED else None
+    if parent is not None:
+        send_advance(celery, parent)
+
+
+def recover(settings: Settings, celery: Any) -> int:
+    """Re-send run messages for queued jobs and lapsed leases, and advances for waiting
+    orchestrators whose children are all done. Idempotent: claims sort out duplicates."""
+    from sqlalchemy import select
+
+    now = utcnow()
+    with session_factory(settings.database_url)() as s:
+        queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued")))
+        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)))
+        waiting = list(s.scalars(select(Job.id).where(Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))))
+    for jid, q in queued:
+        send_run(celery, jid, q)
+    for jid, q, stage in lapsed:
+        # A lapsed orchestrator was mid-advance; a lapsed step was mid-run.
+        send_advance(celery, jid) if stage else send_run(celery, jid, q)
+    for jid in waiting:
+        send_advance(celery, jid)
+    return len(queued) + len(lapsed) + len(waiting)

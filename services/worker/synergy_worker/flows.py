@@ -1,0 +1,260 @@
+"""Orchestrating jobs (``sweep``, ``experiment``) run as stages of child jobs.
+
+No task ever waits for another: a stage creates its children and lets go of the job; each
+child, when it ends, sends ``advance_job(parent)``; the advance that finds every child of
+the stage finished claims the parent (a conditional update) and computes the next stage,
+or the final outputs. So one worker process can run a whole experiment, and many workers
+share one. The sequence of stages follows ``synergy_core.experiment`` (plan, summary,
+figures); this module only moves ids around.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from synergy_core.params import ArmParams, EvaluateParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
+from synergy_store import outputs
+from synergy_store.models import Evaluation, Generalization, Job, Policy, Sweep, SynergySetRow
+
+from .runner import JobContext, Writer
+from .steps import load_policy_row, load_synergy_row
+
+
+@dataclass
+class Child:
+    role: str
+    kind: str
+    params: dict[str, Any]
+
+
+@dataclass
+class Next:
+    """Run these children, then come back at ``stage``; progress spans [start, end] meanwhile."""
+
+    stage: str
+    children: list[Child]
+    span: tuple[float, float]
+    message: str
+    state: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Done:
+    writer: Writer
+
+
+Step = Next | Done
+Kids = dict[str, Job]  # role -> child job of the stage just finished
+
+
+def _out(s: Session, table: type, job: Job) -> Any:
+    row = outputs.output_of_job(s, table, job.id)
+    if row is None:
+        raise RuntimeError(f"child {job.role} ({job.id}) succeeded without its {table.__tablename__} output")
+    return row
+
+
+def _get(s: Session, table: type, ident: str) -> Any:
+    row = s.get(table, uuid.UUID(ident))
+    if row is None:
+        raise RuntimeError(f"{table.__tablename__} {ident} is gone")
+    return row
+
+
+# --- sweep --------------------------------------------------------------------------------
+
+
+def sweep_start(ctx: JobContext) -> Step:
+    from synergy_core.sweep import cells
+
+    p = SweepParams.model_validate(ctx.params)
+    with ctx.reads() as s:  # pin the sources to synergy-set ids once, for every cell
+        sources = [str(load_synergy_row(s, ref).id) for ref in p.sources]
+    p = p.model_copy(update={"sources": sources})
+    body = p.model_dump(mode="json")
+    kids = [Child(f"cell:{lh}:{ls}", "sweep_cell", {"sweep": body, "L_h": lh, "L_s": ls}) for lh, ls in cells(p)]
+    return Next("cells", kids, (0.02, 0.95), f"{len(kids)} cells fanned out", {"sweep": body})
+
+
+def sweep_cells(ctx: JobContext, kids: Kids) -> dict[tuple[int, int], Any]:
+    with ctx.reads() as s:
+        return {
+            (int(k.params["L_h"]), int(k.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, k))
+            for k in kids.values()
+            if k.kind == "sweep_cell"
+        }
+
+
+def sweep_finish(ctx: JobContext, kids: Kids) -> Step:
+    from synergy_core.sweep import assemble
+
+    p = SweepParams.model_validate(ctx.state["sweep"])
+    result = assemble(p, sweep_cells(ctx, kids))
+    png = _try(lambda: _error_map_png(result, p))
+
+    def write(s: Session) -> None:
+        row = outputs.save_sweep(s, ctx.job_id, result)
+        if png:
+            outputs.save_figure(s, "sweep", row.id, "error_map", png)
+
+    return Done(write)
+
+
+def _error_map_png(result: Any, p: SweepParams) -> bytes:
+    from synergy_core import figures
+
+    return figures.error_map_png(result, f"{p.task.target_set} targets: mean error (cm)", None)
+
+
+def _try(fn: Callable[[], bytes]) -> bytes | None:
+    try:
+        return fn()
+    except Exception:  # a figure is an illustration; it must not fail the job
+        return None
+
+
+# --- experiment ---------------------------------------------------------------------------
+
+
+def _plan(ctx: JobContext) -> Any:
+    from synergy_core.experiment import plan_experiment
+
+    return plan_experiment(ExperimentParams.model_validate(ctx.params))
+
+
+def experiment_start(ctx: JobContext) -> Step:
+    plan = _plan(ctx)
+    given = {"horizontal": plan.params.horizontal_policy, "sagittal": plan.params.sagittal_policy}
+    policies: dict[str, str] = {}
+    kids = []
+    with ctx.reads() as s:
+        for key, tp in plan.train.items():
+            if given.get(key):
+                policies[key] = str(load_policy_row(s, given[key]).id)
+            else:
+                kids.append(Child(f"train:{key}", "train", tp.model_dump(mode="json")))
+    state = {"policies": policies}
+    if not kids:
+        ctx.state = state
+        return experiment_analyze(ctx, {})
+    return Next("train", kids, (0.0, 0.55), f"training {len(kids)} policies", state)
+
+
+def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
+    """Policies trained: evaluate each on every target set and extract its synergies."""
+    from synergy_core.experiment.plan import ALL_SETS, TRAINED_SETS
+
+    state = dict(ctx.state)
+    with ctx.reads() as s:
+        for role, k in kids.items():
+            state["policies"][role.split(":", 1)[1]] = str(_out(s, Policy, k).id)
+    pol = state["policies"]
+    children = [Child(f"extract:{key}", "extract", ExtractParams(policy=pid).model_dump(mode="json")) for key, pid in pol.items()]
+    for src in TRAINED_SETS:
+        for ts in ALL_SETS:
+            ep = EvaluateParams(policy=pol[src], task=TaskParams(target_set=ts), arm=ArmParams())
+            children.append(Child(f"evaluate:{src}:{ts}", "evaluate", ep.model_dump(mode="json")))
+        ep = EvaluateParams(policy=pol[src], task=TaskParams(target_set=src, n_directions=32), arm=ArmParams())
+        children.append(Child(f"evaluate32:{src}", "evaluate", ep.model_dump(mode="json")))
+    return Next("analyze", children, (0.55, 0.6), "evaluating policies, extracting synergies", state)
+
+
+def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
+    """Synergies ready: sweep every target set's map, run the transfer and progress searches."""
+    from synergy_core.experiment.plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS
+
+    plan = _plan(ctx)
+    state = dict(ctx.state)
+    with ctx.reads() as s:
+        state["synergies"] = {r.split(":", 1)[1]: str(_out(s, SynergySetRow, k).id) for r, k in kids.items() if r.startswith("extract:")}
+        state["evaluations"] = {r: str(_out(s, Evaluation, k).id) for r, k in kids.items() if r.startswith("evaluate")}
+    syn = state["synergies"]
+
+    def pinned(gp: Any) -> dict[str, Any]:
+        reps = [r.model_copy(update={"source": syn[r.source]}) for r in gp.repertories]
+        return gp.model_copy(update={"repertories": reps}).model_dump(mode="json")
+
+    children = []
+    for ts in ALL_SETS:
+        sp = plan.sweep_params(ts)
+        sp = sp.model_copy(update={"sources": [syn[k] for k in sp.sources]})
+        children.append(Child(f"sweep:{ts}", "sweep", sp.model_dump(mode="json")))
+    if plan.arm_transfer:
+        for arm in TRANSFER_ARMS:
+            children.append(Child(f"transfer:{arm}", "generalize", pinned(plan.transfer_params(arm))))
+    children.append(Child("progress", "generalize", pinned(plan.progress_params())))
+    _ = TRAINED_SETS
+    return Next("sweep", children, (0.6, 0.95), "sweeping the error maps", state)
+
+
+def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
+    """Everything ran: table 3 and the figures, from the core's own summary and report."""
+    from synergy_core.experiment.plan import TRAINED_SETS
+    from synergy_core.experiment.report import write_figures
+    from synergy_core.experiment.summary import summary_rows
+
+    plan = _plan(ctx)
+    st = ctx.state
+    with ctx.reads() as s:
+        evs = {r: outputs.load_evaluation(s, _get(s, Evaluation, i)) for r, i in st["evaluations"].items()}
+        extractions = {k: outputs.load_extraction(s, _get(s, SynergySetRow, i)) for k, i in st["synergies"].items()}
+        sidecars = {k: {"learning_curve": _get(s, Policy, i).learning_curve} for k, i in st["policies"].items()}
+        sweeps, sweep_ids = {}, {}
+        for role, k in kids.items():
+            if role.startswith("sweep:"):
+                row = _out(s, Sweep, k)
+                cells = {
+                    (int(c.params["L_h"]), int(c.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, c))
+                    for c in s.query(Job).filter(Job.parent_id == k.id)
+                }
+                sweeps[role.split(":", 1)[1]] = (outputs.load_sweep(s, row), cells)
+                sweep_ids[role.split(":", 1)[1]] = str(row.id)
+        gens = {r: outputs.load_generalization(s, _out(s, Generalization, k)) for r, k in kids.items() if k.kind == "generalize"}
+    evaluations = {tuple(r.split(":")[1:3]): ev for r, ev in evs.items() if r.startswith("evaluate:")}
+    directions32 = {r.split(":")[1]: ev for r, ev in evs.items() if r.startswith("evaluate32:")}
+    transfers = {r.split(":", 1)[1]: g for r, g in gens.items() if r.startswith("transfer:")}
+    rows, _trajectories = summary_rows(plan, evaluations, sweeps, transfers)  # type: ignore[arg-type]
+    ctx.reporter.check()
+    ctx.reporter(0.97, "drawing figures")
+    pngs: dict[str, bytes] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            paths = write_figures(Path(tmp), plan, sidecars, evaluations, directions32, extractions, sweeps, gens["progress"], rows)  # type: ignore[arg-type]
+            pngs = {Path(p).stem: Path(p).read_bytes() for p in paths}
+        except Exception as e:  # the table is the result; figures are best effort, but say so
+            ctx.state["figure_error"] = f"{type(e).__name__}: {e}"[:500]
+    meta = {
+        "preset": plan.params.preset,
+        "seed": plan.params.seed,
+        "generations": plan.generations,
+        "repeats": plan.repeats,
+        "grid_max": plan.grid_max,
+        "policies": st["policies"],
+        "synergies": st["synergies"],
+        "sweeps": sweep_ids,
+        "figure_error": ctx.state.get("figure_error"),
+    }
+    _ = TRAINED_SETS
+
+    def write(s: Session) -> None:
+        row = outputs.save_experiment(s, ctx.job_id, rows, meta)
+        for name, png in pngs.items():
+            outputs.save_figure(s, "experiment", row.id, name, png)
+
+    return Done(write)
+
+
+StageFn = Callable[[JobContext, Kids], Step]
+
+FLOWS: dict[str, tuple[Callable[[JobContext], Step], dict[str, StageFn]]] = {
+    # kind: (start, {stage whose children just finished: what comes next})
+    "sweep": (sweep_start, {"cells": sweep_finish}),
+    "experiment": (experiment_start, {"train": experiment_analyze, "analyze": experiment_sweep, "sweep": experiment_finish}),
+}

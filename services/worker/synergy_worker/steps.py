@@ -1,0 +1,164 @@
+"""One function per job kind: load inputs from the store, call the core, hand back a
+writer for the outputs. No science here: every number comes from ``synergy_core``.
+The core is imported inside the functions so importing the worker stays cheap."""
+
+from __future__ import annotations
+
+import shutil
+import uuid
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
+from synergy_store import outputs
+from synergy_store.models import Policy, SynergySetRow
+
+from .runner import JobContext, Writer
+
+
+class MissingInput(Exception):
+    """A referenced output is gone (or never existed): the job fails with this message."""
+
+
+def load_policy_row(s: Session, ref: str) -> Policy:
+    row = outputs.resolve(s, Policy, ref)
+    if row is None:
+        raise MissingInput(f"no policy with id {ref!r}")
+    return row
+
+
+def load_synergy_row(s: Session, ref: str) -> SynergySetRow:
+    row = outputs.resolve(s, SynergySetRow, ref)
+    if row is None:
+        raise MissingInput(f"no synergy set with id {ref!r}")
+    return row
+
+
+def policy_handle(row: Policy) -> Any:
+    from synergy_core.training import load_policy
+
+    # The zip came from our own training step, never from a client (it holds pickles).
+    return load_policy(row.policy_zip, row.config)
+
+
+def train(ctx: JobContext) -> Writer:
+    from synergy_core.training import latest_checkpoint, train_policy
+
+    p = TrainParams.model_validate(ctx.params)
+    # Checkpoints are per job, so a redelivered job resumes where the lost worker stopped.
+    ckpt = ctx.settings.checkpoint_dir / str(ctx.job_id)
+    ckpt.mkdir(parents=True, exist_ok=True)
+    result = train_policy(p, ctx.reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt))
+
+    def write(s: Session) -> None:
+        outputs.save_policy(s, ctx.job_id, result, p.arm.model_dump(mode="json"), p.task.target_set)
+        _learning_curve_figure(s, ctx.job_id, result)
+
+    shutil.rmtree(ckpt, ignore_errors=True)  # the policy is in the store now
+    return write
+
+
+def _learning_curve_figure(s: Session, job_id: uuid.UUID, result: Any) -> None:
+    try:
+        from synergy_core.figures.curves import learning_curve_png
+    except ImportError:  # figures are optional extras of a train job
+        return
+    row = outputs.output_of_job(s, Policy, job_id)
+    try:
+        png = learning_curve_png({str(row.target_set): result.learning_curve})
+    except Exception:  # a figure must never fail the training it illustrates
+        return
+    outputs.save_figure(s, "policy", row.id, "learning_curve", png)
+
+
+def evaluate(ctx: JobContext) -> Writer:
+    from synergy_core.evaluation import evaluate_policy
+
+    p = EvaluateParams.model_validate(ctx.params)
+    with ctx.reads() as s:
+        row = load_policy_row(s, p.policy)
+    handle = policy_handle(row)
+    ctx.reporter(0.1, "rolling out the policy")
+    result = evaluate_policy(handle, p.task, p.arm)
+    arm = (p.arm or handle.train_params.arm).model_dump(mode="json")
+
+    def write(s: Session) -> None:
+        outputs.save_evaluation(s, ctx.job_id, result, row.id, arm, p.task.model_dump(mode="json"))
+
+    return write
+
+
+def extract(ctx: JobContext) -> Writer:
+    """Synergies from a policy's trials on its own (or the given) targets."""
+    from synergy_core.evaluation import evaluate_policy
+    from synergy_core.synergies import extract_synergies
+
+    p = ExtractParams.model_validate(ctx.params)
+    with ctx.reads() as s:
+        row = load_policy_row(s, p.policy)
+    handle = policy_handle(row)
+    task = p.task or handle.train_params.task
+    ctx.reporter(0.1, "rolling out the policy")
+    ev = evaluate_policy(handle, task, None)
+    ctx.reporter.check()
+    ctx.reporter(0.3, "NMF on the action matrix")
+    result = extract_synergies(ev.actions, p)
+
+    def write(s: Session) -> None:
+        ev_row = outputs.save_evaluation(s, ctx.job_id, ev, row.id, handle.train_params.arm.model_dump(mode="json"), task.model_dump(mode="json"))
+        syn = outputs.save_extraction(s, ctx.job_id, result, row.id, ev_row.id)
+        _r2_figure(s, syn.id, result)
+
+    return write
+
+
+def _r2_figure(s: Session, owner_id: uuid.UUID, result: Any) -> None:
+    try:
+        from synergy_core.figures.curves import r2_curve_png
+
+        outputs.save_figure(s, "synergy_set", owner_id, "r2_curve", r2_curve_png({"policy": result.r2_curve}))
+    except Exception:  # optional illustration
+        return
+
+
+def repertories(ctx: JobContext, refs: list[tuple[str, int]]) -> list[Any]:
+    """W of each referenced extraction, cut to its n_synergies columns."""
+    out = []
+    with ctx.reads() as s:
+        for ref, n in refs:
+            out.append(outputs.load_extraction(s, load_synergy_row(s, ref)).repertory(n))
+    return out
+
+
+def generalize(ctx: JobContext) -> Writer:
+    from synergy_core.generalize import generalize as run
+
+    p = GeneralizeParams.model_validate(ctx.params)
+    reps = repertories(ctx, [(r.source, r.n_synergies) for r in p.repertories])
+    result = run(reps, p, ctx.reporter)
+
+    def write(s: Session) -> None:
+        outputs.save_generalization(s, ctx.job_id, result)
+
+    return write
+
+
+def sweep_cell(ctx: JobContext) -> Writer:
+    """One (L_h, L_s) cell of a sweep, fanned out as its own job."""
+    from synergy_core.sweep import sweep_cell as run
+
+    p = SweepParams.model_validate(ctx.params["sweep"])
+    lh, ls = int(ctx.params["L_h"]), int(ctx.params["L_s"])
+    with ctx.reads() as s:
+        sources = [outputs.load_extraction(s, load_synergy_row(s, ref)) for ref in p.sources]
+    result = run(sources, lh, ls, p, ctx.reporter)
+
+    def write(s: Session) -> None:
+        outputs.save_generalization(s, ctx.job_id, result)
+
+    return write
+
+
+STEPS = {"train": train, "evaluate": evaluate, "extract": extract, "generalize": generalize, "sweep_cell": sweep_cell}
+_ = TaskParams  # re-exported for flows
