@@ -138,8 +138,8 @@ def cmd_generalize(a: argparse.Namespace) -> None:
     from .params import GeneralizeParams
 
     refs, mats = _repertories(a.repertory)
-    p = _model(GeneralizeParams, {"task.target_set": a.target_set, "cma.generations": a.generations, "cma.repeats": a.repeats, "cma.seed": a.seed}, a.params)
-    p = p.model_copy(update={"repertories": refs}) if refs else p
+    fields = {"task.target_set": a.target_set, "cma.generations": a.generations, "cma.repeats": a.repeats, "cma.seed": a.seed}
+    p = _model(GeneralizeParams, fields | {"repertories": [r.model_dump() for r in refs] or None}, a.params)
     reporter, bar = _progress_bar(f"CMA-ES {p.task.target_set}")
     with bar:
         result = generalize(mats, p, reporter)

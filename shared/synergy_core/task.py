@@ -155,3 +155,8 @@ class ReachEnv(gym.Env):
 def register() -> None:
     if "synergy/Reach-v0" not in gym.registry:
         gym.register(id="synergy/Reach-v0", entry_point="synergy_core.task:ReachEnv")
+
+
+# Importing this module registers the env: gymnasium.make("synergy/Reach-v0", targets=...)
+# (or, with no prior import, gymnasium.make("synergy_core.task:synergy/Reach-v0")).
+register()

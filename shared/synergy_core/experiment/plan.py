@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .. import choices
-from ..params import ArmParams, CMAParams, ExperimentParams, GeneralizeParams, RepertoryRef, SweepParams, TaskParams, TrainParams
+from ..params import ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TaskParams, TrainParams
 
 TRAINED_SETS = ("horizontal", "sagittal")
 ALL_SETS = ("horizontal", "sagittal", "frontal", "upper")
@@ -15,9 +15,11 @@ NEW_SETS = ("frontal", "upper")
 # sized to finish in minutes on 2 cores; "fast" and "paper" run the paper's full budgets
 # (500 generations, 3 repeats, L_h, L_s = 0..8) and differ in how the policies are trained.
 PRESETS: dict[str, dict] = {
-    "smoke": {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False},
-    "fast": {"train_preset": "fast", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True},
-    "paper": {"train_preset": "paper", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True},
+    # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
+    # torques make coordinate descent crawl); the others keep the code's 10 000.
+    "smoke": {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
+    "fast": {"train_preset": "fast", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2},
+    "paper": {"train_preset": "paper", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2},
 }
 
 # Table 3's synergy rows: the paper's (L_h, L_s) cells on each new target set.
@@ -40,6 +42,11 @@ class ExperimentPlan:
     repeats: int
     grid_max: int
     arm_transfer: bool
+    nmf_max_iter_r2: int
+
+    @property
+    def extract(self) -> ExtractParams:
+        return ExtractParams(policy="experiment", max_iter_r2=self.nmf_max_iter_r2)
 
     @property
     def cma(self) -> CMAParams:
@@ -99,4 +106,5 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
         repeats=params.repeats or preset["repeats"],
         grid_max=params.grid_max if params.grid_max is not None else min(preset["grid_max"], choices.MAX_SYNERGIES),
         arm_transfer=transfer,
+        nmf_max_iter_r2=preset["nmf_max_iter_r2"],
     )

@@ -58,11 +58,11 @@ def write_figures(
         pngs[f"trajectories_32_{source}"] = figures.hand_trajectories_png(
             directions32[source].hand, directions32[source].targets, home, f"{source} policy, 32 directions"
         )
-        for target_set in ALL_SETS:
-            ev = evaluations[(source, target_set)]
-            pngs[f"trajectories_{target_set}__policy_{source}"] = figures.hand_trajectories_png(
-                ev.hand, ev.targets, home, f"{source} policy on the {target_set} targets"
-            )
+        pngs[f"trajectories_policy_{source}"] = figures.hand_trajectories_sets_png(
+            {s: (evaluations[(source, s)].hand, evaluations[(source, s)].targets) for s in ALL_SETS},
+            home,
+            f"The {source} policy on every target plane",
+        )
     planes = {f"{s} ({s} policy)": (evaluations[(s, s)].hand, evaluations[(s, s)].targets) for s in TRAINED_SETS}
     planes |= _best_synergy_paths(plan, sweeps)
     pngs["trajectories_all_planes"] = figures.hand_trajectories_sets_png(planes, home)

@@ -14,7 +14,7 @@ from ..evaluation import evaluate_policy
 from ..generalize import generalize
 from ..params import ArmParams, ExperimentParams, ExtractParams, TaskParams
 from ..progress import Reporter
-from ..results import EvaluationResult, ExtractionResult
+from ..results import ExtractionResult
 from ..sweep import sweep
 from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
@@ -40,10 +40,9 @@ def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter)
     return load_policy(result.policy_zip, result.config), sidecar
 
 
-def extract_from(handle: PolicyHandle) -> tuple[EvaluationResult, ExtractionResult]:
+def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
     """Synergies of a policy from its 8 trials on its own learned targets."""
-    ev = evaluate_policy(handle)
-    return ev, extract_synergies(ev.actions, ExtractParams(policy="in-memory"))
+    return extract_synergies(evaluate_policy(handle).actions, params)
 
 
 def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | None = None) -> dict[str, Any]:
@@ -71,7 +70,7 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
         for target_set in ALL_SETS
     }
     directions32 = {s: evaluate_policy(handles[s], TaskParams(target_set=s, n_directions=32), ArmParams()) for s in TRAINED_SETS}
-    extractions = {key: extract_from(h)[1] for key, h in handles.items()}
+    extractions = {key: extract_from(h, plan.extract) for key, h in handles.items()}
     for key, ex in extractions.items():
         files.write_npz(out / "synergies" / f"{files.file_stem(key)}.npz", ex.arrays())
     files.write_json(out / "r2_curves.json", {k: ex.r2_curve for k, ex in extractions.items()})

@@ -14,6 +14,8 @@ from ..progress import Reporter
 from .checkpoint import save_checkpoint
 
 CANCEL_CHECK_INTERVAL_S = 0.5  # between rollouts too, so a cancel lands within ~a second
+# SB3's statistics of the previous update, copied into the row (diagnostics for tuning).
+TRAIN_STATS = {"train/std": "action_std", "train/approx_kl": "approx_kl", "train/clip_fraction": "clip_fraction"}
 
 
 def _fmt_steps(n: float) -> str:
@@ -91,6 +93,8 @@ class TrainingCallback(BaseCallback):
             "home_error_cm": float(home),
             "wall_s": round(self.wall_s(), 3),
         }
+        logged = self.model.logger.name_to_value
+        row.update({name: float(logged[key]) for key, name in TRAIN_STATS.items() if key in logged})
         if self.eval_fn is not None and len(self.curve) % self.eval_every == 0:
             row.update(self.eval_fn())
         self.curve.append(row)

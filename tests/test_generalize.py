@@ -1,0 +1,110 @@
+"""CMA-ES over combined repertories (spec §6) and sweeps."""
+
+import numpy as np
+import pytest
+
+from synergy_core import choices, generalize, sweep
+from synergy_core.params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams
+from synergy_core.progress import Cancelled, Reporter
+from synergy_core.synergies import extract_synergies
+
+
+@pytest.fixture(scope="module")
+def extractions():
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 1, 100)[None, :, None]
+    out = []
+    for seed in (1, 2):
+        r = np.random.default_rng(seed)
+        acts = 0.3 * np.sin(2 * np.pi * r.uniform(0.5, 2, (8, 1, 7)) * t + r.uniform(0, 6, (8, 1, 7)))
+        out.append(extract_synergies(acts, ExtractParams(policy="p", max_synergies=4, max_iter_r2=200)))
+    del rng
+    return out
+
+
+def params(lh, ls, **cma):
+    return GeneralizeParams(
+        repertories=[RepertoryRef(source="h", n_synergies=lh), RepertoryRef(source="s", n_synergies=ls)],
+        task={"target_set": "frontal"},
+        cma=CMAParams(**({"generations": 15} | cma)),
+    )
+
+
+def run(extractions, lh, ls, **cma):
+    mats = [extractions[0].repertory(lh), extractions[1].repertory(ls)]
+    return generalize.generalize(mats, params(lh, ls, **cma))
+
+
+def test_population_size_formula():
+    assert choices.cma_population_size(9) == 4 + int(np.floor(3 * np.log(9)))
+    assert choices.cma_population_size(1) == 4
+
+
+def test_shapes_and_improvement(extractions):
+    r = run(extractions, 2, 2, generations=40, repeats=2)
+    assert r.h.shape == (2, 8, 4) and (r.h >= 0).all()
+    assert r.torques.shape == (2, 8, 100, 7) and r.hand.shape == (2, 8, 101, 3)
+    assert r.target_error_cm.shape == (2, 8)
+    assert r.fitness_history.shape == (2, 40, 8)
+    # sigma0 = 1e-3 starts at h ~ 0; the best return improves over the search.
+    assert (r.fitness_history[:, -1] >= r.fitness_history[:, 0] - 1e-12).all()
+    assert r.fitness_history[:, -1].mean() > r.fitness_history[:, 0].mean()
+
+
+def test_same_seed_same_numbers_other_seed_other(extractions):
+    a, b = run(extractions, 1, 2), run(extractions, 1, 2)
+    np.testing.assert_array_equal(a.h, b.h)
+    c = run(extractions, 1, 2, seed=7)
+    assert not np.array_equal(a.h, c.h)
+
+
+def test_one_synergy_searches_in_two_dimensions(extractions):
+    r = run(extractions, 1, 0)
+    assert r.h.shape == (1, 8, 1)
+    assert np.isfinite(r.target_error_cm).all()
+
+
+def test_best_seen_answer(extractions):
+    r = run(extractions, 2, 1, answer="best")
+    assert np.isfinite(r.target_error_cm).all()
+
+
+def test_cancel_stops_the_search(extractions):
+    mats = [extractions[0].repertory(2), extractions[1].repertory(2)]
+    calls = []
+    reporter = Reporter(should_cancel=lambda: len(calls) > 2 or bool(calls.append(1)))
+    with pytest.raises(Cancelled):
+        generalize.generalize(mats, params(2, 2, generations=500), reporter)
+
+
+def test_errors_recomputed_from_torques(extractions):
+    from synergy_core.simulate import BatchSimulator, reach_errors_cm, simulate_controls
+
+    r = run(extractions, 2, 2)
+    arena = generalize.Arena.build(generalize.ArmSpec(), generalize.ReachingTask.from_params(params(2, 2).task, generalize.ArmSpec()))
+    traj = simulate_controls(arena.sim, arena.kin, r.torques[0])
+    err, home = reach_errors_cm(traj.hand, r.targets, arena.task)
+    np.testing.assert_allclose(err, r.target_error_cm[0], atol=1e-9)
+    np.testing.assert_allclose(home, r.home_error_cm[0], atol=1e-9)
+    assert isinstance(arena.sim, BatchSimulator)
+
+
+def test_sweep_cells_match_alone(extractions):
+    p = SweepParams(sources=["h", "s"], lh_values=[0, 1, 2], ls_values=[0, 2], cma=CMAParams(generations=8, repeats=2))
+    result, cells = sweep.sweep(extractions, p)
+    assert result.target_error_mean.shape == (3, 2)
+    assert np.isnan(result.target_error_mean[0, 0])
+    assert np.isfinite(result.target_error_mean.ravel()[1:]).all()
+    alone = sweep.sweep_cell(extractions, 2, 2, p)
+    np.testing.assert_array_equal(alone.target_error_cm, cells[(2, 2)].target_error_cm)
+    assert result.cell_errors_cm.shape == (3, 2, 2, 8)
+    assert result.best_cell() in [(lh, ls) for lh in (0, 1, 2) for ls in (0, 2)]
+
+
+def test_bounds_reject_a_year_of_compute():
+    with pytest.raises(ValueError):
+        CMAParams(generations=10**6)
+    with pytest.raises(ValueError):
+        GeneralizeParams(repertories=[RepertoryRef(source="h", n_synergies=0)])
+    with pytest.raises(ValueError):
+        RepertoryRef(source="h", n_synergies=9)

@@ -1,0 +1,91 @@
+"""The fast paths equal a plain mj_step loop (issue: both must, to floating-point precision)."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from synergy_core import arm, kinematics, simulate, task, vecenv
+from synergy_core.params import TaskParams
+
+
+@pytest.fixture(scope="module")
+def model():
+    return arm.build_model()
+
+
+def plain_loop(model, controls):
+    data = mujoco.MjData(model)
+    site = arm.hand_site_id(model)
+    hand = []
+    mujoco.mj_forward(model, data)
+    hand.append(data.site_xpos[site].copy())
+    for u in controls:
+        data.ctrl[:] = u
+        mujoco.mj_step(model, data)
+        mujoco.mj_kinematics(model, data)
+        hand.append(data.site_xpos[site].copy())
+    return np.array(hand), data.qpos.copy()
+
+
+@pytest.mark.parametrize("nthread", [1, 2])
+def test_batched_rollout_equals_plain_loop(model, nthread):
+    rng = np.random.default_rng(1)
+    controls = rng.uniform(-1, 1, (5, 100, 7))  # large enough to hit the joint limits
+    with simulate.BatchSimulator(model, nthread) as sim:
+        traj = simulate.simulate_controls(sim, kinematics.HandKinematics.from_model(model), controls)
+    for b in range(5):
+        hand, qpos = plain_loop(model, controls[b])
+        np.testing.assert_allclose(traj.hand[b], hand, atol=1e-9)
+        np.testing.assert_allclose(traj.qpos[b, -1], qpos, atol=1e-9)
+
+
+def test_kinematics_equal_mujoco(model):
+    kin = kinematics.HandKinematics.from_model(model)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(2)
+    q, v = rng.uniform(-1, 1, (20, 7)), rng.uniform(-2, 2, (20, 7))
+    pos, vel = kin.hand_position(q), kin.hand_velocity(q, v)
+    jac = np.zeros((3, 7))
+    for i in range(20):
+        data.qpos[:] = q[i]
+        mujoco.mj_forward(model, data)
+        mujoco.mj_jacSite(model, data, jac, None, arm.hand_site_id(model))
+        np.testing.assert_allclose(pos[i], data.site_xpos[0], atol=1e-12)
+        np.testing.assert_allclose(vel[i], jac @ v[i], atol=1e-7)
+
+
+@pytest.mark.parametrize("reading", ["after_step", "authors"])
+def test_vector_env_equals_plain_env(reading):
+    n = 4
+    venv = vecenv.ReachVecEnv(n, task=TaskParams(hand_reading=reading), seed=3)
+    obs = venv.reset()
+    envs = [task.ReachEnv(task={"hand_reading": reading}) for _ in range(n)]
+    ref = np.stack([e.reset(options={"target_index": int(i)})[0] for e, i in zip(envs, venv._target_index)])
+    np.testing.assert_array_equal(obs, ref)
+    rng = np.random.default_rng(4)
+    for k in range(100):
+        a = rng.uniform(-1.2, 1.2, (n, 7)).astype(np.float32)
+        obs, rew, done, infos = venv.step(a)
+        steps = [e.step(a[i]) for i, e in enumerate(envs)]
+        got = np.stack([info["terminal_observation"] for info in infos]) if k == 99 else obs
+        np.testing.assert_allclose(got, np.stack([s[0] for s in steps]), atol=1e-5)
+        np.testing.assert_allclose(rew, [s[1] for s in steps], rtol=1e-6, atol=1e-9)
+        assert list(done) == [s[2] for s in steps]
+    assert all("target_error_cm" in i and "episode" in i for i in infos)
+    venv.close()
+
+
+def test_open_loop_returns_match_env_returns():
+    rng = np.random.default_rng(5)
+    controls = rng.uniform(-0.5, 0.5, (3, 100, 7))
+    env = task.ReachEnv(targets="frontal")
+    with simulate.BatchSimulator(env.model, 2) as sim:
+        g, err, home = simulate.open_loop_returns(sim, env.kin, controls, env.task.targets[:3], env.task)
+        traj = simulate.simulate_controls(sim, env.kin, controls)
+    for b in range(3):
+        env.reset(options={"target_index": b})
+        ret = sum(env.step(u)[1] for u in controls[b])
+        assert g[b] == pytest.approx(ret, rel=1e-9)
+    e2, h2 = simulate.reach_errors_cm(traj.hand, env.task.targets[:3], env.task)
+    np.testing.assert_allclose(err, e2)
+    np.testing.assert_allclose(home, h2)
