@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from synergy_store import jobs as store
 from synergy_store.broker import send_run
-from synergy_store.models import Job, Policy, SynergySetRow
+from synergy_store.models import FINISHED, Job, Policy, SynergySetRow
 from synergy_store.outputs import resolve
 
 from ..errors import ApiError, invalid, not_found
@@ -116,8 +116,17 @@ def detail(s: Session, job_id: uuid.UUID) -> JobOut:
     if job is None:
         raise not_found("job", job_id)
     kids = store.children(s, job_id)
+    base = summary(job)
+    span = (job.state or {}).get("span")
+    if job.status == "running" and job.lease_owner is None and span and kids:
+        # A job waiting on its children shows their mean progress within its stage's span.
+        mine = set((job.state or {}).get("_stage_children", [])) or {str(k.id) for k in kids}
+        stage = [k for k in kids if str(k.id) in mine] or kids
+        done = sum(1.0 if k.status in FINISHED else min(max(k.progress, 0.0), 1.0) for k in stage) / len(stage)
+        base.progress = min(max(span[0] + (span[1] - span[0]) * done, 0.0), 1.0)
+        base.message = f"{job.message} ({sum(k.status in FINISHED for k in stage)}/{len(stage)} steps done)"
     return JobOut(
-        **summary(job).model_dump(),
+        **base.model_dump(),
         params=job.params,
         role=job.role,
         metrics=job.metrics,

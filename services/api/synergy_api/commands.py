@@ -1,0 +1,136 @@
+"""``synergy serve | worker | db``: the service side of the one front door.
+
+``synergy_core.cli`` hands these sub-commands here lazily, so science commands never
+import web or queue code. Each command says where it listens and which store and broker
+it uses (passwords redacted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Sequence
+
+from synergy_store.jobs import QUEUES
+from synergy_store.settings import Settings, get_settings, redact
+
+
+def _settings(args: argparse.Namespace) -> Settings:
+    overrides = {k: v for k, v in (("host", getattr(args, "host", None)), ("port", getattr(args, "port", None))) if v is not None}
+    base = get_settings()
+    return base.model_copy(update=overrides) if overrides else base
+
+
+def _describe(settings: Settings) -> str:
+    return f"store: {redact(settings.database_url)}\nbroker: {redact(settings.broker_url)}"
+
+
+def cmd_db(args: argparse.Namespace) -> int:
+    from synergy_store import migrate
+
+    settings = _settings(args)
+    settings.ensure_dirs()
+    if args.action == "upgrade":
+        migrate.upgrade(settings.database_url, args.revision)
+    elif args.action == "downgrade":
+        migrate.downgrade(settings.database_url, args.revision)
+    print(f"{_describe(settings)}\nrevision: {migrate.current(settings.database_url) or '(empty)'}", flush=True)
+    return 0
+
+
+def cmd_worker(args: argparse.Namespace) -> int:
+    from synergy_worker import app as worker
+
+    settings = _settings(args)
+    settings.ensure_dirs()
+    worker.configure(settings)
+    queues = args.queues or ",".join(QUEUES)
+    concurrency = args.concurrency or settings.worker_concurrency
+    print(f"synergy worker: queues {queues}, concurrency {concurrency}\n{_describe(settings)}", flush=True)
+    argv = ["worker", "-Q", queues, "--concurrency", str(concurrency), "--loglevel", args.loglevel, "-n", f"synergy-{os.getpid()}@%h"]
+    if args.pool:
+        argv += ["-P", args.pool]
+    worker.app.worker_main(argv)
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from synergy_store import migrate
+
+    from .main import create_app
+
+    settings = _settings(args)
+    settings.ensure_dirs()
+    if settings.is_sqlite:
+        migrate.upgrade(settings.database_url)  # the embedded default sets itself up
+    elif migrate.current(settings.database_url) is None:
+        print("synergy serve: the database has no schema; run `synergy db upgrade` first", file=sys.stderr)
+        return 2
+    child = None
+    if settings.runs_embedded_worker and not args.no_worker:
+        child = subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "worker", "--concurrency", str(settings.worker_concurrency)])
+    where = f"http://{settings.host}:{settings.port}"
+    print(f"synergy API listening on {where} (OpenAPI at {where}/docs)\n{_describe(settings)}", flush=True)
+    print(f"worker: {'embedded, pid ' + str(child.pid) if child else 'external (start one with `synergy worker`)'}", flush=True)
+    if settings.host in ("127.0.0.1", "localhost", "::1"):
+        print("access: open to this machine only (bound to localhost)", flush=True)
+    try:
+        uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.loglevel.lower())
+    finally:
+        if child is not None and child.poll() is None:
+            child.send_signal(signal.SIGTERM)  # warm shutdown: a running task is re-queued (acks_late)
+            try:
+                child.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                child.kill()
+    return 0
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    print("synergy keys: API keys are not implemented yet; the service runs open on localhost", file=sys.stderr)
+    return 2
+
+
+def add_service_commands(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = sub.add_parser("serve", help="Start the HTTP API (and, on the embedded default, a worker).")
+    p.add_argument("--host", default=None, help="default: SYNERGY_HOST or 127.0.0.1")
+    p.add_argument("--port", type=int, default=None, help="default: SYNERGY_PORT or 8000")
+    p.add_argument("--no-worker", action="store_true", help="do not start the embedded worker")
+    p.add_argument("--loglevel", default="INFO")
+    p.set_defaults(fn=cmd_serve)
+
+    p = sub.add_parser("worker", help="Start a Celery worker on the configured broker.")
+    p.add_argument("--queues", default=None, help=f"comma-separated, default: {','.join(QUEUES)}")
+    p.add_argument("--concurrency", type=int, default=None, help="processes; default: SYNERGY_WORKER_CONCURRENCY or 1")
+    p.add_argument("--pool", default=None, choices=["prefork", "solo", "threads"], help="Celery pool (default prefork)")
+    p.add_argument("--loglevel", default="INFO")
+    p.set_defaults(fn=cmd_worker)
+
+    p = sub.add_parser("db", help="Apply (or roll back) the database migrations.")
+    p.add_argument("action", choices=["upgrade", "downgrade", "current"])
+    p.add_argument("revision", nargs="?", default=None, help="upgrade: default head; downgrade: required (e.g. base)")
+    p.set_defaults(fn=cmd_db)
+
+    p = sub.add_parser("keys", help="Create, list and revoke API keys (not yet).")
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p.set_defaults(fn=cmd_keys)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="synergy", description="The synergy job service.")
+    add_service_commands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    if getattr(args, "action", None) == "upgrade" and args.revision is None:
+        args.revision = "head"
+    if getattr(args, "action", None) == "downgrade" and args.revision is None:
+        parser.error("db downgrade needs a revision (e.g. base)")
+    return int(args.fn(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""Service tests: SQLite in a temporary folder, Celery's in-memory broker, and a worker
+thread from ``celery.contrib.pytest``'s ``celery_worker`` fixture."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from synergy_store import migrate
+from synergy_store.db import dispose_all
+from synergy_store.settings import Settings
+
+pytest_plugins = ("celery.contrib.pytest",)
+
+FINISHED = ("succeeded", "failed", "cancelled")
+
+
+def make_settings(tmp: Path, **kw: Any) -> Settings:
+    base: dict[str, Any] = dict(data_dir=tmp, broker_url="memory://", heartbeat_seconds=0.2, lease_seconds=30.0)
+    return Settings(**{**base, **kw})
+
+
+@pytest.fixture
+def settings(tmp_path: Path) -> Iterator[Settings]:
+    s = make_settings(tmp_path)
+    migrate.upgrade(s.database_url)
+    yield s
+    dispose_all()
+
+
+@pytest.fixture
+def celery_app(settings: Settings) -> Any:
+    """Our worker app, pointed at this test's store; the in-memory queues start empty."""
+    from synergy_worker import app as worker
+
+    worker.configure(settings)
+    with worker.app.connection_for_write() as conn:
+        for q in ("train", "compute"):
+            try:
+                conn.default_channel.queue_purge(q)
+            except Exception:
+                pass
+    return worker.app
+
+
+@pytest.fixture
+def celery_worker_parameters() -> dict[str, Any]:
+    return {"perform_ping_check": False, "queues": ["train", "compute"], "shutdown_timeout": 30.0}
+
+
+@pytest.fixture
+def client(settings: Settings, celery_app: Any) -> Iterator[TestClient]:
+    from synergy_api.main import create_app
+
+    with TestClient(create_app(settings, celery=celery_app)) as c:
+        yield c
+
+
+def wait_for(client: TestClient, job_id: str, timeout: float = 120.0, until: Callable[[dict], bool] | None = None) -> dict:
+    """Long-poll GET /jobs/{id} until the job finishes (or ``until`` holds)."""
+    until = until or (lambda j: j["status"] in FINISHED)
+    deadline = time.monotonic() + timeout
+    job: dict = {}
+    while time.monotonic() < deadline:
+        job = client.get(f"/jobs/{job_id}", params={"wait": 2}).json()
+        if until(job):
+            return job
+    raise AssertionError(f"job {job_id} did not get there in {timeout} s: {job.get('status')} {job.get('message')}")

@@ -1,0 +1,36 @@
+"""Migrations on SQLite: upgrade from empty, downgrade/upgrade round trip, and the
+migrated schema equals the models (no autogenerate diff)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from alembic.autogenerate import compare_metadata
+from alembic.runtime.migration import MigrationContext
+from sqlalchemy import inspect
+
+from synergy_store import migrate
+from synergy_store.db import dispose_all, get_engine
+from synergy_store.models import Base
+
+TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays"}
+
+
+def check_round_trip(url: str) -> None:
+    migrate.upgrade(url)
+    assert migrate.current(url) == "0001"
+    assert TABLES <= set(inspect(get_engine(url)).get_table_names())
+    with get_engine(url).connect() as conn:
+        assert compare_metadata(MigrationContext.configure(conn), Base.metadata) == []
+    migrate.downgrade(url, "base")
+    assert migrate.current(url) is None
+    assert not TABLES & set(inspect(get_engine(url)).get_table_names())
+    migrate.upgrade(url)
+    assert migrate.current(url) == "0001"
+
+
+def test_sqlite_upgrade_downgrade_upgrade(tmp_path: Path) -> None:
+    try:
+        check_round_trip(f"sqlite:///{tmp_path / 'm.sqlite'}")
+    finally:
+        dispose_all()
