@@ -1,5 +1,7 @@
 """Service tests: SQLite in a temporary folder, Celery's in-memory broker, and a worker
-thread from ``celery.contrib.pytest``'s ``celery_worker`` fixture."""
+thread started the way ``celery.contrib.pytest``'s ``celery_worker`` fixture does
+(``celery.contrib.testing.worker.start_worker``). The plugin itself is not loaded:
+``pytest_plugins`` is refused outside the top-level conftest, which is not ours."""
 
 from __future__ import annotations
 
@@ -15,7 +17,6 @@ from synergy_store import migrate
 from synergy_store.db import dispose_all
 from synergy_store.settings import Settings
 
-pytest_plugins = ("celery.contrib.pytest",)
 
 FINISHED = ("succeeded", "failed", "cancelled")
 
@@ -51,6 +52,14 @@ def celery_app(settings: Settings) -> Any:
 @pytest.fixture
 def celery_worker_parameters() -> dict[str, Any]:
     return {"perform_ping_check": False, "queues": ["train", "compute"], "shutdown_timeout": 30.0}
+
+
+@pytest.fixture
+def celery_worker(celery_app: Any, celery_worker_parameters: dict[str, Any]) -> Iterator[Any]:
+    from celery.contrib.testing.worker import start_worker
+
+    with start_worker(celery_app, pool="solo", **celery_worker_parameters) as w:
+        yield w
 
 
 @pytest.fixture

@@ -73,7 +73,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return 2
     child = None
     if settings.runs_embedded_worker and not args.no_worker:
-        child = subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "worker", "--concurrency", str(settings.worker_concurrency)])
+        cmd = [sys.executable, "-m", "synergy_api.commands", "worker", "--concurrency", str(settings.worker_concurrency)]
+        child = subprocess.Popen(cmd, preexec_fn=_die_with_parent)
+
+    def stop(signum: int, _frame: object) -> None:
+        # uvicorn re-raises the signal once it has shut down; end here so `finally` runs.
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
     where = f"http://{settings.host}:{settings.port}"
     print(f"synergy API listening on {where} (OpenAPI at {where}/docs)\n{_describe(settings)}", flush=True)
     print(f"worker: {'embedded, pid ' + str(child.pid) if child else 'external (start one with `synergy worker`)'}", flush=True)
@@ -89,6 +96,16 @@ def cmd_serve(args: argparse.Namespace) -> int:
             except subprocess.TimeoutExpired:
                 child.kill()
     return 0
+
+
+def _die_with_parent() -> None:
+    """The embedded worker gets SIGTERM if `synergy serve` dies, even by SIGKILL (Linux)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:  # not Linux: the `finally` in cmd_serve still stops it on a clean exit
+        pass
 
 
 def cmd_keys(args: argparse.Namespace) -> int:

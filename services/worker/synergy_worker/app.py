@@ -56,3 +56,11 @@ def _recover(sender: Any = None, **_: Any) -> None:
             log.info("re-sent %d jobs found waiting in the store", n)
     except Exception as e:  # recovery is best effort; the worker still serves new messages
         log.warning("recovery sweep failed: %s", e)
+
+
+@signals.worker_process_init.connect
+def _fresh_connections(**_: Any) -> None:
+    # A forked pool process must not reuse the parent's database connections.
+    from synergy_store.db import dispose_all
+
+    dispose_all()
