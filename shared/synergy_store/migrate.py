@@ -8,12 +8,19 @@ from pathlib import Path
 from alembic import command
 from alembic.config import Config
 
-ROOT = Path(__file__).resolve().parents[2]
+def _root() -> Path:
+    """The project folder holding migrations/ (an editable install or the current folder)."""
+    here = Path(__file__).resolve().parents[2]
+    for root in (here, Path.cwd()):
+        if (root / "migrations" / "env.py").exists():
+            return root
+    raise FileNotFoundError("migrations/ not found beside the package or in the current folder")
 
 
 def alembic_config(url: str) -> Config:
-    cfg = Config(str(ROOT / "alembic.ini"))
-    cfg.set_main_option("script_location", str(ROOT / "migrations"))
+    root = _root()
+    cfg = Config(str(root / "alembic.ini"))
+    cfg.set_main_option("script_location", str(root / "migrations"))
     cfg.attributes["url"] = url
     # Callers own logging; alembic's fileConfig would reset the root logger of a server.
     cfg.attributes["configure_logging"] = False

@@ -1,0 +1,87 @@
+"""docker-compose.yml and the Dockerfile, kept right by test (no Docker engine here):
+services, commands, ports, healthchecks, volumes, and every SYNERGY_* variable a setting."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from synergy_api.commands import add_service_commands
+from synergy_store.settings import Settings
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def compose() -> dict[str, Any]:
+    return yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+
+
+def _parse(command: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="synergy")
+    add_service_commands(parser.add_subparsers(dest="command", required=True))
+    return parser.parse_args(command)
+
+
+def test_the_stack_has_its_services(compose: dict) -> None:
+    assert set(compose["services"]) == {"postgres", "redis", "migrate", "api", "worker"}
+    assert set(compose["volumes"]) >= {"pgdata", "redisdata"}
+
+
+def test_commands_are_real_synergy_commands(compose: dict) -> None:
+    s = compose["services"]
+    for name, sub in (("migrate", "db"), ("api", "serve"), ("worker", "worker")):
+        cmd = s[name]["command"]
+        assert cmd[0] == "synergy" and cmd[1] == sub
+        args = _parse(cmd[1:])
+        assert args.command == sub
+    assert _parse(s["api"]["command"][1:]).host == "0.0.0.0"
+    assert set(_parse(s["worker"]["command"][1:]).queues.split(",")) == {"train", "compute"}
+
+
+def test_environment_names_are_settings(compose: dict) -> None:
+    fields = {f"SYNERGY_{name.upper()}" for name in Settings.model_fields}
+    for name in ("migrate", "api", "worker"):
+        env = compose["services"][name]["environment"]
+        unknown = {k for k in env if k.startswith("SYNERGY_")} - fields
+        assert not unknown, f"{name}: {unknown} are not settings"
+        assert env["SYNERGY_DATABASE_URL"].startswith("postgresql+psycopg://") and "@postgres:5432/" in env["SYNERGY_DATABASE_URL"]
+        assert env["SYNERGY_BROKER_URL"].startswith("redis://redis:6379")
+        Settings(**{k.removeprefix("SYNERGY_").lower(): v for k, v in env.items()})  # the values validate too
+
+
+def test_ports_healthchecks_and_order(compose: dict) -> None:
+    s = compose["services"]
+    port = int(s["api"]["environment"]["SYNERGY_PORT"])
+    assert s["api"]["ports"] == [f"{port}:{port}"] and str(port) in s["api"]["healthcheck"]["test"][-1]
+    assert "/readyz" in s["api"]["healthcheck"]["test"][-1] and s["api"]["environment"]["SYNERGY_EMBEDDED_WORKER"] == "false"
+    for name in ("postgres", "redis", "api", "worker"):
+        assert "test" in s[name]["healthcheck"]
+    for name in ("api", "worker"):
+        assert s[name]["depends_on"]["migrate"]["condition"] == "service_completed_successfully"
+        assert s[name]["depends_on"]["redis"]["condition"] == "service_healthy"
+    assert s["migrate"]["depends_on"]["postgres"]["condition"] == "service_healthy" and s["migrate"]["restart"] == "no"
+
+
+def test_workers_scale(compose: dict) -> None:
+    w = compose["services"]["worker"]
+    assert "container_name" not in w and "ports" not in w  # --scale worker=N needs neither
+    vt = int(w["environment"]["SYNERGY_VISIBILITY_TIMEOUT"])
+    assert vt >= 24 * 3600
+
+
+def test_dockerfile_builds_what_compose_runs(compose: dict) -> None:
+    build = compose["services"]["api"]["build"]
+    dockerfile = (ROOT / build["context"] / build["dockerfile"]).read_text()
+    pins = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    torch_pin = next(p for p in pins if p.startswith("torch=="))
+    assert f"pip install {torch_pin} --index-url https://download.pytorch.org/whl/cpu" in dockerfile
+    for path in re.findall(r"^COPY (\S+)", dockerfile, flags=re.M):
+        assert (ROOT / path).exists(), path
+    assert "pip install -e ." in dockerfile and "EXPOSE 8000" in dockerfile
