@@ -55,12 +55,14 @@ def wait_ready(client: httpx.Client, server: subprocess.Popen, timeout: float = 
 
 
 def follow(client: httpx.Client, job_id: str) -> dict:
+    shown = None
     with tqdm(total=1000, desc="experiment", bar_format="{l_bar}{bar}| {elapsed} {postfix}") as bar:
         while True:
             job = client.get(f"/jobs/{job_id}", params={"wait": 5}).raise_for_status().json()
-            bar.n = int(1000 * job["progress"])
-            bar.set_postfix_str(job["message"][:60])
-            bar.refresh()
+            if (job["progress"], job["message"]) != shown:  # redraw only on news
+                shown = (job["progress"], job["message"])
+                bar.n = int(1000 * job["progress"])
+                bar.set_postfix_str(job["message"][:60])
             if job["status"] in ("succeeded", "failed", "cancelled"):
                 return job
 
