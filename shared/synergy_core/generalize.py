@@ -182,24 +182,34 @@ def run_searches(
     return results
 
 
+def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
+    """Rows ordered (repeat, target) -> (R, N, ...)."""
+    return a.reshape(repeats, -1, *a.shape[1:])
+
+
 def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history) -> GeneralizationResult:
+    """Decode the answers, simulate them once more and package them per repeat."""
     r, n = g.repeats, len(g.targets)
     torques = np.clip(decode(g.W, h), -1.0, 1.0)
     traj = simulate_controls(arena.sim, arena.kin, torques)
     target_err, home_err = reach_errors_cm(traj.hand, np.tile(g.targets, (r, 1)), arena.task)
-    shape = lambda a: a.reshape(r, n, *a.shape[1:])  # noqa: E731
-    hist = (lambda a: np.swapaxes(shape(a), 1, 2)) if keep_history else (lambda a: np.zeros((r, 0, n)))
+    if keep_history:
+        history = [np.swapaxes(_per_repeat(a, r), 1, 2) for a in (fitness, errors)]
+        snaps = _per_repeat(means, r)
+    else:
+        history = [np.zeros((r, 0, n))] * 2
+        snaps, snapshots = np.zeros((r, n, 0, g.n_synergies)), []
     return GeneralizationResult(
         targets=g.targets,
-        h=shape(h),
-        torques=shape(torques),
-        hand=shape(traj.hand),
-        target_error_cm=shape(target_err),
-        home_error_cm=shape(home_err),
-        fitness_history=hist(fitness),
-        error_history_cm=hist(errors),
-        mean_snapshots=shape(means) if keep_history else np.zeros((r, n, 0, g.n_synergies)),
-        snapshot_generations=snapshots if keep_history else [],
+        h=_per_repeat(h, r),
+        torques=_per_repeat(torques, r),
+        hand=_per_repeat(traj.hand, r),
+        target_error_cm=_per_repeat(target_err, r),
+        home_error_cm=_per_repeat(home_err, r),
+        fitness_history=history[0],
+        error_history_cm=history[1],
+        mean_snapshots=snaps,
+        snapshot_generations=snapshots,
         n_synergies=[g.n_synergies],
         generations=fitness.shape[1],
     )
