@@ -85,3 +85,9 @@ def test_dockerfile_builds_what_compose_runs(compose: dict) -> None:
     for path in re.findall(r"^COPY (\S+)", dockerfile, flags=re.M):
         assert (ROOT / path).exists(), path
     assert "pip install -e ." in dockerfile and "EXPOSE 8000" in dockerfile
+
+
+def test_docs_list_every_setting() -> None:
+    doc = (ROOT / "docs" / "service.md").read_text()
+    missing = [f"SYNERGY_{n.upper()}" for n in Settings.model_fields if f"`SYNERGY_{n.upper()}`" not in doc]
+    assert not missing, f"docs/service.md lacks {missing}"

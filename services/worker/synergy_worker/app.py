@@ -33,6 +33,11 @@ def configure(new: Settings) -> None:
     _settings["current"] = new
     app.conf.broker_url = new.broker_url
     app.conf.broker_transport_options = make_celery(new).conf.broker_transport_options
+    # Connections made for the old broker are pooled on the app: forget them (not close:
+    # kombu's registry hands the same producer pool back if this broker comes again).
+    app._pool = None
+    if "amqp" in app.__dict__:
+        app.amqp._producer_pool = None
 
 
 app = make_celery(settings())
