@@ -135,3 +135,24 @@ def test_a_failing_cell_fails_the_sweep_with_the_reason(client: TestClient, cele
 def test_synergy_rows_are_1400_by_l(synergies: list[str], client: TestClient) -> None:
     W = np.array(client.get(f"/synergies/{synergies[0]}", params={"n": 2}).json()["synergies"]["2"]["W"])
     assert W.shape == (ROWS, 2)
+
+
+def test_a_failed_step_ends_the_parent_at_once_and_stops_its_siblings(client: TestClient, celery_app: Any, monkeypatch: pytest.MonkeyPatch, synergies: list[str]) -> None:
+    from celery.contrib.testing.worker import start_worker
+
+    from synergy_worker import steps
+
+    def cell(ctx: Any) -> Any:
+        if ctx.params["L_s"] == 0:
+            time.sleep(0.5)
+            raise ValueError("bad cell")
+        return _slow_step(ctx)
+
+    monkeypatch.setitem(steps.STEPS, "sweep_cell", cell)
+    body = {"kind": "sweep", "params": {"sources": synergies, "lh_values": [1], "ls_values": [0, 1], "cma": CMA}}
+    with start_worker(celery_app, pool="threads", concurrency=3, perform_ping_check=False, queues=["train", "compute"], shutdown_timeout=30.0):
+        t0 = time.monotonic()
+        job = wait_for(client, client.post("/jobs", json=body).json()["id"], timeout=30)
+        assert job["status"] == "failed" and "bad cell" in job["error"] and time.monotonic() - t0 < 15
+        slow = next(c for c in job["children"] if c["role"] == "cell:1:1")
+        assert wait_for(client, slow["id"], timeout=15)["status"] == "cancelled"

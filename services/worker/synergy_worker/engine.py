@@ -47,16 +47,20 @@ def run_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
 
 
 def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
+    """Called whenever a child ends. A failed (or cancelled) child ends the parent at once,
+    stopping its siblings; otherwise the last child of the stage moves the parent on."""
     reads = session_factory(settings.database_url)
     writes = session_factory(settings.database_url, write=True)
     with reads() as s:
         job = s.get(Job, job_id)
         if job is None or job.status != "running" or job.stage is None or job.kind not in FLOWS:
             return "skipped"
-        kids = store.children(s, job_id)
-        if any(k.status not in FINISHED for k in kids):
-            return "waiting"
+        mine = set((job.state or {}).get("_stage_children", []))
+        stage_kids = {k.role or str(k.id): k for k in store.children(s, job_id) if str(k.id) in mine}
         stage = job.stage
+    bad = [k for k in stage_kids.values() if k.status in ("failed", "cancelled")]
+    if not bad and any(k.status not in FINISHED for k in stage_kids.values()):
+        return "waiting"
     owner = worker_id()
     now = utcnow()
     with writes() as s, s.begin():
@@ -68,13 +72,10 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
         ).rowcount
         if not got:
             return "skipped"  # another advance won
-        job = s.get(Job, job_id)
-        assert job is not None
-        s.refresh(job)
-        ctx = JobContext(job_id, job.kind, dict(job.params), settings, owner, reads, dict(job.state or {}))
-    mine = set(ctx.state.get("_stage_children", []))
-    stage_kids = {k.role or str(k.id): k for k in kids if str(k.id) in mine}
-    bad = [k for k in stage_kids.values() if k.status != "succeeded"]
+        row = s.get(Job, job_id)
+        assert row is not None
+        s.refresh(row)
+        ctx = JobContext(job_id, row.kind, dict(row.params), settings, owner, reads, dict(row.state or {}))
     if bad:
         k = bad[0]
         status = "cancelled" if k.status == "cancelled" else "failed"
