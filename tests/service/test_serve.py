@@ -14,6 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from synergy_api.client import Client
 from synergy_store.db import dispose_all, session_scope
 from synergy_store.settings import Settings
 
@@ -51,12 +52,11 @@ def test_serve_embedded_runs_jobs_across_processes(tmp_path: Path) -> None:
             src = str(add_synergy_set(s, seed=3, max_l=2))
         dispose_all()
         body = {"kind": "generalize", "params": {"repertories": [{"source": src, "n_synergies": 2}], "cma": {"generations": 2}}}
-        jid = httpx.post(f"{base}/jobs", json=body).json()["id"]
-        job: dict = {}
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and job.get("status") not in ("succeeded", "failed", "cancelled"):
-            job = httpx.get(f"{base}/jobs/{jid}", params={"wait": 5}, timeout=10).json()
+        client = Client(base)
+        seen: list[str] = []
+        job = client.wait(client.submit("generalize", body["params"])["id"], timeout=90, on_change=lambda j: seen.append(j["status"]))
         assert job["status"] == "succeeded", (job, log.read_text()[-3000:])
+        assert seen[-1] == "succeeded" and client.get(job["outputs"][0]["url"])["n_synergies"] == [2]
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)
