@@ -156,3 +156,27 @@ def test_a_failed_step_ends_the_parent_at_once_and_stops_its_siblings(client: Te
         assert job["status"] == "failed" and "bad cell" in job["error"] and time.monotonic() - t0 < 15
         slow = next(c for c in job["children"] if c["role"] == "cell:1:1")
         assert wait_for(client, slow["id"], timeout=15)["status"] == "cancelled"
+
+
+def test_a_job_whose_worker_died_is_taken_over(client: TestClient, settings: Settings, synergies: list[str], celery_app: Any, celery_worker_parameters: dict) -> None:
+    """A worker claimed the job and vanished (no message left): once its lease lapses the
+    reaper re-sends the job and a live worker runs it, once."""
+    from celery.contrib.testing.worker import start_worker
+
+    from synergy_core.params import GeneralizeParams
+    from synergy_store import jobs as store
+
+    settings.lease_seconds = 1.5  # the reaper looks every half lease
+    params = GeneralizeParams.model_validate({"repertories": [{"source": synergies[0], "n_synergies": 1}], "cma": CMA}).model_dump(mode="json")
+    with session_scope(settings.database_url) as s:
+        jid = store.create_job(s, "generalize", params).id
+        assert store.claim(s, jid, "dead-worker", 1.0)
+    from synergy_worker import app as worker
+
+    with start_worker(celery_app, pool="solo", **celery_worker_parameters):
+        worker._recover()  # what worker_ready does in `synergy worker` (the test controller sends no signal)
+        try:
+            job = wait_for(client, str(jid), timeout=30)
+        finally:
+            worker._stop_reaper()
+    assert job["status"] == "succeeded" and job["attempts"] == 2 and len(job["outputs"]) == 1

@@ -9,6 +9,7 @@ are harmless because every run starts with a conditional claim.
 from __future__ import annotations
 
 import logging
+import threading
 import uuid
 from typing import Any
 
@@ -53,6 +54,9 @@ def advance_job(job_id: str) -> str:
     return engine.advance_job(settings(), app, uuid.UUID(job_id))
 
 
+_reaper: dict[str, threading.Event] = {}
+
+
 @signals.worker_ready.connect
 def _recover(sender: Any = None, **_: Any) -> None:
     try:
@@ -61,6 +65,25 @@ def _recover(sender: Any = None, **_: Any) -> None:
             log.info("re-sent %d jobs found waiting in the store", n)
     except Exception as e:  # recovery is best effort; the worker still serves new messages
         log.warning("recovery sweep failed: %s", e)
+    stop = threading.Event()
+    _reaper["stop"] = stop
+    threading.Thread(target=_reap_loop, args=(stop,), name="synergy-reaper", daemon=True).start()
+
+
+def _reap_loop(stop: threading.Event) -> None:
+    """Every half lease, re-send jobs whose worker died (claims make duplicates harmless)."""
+    while not stop.wait(max(settings().lease_seconds / 2, 0.5)):
+        try:
+            engine.reap_lapsed(settings(), app)
+        except Exception as e:
+            log.warning("lease reaper: %s", e)
+
+
+@signals.worker_shutdown.connect
+def _stop_reaper(**_: Any) -> None:
+    stop = _reaper.pop("stop", None)
+    if stop is not None:
+        stop.set()
 
 
 @signals.worker_process_init.connect

@@ -193,6 +193,20 @@ def _notify_parent(settings: Settings, celery: Any, job_id: uuid.UUID) -> None:
         send_advance(celery, parent)
 
 
+def reap_lapsed(settings: Settings, celery: Any) -> int:
+    """Re-send the jobs whose worker stopped renewing its lease (killed, host gone): the
+    broker may not redeliver them for a long time (Redis: the visibility timeout)."""
+    from sqlalchemy import select
+
+    with session_factory(settings.database_url)() as s:
+        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < utcnow())))
+    for jid, q, stage in lapsed:
+        send_advance(celery, jid) if stage else send_run(celery, jid, q)
+    if lapsed:
+        log.warning("re-sent %d jobs whose lease lapsed", len(lapsed))
+    return len(lapsed)
+
+
 def recover(settings: Settings, celery: Any) -> int:
     """Re-send run messages for queued jobs and lapsed leases, and advances for waiting
     orchestrators whose children are all done. Idempotent: claims sort out duplicates."""
