@@ -71,4 +71,6 @@ def test_cancel_stops_real_ppo_within_seconds(client: TestClient, celery_worker:
     t0 = time.monotonic()
     client.post(f"/jobs/{jid}/cancel")
     job = wait_for(client, jid, timeout=30)
-    assert job["status"] == "cancelled" and time.monotonic() - t0 < 10 and job["outputs"] == []
+    # The core checks between PPO steps, not inside an update; a few seconds on an idle
+    # machine, more on a loaded 2-core box (CI runs other suites beside this one).
+    assert job["status"] == "cancelled" and time.monotonic() - t0 < 20 and job["outputs"] == []

@@ -168,7 +168,7 @@ def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
 
 def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     """Synergies ready: sweep every target set's map, run the transfer and progress searches."""
-    from synergy_core.experiment.plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS
+    from synergy_core.experiment.plan import ALL_SETS, TRANSFER_ARMS
 
     plan = _plan(ctx)
     state = dict(ctx.state)
@@ -190,13 +190,11 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
         for arm in TRANSFER_ARMS:
             children.append(Child(f"transfer:{arm}", "generalize", pinned(plan.transfer_params(arm))))
     children.append(Child("progress", "generalize", pinned(plan.progress_params())))
-    _ = TRAINED_SETS
     return Next("sweep", children, (0.6, 0.95), "sweeping the error maps", state)
 
 
 def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
     """Everything ran: table 3 and the figures, from the core's own summary and report."""
-    from synergy_core.experiment.plan import TRAINED_SETS
     from synergy_core.experiment.report import write_figures
     from synergy_core.experiment.summary import summary_rows
 
@@ -241,7 +239,6 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
         "sweeps": sweep_ids,
         "figure_error": ctx.state.get("figure_error"),
     }
-    _ = TRAINED_SETS
 
     def write(s: Session) -> None:
         row = outputs.save_experiment(s, ctx.job_id, rows, meta)

@@ -10,7 +10,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
+from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams, SweepParams, TrainParams
 from synergy_store import outputs
 from synergy_store.models import Policy, SynergySetRow
 
@@ -161,4 +161,3 @@ def sweep_cell(ctx: JobContext) -> Writer:
 
 
 STEPS = {"train": train, "evaluate": evaluate, "extract": extract, "generalize": generalize, "sweep_cell": sweep_cell}
-_ = TaskParams  # re-exported for flows
