@@ -76,6 +76,13 @@ def claim(s: Session, job_id: uuid.UUID, owner: str, lease_seconds: float) -> bo
     """queued -> running for ``owner``; also takes over a running job whose lease lapsed
     (its worker died). Returns whether this caller now holds the job."""
     now = utcnow()
+    # A job cancelled while its worker was dying has nobody left to notice: end it here.
+    s.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "running", Job.cancel_requested.is_(True), Job.lease_expires_at < now)
+        .values(status="cancelled", finished_at=now, updated_at=now, lease_owner=None, lease_expires_at=None, message="cancelled")
+        .execution_options(synchronize_session=False)
+    )
     res = s.execute(
         update(Job)
         .where(
@@ -159,10 +166,11 @@ def finish(
 
 def release_to_parent(s: Session, job_id: uuid.UUID, owner: str, stage: str, state: dict[str, Any] | None, message: str) -> bool:
     """The worker that started an orchestrating job lets go of it: its children now run,
-    and the job waits (running, no lease) for them to finish."""
+    and the job waits (running, no lease) for them to finish. False if the job is no
+    longer this worker's, or a cancel came in meanwhile (then nothing may be handed out)."""
     res = s.execute(
         update(Job)
-        .where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner)
+        .where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner, Job.cancel_requested.is_(False))
         .values(lease_owner=None, lease_expires_at=None, stage=stage, state=state, message=message, updated_at=utcnow())
         .execution_options(synchronize_session=False)
     )

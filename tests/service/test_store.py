@@ -162,3 +162,23 @@ def test_request_hash_ignores_key_order() -> None:
 def test_urls_are_redacted_for_logs() -> None:
     assert "secret" not in redact("postgresql+psycopg://u:secret@db:5432/x")
     assert "secret" not in redact("redis://:secret@redis:6379/0")
+
+
+def test_a_cancelled_job_of_a_dead_worker_ends_cancelled(settings: Settings) -> None:
+    jid = _job(settings)
+    with session_scope(settings.database_url) as s:
+        jobs.claim(s, jid, "dead", 0.05)
+        jobs.request_cancel(s, jid)
+    time.sleep(0.1)
+    with session_scope(settings.database_url) as s:
+        assert not jobs.claim(s, jid, "new", 30)
+        job = jobs.get_job(s, jid)
+        assert job is not None and job.status == "cancelled" and job.finished_at is not None
+
+
+def test_no_release_after_a_cancel(settings: Settings) -> None:
+    jid = _job(settings, "experiment")
+    with session_scope(settings.database_url) as s:
+        jobs.claim(s, jid, "w", 30)
+        jobs.request_cancel(s, jid)
+        assert not jobs.release_to_parent(s, jid, "w", "train", {}, "training")

@@ -113,11 +113,15 @@ def _spawn(ctx: JobContext, nxt: Next, holder: dict[str, Any]) -> Any:
         # The stage's own children: the next advance hands exactly these to the stage function.
         state = {**nxt.state, "span": list(nxt.span), "_stage_children": [str(i) for i, _ in ids]}
         if not store.release_to_parent(s, ctx.job_id, ctx.owner, nxt.stage, state, nxt.message):
-            raise RuntimeError("lease lost while handing out children")
+            raise _NotReleased(ctx.job_id)
         s.execute(update(Job).where(Job.id == ctx.job_id).values(progress=nxt.span[0]).execution_options(synchronize_session=False))
         holder["spawned"] = ids
 
     return write
+
+
+class _NotReleased(Exception):
+    """Handing out the next children failed: cancelled meanwhile, or the lease was lost."""
 
 
 def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: dict[str, Any]) -> str:
@@ -147,6 +151,12 @@ def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: di
                     raise LeaseLost(ctx.job_id)  # roll the outputs back: the job is not ours
     except LeaseLost:
         return "lost"
+    except _NotReleased:  # the children were rolled back; end the job as asked, if still ours
+        with writes() as s, s.begin():
+            ended = store.finish(s, ctx.job_id, ctx.owner, "cancelled", message="cancelled")
+        if ended:
+            _notify_parent(ctx.settings, celery, ctx.job_id)
+        return "cancelled" if ended else "lost"
     except Exception as e:
         log.exception("job %s: storing the orchestration step failed", ctx.job_id)
         with writes() as s, s.begin():
