@@ -10,11 +10,9 @@ figures); this module only moves ids around.
 
 from __future__ import annotations
 
-import tempfile
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -195,7 +193,7 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
 
 def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
     """Everything ran: table 3 and the figures, from the core's own summary and report."""
-    from synergy_core.experiment.report import write_figures
+    from synergy_core.experiment.report import make_figures
     from synergy_core.experiment.summary import summary_rows
 
     plan = _plan(ctx)
@@ -222,12 +220,10 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
     ctx.reporter.check()
     ctx.reporter(0.97, "drawing figures")
     pngs: dict[str, bytes] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        try:
-            paths = write_figures(Path(tmp), plan, sidecars, evaluations, directions32, extractions, sweeps, gens["progress"], rows)  # type: ignore[arg-type]
-            pngs = {Path(p).stem: Path(p).read_bytes() for p in paths}
-        except Exception as e:  # the table is the result; figures are best effort, but say so
-            ctx.state["figure_error"] = f"{type(e).__name__}: {e}"[:500]
+    try:
+        pngs = make_figures(plan, sidecars, evaluations, directions32, extractions, sweeps, gens["progress"], rows)  # type: ignore[arg-type]
+    except Exception as e:  # the table is the result; figures are best effort, but say so
+        ctx.state["figure_error"] = f"{type(e).__name__}: {e}"[:500]
     meta = {
         "preset": plan.params.preset,
         "seed": plan.params.seed,

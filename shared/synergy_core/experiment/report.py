@@ -32,8 +32,7 @@ def _best_synergy_paths(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResul
     return out
 
 
-def write_figures(
-    directory: Path,
+def make_figures(
     plan: ExperimentPlan,
     sidecars: dict[str, dict[str, Any]],
     evaluations: dict[tuple[str, str], EvaluationResult],
@@ -42,8 +41,8 @@ def write_figures(
     sweeps: dict[str, tuple[SweepResult, dict]],
     searched: GeneralizationResult,
     rows: list[dict],
-) -> list[Path]:
-    directory.mkdir(parents=True, exist_ok=True)
+) -> dict[str, bytes]:
+    """Every figure of the experiment, by file stem: {name: PNG bytes}."""
     home = ArmSpec().hand_home
     pngs: dict[str, bytes] = {}
     curves = {k: s.get("learning_curve", []) for k, s in sidecars.items() if s.get("learning_curve")}
@@ -72,11 +71,14 @@ def write_figures(
         pngs[f"error_map_{s}"] = figures.error_map_png(m, f"{s} targets: mean error (cm)", PAPER_CELLS.get(s, [None])[0])
     pngs["cma_progress"] = _cma_progress(plan, extractions, searched)
     pngs["table3"] = figures.table_png(rows)
-    paths = []
-    for name, data in pngs.items():
-        path = directory / f"{file_stem(name)}.png"
+    return {file_stem(name): data for name, data in pngs.items()}
+
+
+def write_figures(directory: Path, pngs: dict[str, bytes]) -> list[Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = [directory / f"{name}.png" for name in pngs]
+    for path, data in zip(paths, pngs.values()):
         path.write_bytes(data)
-        paths.append(path)
     return paths
 
 

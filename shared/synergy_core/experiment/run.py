@@ -20,7 +20,7 @@ from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
 from . import files
 from .plan import ALL_SETS, TRAINED_SETS, ExperimentPlan, plan_experiment
-from .report import write_figures
+from .report import make_figures, write_figures
 from .summary import summary_rows
 
 # Share of the progress bar per stage (training dominates every preset).
@@ -106,7 +106,7 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     files.write_json(out / "summary.json", summary)
 
     reporter(STAGES["transfer"], "drawing figures")
-    write_figures(out / "figures", plan, sidecars, evaluations, directions32, extractions, sweeps, searched, rows)
+    write_figures(out / "figures", make_figures(plan, sidecars, evaluations, directions32, extractions, sweeps, searched, rows))
     timings["total_s"] = time.monotonic() - t_start
     files.write_json(out / "run.json", record | {"status": "succeeded", "timings": timings})
     reporter(1.0, "experiment done")
