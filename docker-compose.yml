@@ -63,6 +63,7 @@ services:
       SYNERGY_HOST: 0.0.0.0
       SYNERGY_PORT: "8000"
       SYNERGY_EMBEDDED_WORKER: "false"
+      SYNERGY_AUTH: required
     ports:
       - "8000:8000"
     depends_on:

@@ -201,6 +201,21 @@ class Figure(Base):
     __table_args__ = (UniqueConstraint("owner_type", "owner_id", "name", name="uq_figures_owner_name"),)
 
 
+class ApiKey(Base):
+    """An API key (issue 5): only its sha256 is stored, with a short non-secret prefix
+    that names it in `synergy keys list` and in ``jobs.submitted_by``."""
+
+    __tablename__ = "api_keys"
+
+    id: Mapped[uuid.UUID] = _id()
+    prefix: Mapped[str] = mapped_column(String(16), unique=True)
+    key_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    name: Mapped[str | None] = mapped_column(String(100), nullable=True)
+    scopes: Mapped[list[Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(nullable=True)
+
+
 OUTPUT_TABLES: dict[str, type[_Output]] = {
     "policy": Policy,
     "evaluation": Evaluation,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -32,7 +33,11 @@ class Settings(BaseSettings):
     visibility_timeout: int = Field(default=7 * 24 * 3600, description="Redis redelivery delay; longer than any task.")
     max_wait_seconds: float = Field(default=30.0, ge=0.0, le=300.0, description="Bound on GET /jobs/{id}?wait=.")
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
-    cors_origins: list[str] = Field(default_factory=list)
+    cors_origins: list[str] = Field(default_factory=list, description="Origins allowed for browser dashboards (CORS).")
+    auth: Literal["auto", "required", "off"] = Field(
+        default="auto",
+        description="API keys: required, off (localhost only), or auto (off on the embedded default bound to localhost).",
+    )
 
     @model_validator(mode="after")
     def _embedded_defaults(self) -> "Settings":
@@ -52,6 +57,38 @@ class Settings(BaseSettings):
         return self.broker_url.startswith(("sqla+sqlite", "memory", "filesystem"))
 
     @property
+    def embedded_store(self) -> bool:
+        """The embedded default: a SQLite store and a server-less broker."""
+        return self.is_sqlite and self.embedded_broker
+
+    @property
+    def loopback_host(self) -> bool:
+        return is_loopback(self.host)
+
+    @property
+    def auth_required(self) -> bool:
+        """Whether requests need an API key. ``auto`` runs open only on the embedded
+        default bound to localhost; anything reachable from elsewhere needs keys."""
+        if self.auth == "auto":
+            return not (self.embedded_store and self.loopback_host)
+        return self.auth == "required"
+
+    def check_auth(self) -> None:
+        """Refuse to serve open to other machines."""
+        if not self.auth_required and not self.loopback_host:
+            raise ValueError(
+                f"refusing to run without API keys on {self.host}, which is not a loopback address: "
+                "set SYNERGY_AUTH=required (and create a key with `synergy keys create`) or bind to 127.0.0.1"
+            )
+
+    def auth_description(self) -> str:
+        if self.auth_required:
+            return "auth: required (bearer API keys; create one with `synergy keys create --scope read --scope submit`)"
+        if self.auth == "off":
+            return "auth: off (SYNERGY_AUTH=off, bound to localhost only)"
+        return "auth: off (embedded default, bound to localhost only)"
+
+    @property
     def runs_embedded_worker(self) -> bool:
         return self.embedded_broker if self.embedded_worker is None else self.embedded_worker
 
@@ -67,6 +104,17 @@ class Settings(BaseSettings):
 @lru_cache(maxsize=1)
 def get_settings() -> Settings:
     return Settings()
+
+
+def is_loopback(host: str) -> bool:
+    import ipaddress
+
+    if host.lower() in ("localhost", "localhost.localdomain"):
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 def redact(url: str) -> str:

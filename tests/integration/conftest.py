@@ -74,7 +74,7 @@ def settings(tmp_path: Path, pg_url: str, redis_url: str) -> Iterator[Settings]:
     """PostgreSQL store (schema rebuilt per test) and the Redis broker."""
     migrate.downgrade(pg_url, "base") if migrate.current(pg_url) else None
     migrate.upgrade(pg_url)
-    s = Settings(data_dir=tmp_path, database_url=pg_url, broker_url=redis_url, heartbeat_seconds=0.2, lease_seconds=30.0)
+    s = Settings(data_dir=tmp_path, database_url=pg_url, broker_url=redis_url, heartbeat_seconds=0.2, lease_seconds=30.0, auth="off")
     yield s
     _purge(redis_url)
 

@@ -2,7 +2,7 @@
 submits an experiment, follows it and prints the table-3 rows and where the figures are.
 
     from synergy_api.client import Client
-    c = Client("http://127.0.0.1:8000")
+    c = Client("http://127.0.0.1:8000")   # api_key=..., or SYNERGY_API_KEY when keys are required
     job = c.wait(c.submit("experiment", {"preset": "smoke"})["id"])
     rows = c.get(job["outputs"][0]["url"])["rows"]
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -21,8 +22,10 @@ FINISHED = ("succeeded", "failed", "cancelled")
 
 
 class Client:
-    def __init__(self, base_url: str = "http://127.0.0.1:8000", timeout: float = 60.0):
-        self.http = httpx.Client(base_url=base_url, timeout=timeout)
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", timeout: float = 60.0, api_key: str | None = None):
+        key = api_key if api_key is not None else os.environ.get("SYNERGY_API_KEY")
+        headers = {"Authorization": f"Bearer {key}"} if key else {}
+        self.http = httpx.Client(base_url=base_url, timeout=timeout, headers=headers)
 
     def submit(self, kind: str, params: dict[str, Any], idempotency_key: str | None = None) -> dict[str, Any]:
         headers = {"Idempotency-Key": idempotency_key} if idempotency_key else {}

@@ -65,6 +65,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from .main import create_app
 
     settings = _settings(args)
+    try:
+        settings.check_auth()
+    except ValueError as e:
+        print(f"synergy serve: {e}", file=sys.stderr)
+        return 2
     settings.ensure_dirs()
     if settings.is_sqlite:
         migrate.upgrade(settings.database_url)  # the embedded default sets itself up
@@ -84,8 +89,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     where = f"http://{settings.host}:{settings.port}"
     print(f"synergy API listening on {where} (OpenAPI at {where}/docs)\n{_describe(settings)}", flush=True)
     print(f"worker: {'embedded, pid ' + str(child.pid) if child else 'external (start one with `synergy worker`)'}", flush=True)
-    if settings.host in ("127.0.0.1", "localhost", "::1"):
-        print("access: open to this machine only (bound to localhost)", flush=True)
+    print(settings.auth_description(), flush=True)
     try:
         uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.loglevel.lower())
     finally:
@@ -108,9 +112,62 @@ def _die_with_parent() -> None:
         pass
 
 
+def _ready_store(settings: Settings) -> bool:
+    """The embedded SQLite store migrates itself; a server store must have been upgraded."""
+    from synergy_store import migrate
+
+    if settings.is_sqlite:
+        migrate.upgrade(settings.database_url)
+        return True
+    if migrate.current(settings.database_url) is None:
+        print("synergy: the database has no schema; run `synergy db upgrade` first", file=sys.stderr)
+        return False
+    return True
+
+
 def cmd_keys(args: argparse.Namespace) -> int:
-    print("synergy keys: API keys are not implemented yet; the service runs open on localhost", file=sys.stderr)
-    return 2
+    from synergy_store import keys
+    from synergy_store.db import session_scope
+
+    settings = _settings(args)
+    settings.ensure_dirs()
+    if not _ready_store(settings):
+        return 2
+    url = settings.database_url
+    if args.action == "create":
+        try:
+            with session_scope(url) as s:
+                row, key = keys.create_key(s, args.scope or [], args.name)
+                ident, prefix, scopes = row.id, row.prefix, ",".join(row.scopes)
+        except ValueError as e:
+            print(f"synergy keys create: {e}", file=sys.stderr)
+            return 2
+        print(f"created API key {prefix} (id {ident}, scopes {scopes}{', name ' + args.name if args.name else ''})")
+        print(f"store: {redact(url)}")
+        print("the key is shown once, on the next line; send it as `Authorization: Bearer <key>`", flush=True)
+        print(key, flush=True)
+        return 0
+    if args.action == "list":
+        with session_scope(url, write=False) as s:
+            rows = keys.list_keys(s)
+            print(f"{'id':36}  {'prefix':8}  {'scopes':18}  {'created':20}  {'revoked':20}  name")
+            for r in rows:
+                when = r.created_at.strftime("%Y-%m-%dT%H:%M:%SZ")
+                gone = r.revoked_at.strftime("%Y-%m-%dT%H:%M:%SZ") if r.revoked_at else "-"
+                print(f"{r.id!s:36}  {r.prefix:8}  {','.join(r.scopes):18}  {when:20}  {gone:20}  {r.name or ''}")
+        return 0
+    # revoke
+    if not args.key:
+        print("synergy keys revoke: name the key (its id or prefix)", file=sys.stderr)
+        return 2
+    with session_scope(url) as s:
+        row = keys.revoke_key(s, args.key)
+        found = None if row is None else (row.prefix, row.id)
+    if found is None:
+        print(f"synergy keys revoke: no key with id or prefix {args.key!r}", file=sys.stderr)
+        return 1
+    print(f"revoked API key {found[0]} (id {found[1]})")
+    return 0
 
 
 def add_service_commands(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -133,8 +190,11 @@ def add_service_commands(sub: "argparse._SubParsersAction[argparse.ArgumentParse
     p.add_argument("revision", nargs="?", default=None, help="upgrade: default head; downgrade: required (e.g. base)")
     p.set_defaults(fn=cmd_db)
 
-    p = sub.add_parser("keys", help="Create, list and revoke API keys (not yet).")
-    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p = sub.add_parser("keys", help="Create, list and revoke API keys (bearer tokens).")
+    p.add_argument("action", choices=["create", "list", "revoke"])
+    p.add_argument("key", nargs="?", default=None, help="revoke: the key's id or prefix")
+    p.add_argument("--scope", action="append", choices=["read", "submit", "admin"], help="create: repeat for several (admin implies all)")
+    p.add_argument("--name", default=None, help="create: a label for the key")
     p.set_defaults(fn=cmd_keys)
 
 

@@ -17,8 +17,9 @@ log = logging.getLogger("synergy.api")
 
 
 class ApiError(Exception):
-    def __init__(self, status: int, message: str, detail: Any = None):
+    def __init__(self, status: int, message: str, detail: Any = None, headers: dict[str, str] | None = None):
         self.status, self.message, self.detail = status, message, detail if detail is not None else message
+        self.headers = headers
 
 
 def not_found(what: str, ident: object) -> ApiError:
@@ -41,7 +42,7 @@ def _describe(err: dict[str, Any]) -> str:
 def install(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(_: Request, exc: ApiError) -> JSONResponse:
-        return JSONResponse({"detail": exc.detail, "message": exc.message}, status_code=exc.status)
+        return JSONResponse({"detail": exc.detail, "message": exc.message}, status_code=exc.status, headers=exc.headers)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:

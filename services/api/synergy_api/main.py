@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 
@@ -15,6 +15,7 @@ from synergy_store.db import session_factory
 from synergy_store.settings import Settings, get_settings
 
 from . import errors, health
+from .auth import authorize
 from .jobs.endpoints import router as jobs_router
 from .results.endpoints import router as results_router
 
@@ -28,6 +29,7 @@ then follow its `outputs` links."""
 
 def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     settings = settings or get_settings()
+    settings.check_auth()  # never open to other machines
     app = FastAPI(title="synergy job service", version="0.1.0", description=DESCRIPTION)
     app.state.settings = settings
     app.state.read_sessions = session_factory(settings.database_url)
@@ -35,7 +37,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     app.state.celery = celery if celery is not None else make_celery(settings)
     errors.install(app)
     if settings.cors_origins:
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["*"], expose_headers=["ETag", "Location"])
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"], expose_headers=["ETag", "Location"])
 
     limit = settings.max_request_bytes
 
@@ -48,6 +50,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
         return await call_next(request)
 
     app.include_router(health.router)
-    app.include_router(jobs_router)
-    app.include_router(results_router)
+    # Health stays open (probes carry no key); everything else needs a key when auth is on.
+    app.include_router(jobs_router, dependencies=[Depends(authorize)])
+    app.include_router(results_router, dependencies=[Depends(authorize)])
     return app

@@ -33,11 +33,12 @@ def submit_job(
     session: ReadSession,
     writer: WriteSessions,
     celery: CeleryDep,
+    request: Request,
     response: Response,
     idempotency_key: Annotated[str | None, Header(max_length=255, description="Same key and body: the same job.")] = None,
 ) -> JobOut:
     params = body.params.model_dump(mode="json")
-    job, created = service.submit(writer, celery, body.kind, params, idempotency_key)
+    job, created = service.submit(writer, celery, body.kind, params, idempotency_key, getattr(request.state, "api_key", None))
     response.headers["Location"] = f"/jobs/{job.id}"
     if not created:
         response.headers["Idempotent-Replayed"] = "true"

@@ -63,7 +63,8 @@ def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
 
 
 def submit(
-    writer: sessionmaker[Session], celery: "Celery", kind: str, params: dict[str, Any], idempotency_key: str | None
+    writer: sessionmaker[Session], celery: "Celery", kind: str, params: dict[str, Any], idempotency_key: str | None,
+    submitted_by: str | None = None,
 ) -> tuple[Job, bool]:
     """Write the job, commit, and only then enqueue it (a worker must find the row).
     Returns (job, created); a replayed Idempotency-Key gives the first job back."""
@@ -75,7 +76,7 @@ def submit(
                 if old is not None:
                     return _replay(old, digest), False
             check_references(s, kind, params)
-            job = store.create_job(s, kind, params, idempotency_key=idempotency_key)
+            job = store.create_job(s, kind, params, idempotency_key=idempotency_key, submitted_by=submitted_by)
     except IntegrityError:
         # Two requests with one new key raced; the other won. Answer as a replay.
         with writer() as s:

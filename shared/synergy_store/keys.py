@@ -1,0 +1,77 @@
+"""API keys: made here, stored as their sha256 only. A key reads ``syn_<prefix>_<secret>``:
+the prefix (8 hex digits) names the key and is not secret; the secret is 32 random bytes,
+so a plain sha256 is as good as a slow hash (nothing to brute-force)."""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import secrets
+import uuid
+from collections.abc import Iterable
+
+from sqlalchemy import or_, select
+from sqlalchemy.orm import Session
+
+from .models import ApiKey, utcnow
+
+SCOPES = ("read", "submit", "admin")
+_TAG = "syn"
+
+
+def hash_key(key: str) -> str:
+    return hashlib.sha256(key.encode()).hexdigest()
+
+
+def create_key(session: Session, scopes: Iterable[str], name: str | None = None) -> tuple[ApiKey, str]:
+    """A new key: (its row, the key itself; shown once and stored nowhere)."""
+    scopes = sorted(set(scopes))
+    bad = [s for s in scopes if s not in SCOPES]
+    if bad or not scopes:
+        raise ValueError(f"scopes must be among {', '.join(SCOPES)} (got {', '.join(bad) or 'none'})")
+    while True:
+        prefix = secrets.token_hex(4)
+        if session.scalar(select(ApiKey.id).where(ApiKey.prefix == prefix)) is None:
+            break
+    key = f"{_TAG}_{prefix}_{secrets.token_urlsafe(32)}"
+    row = ApiKey(prefix=prefix, key_hash=hash_key(key), name=name, scopes=scopes)
+    session.add(row)
+    session.flush()
+    return row, key
+
+
+def list_keys(session: Session) -> list[ApiKey]:
+    return list(session.scalars(select(ApiKey).order_by(ApiKey.created_at, ApiKey.id)))
+
+
+def find_key(session: Session, ident: str) -> ApiKey | None:
+    """A key by its id or its prefix."""
+    try:
+        as_id: uuid.UUID | None = uuid.UUID(ident)
+    except ValueError:
+        as_id = None
+    cond = ApiKey.prefix == ident.removeprefix(f"{_TAG}_")
+    return session.scalar(select(ApiKey).where(or_(cond, ApiKey.id == as_id) if as_id else cond))
+
+
+def revoke_key(session: Session, ident: str) -> ApiKey | None:
+    row = find_key(session, ident)
+    if row is not None and row.revoked_at is None:
+        row.revoked_at = utcnow()
+    return row
+
+
+def verify(session: Session, key: str) -> ApiKey | None:
+    """The live key row for a presented key, or None (unknown, malformed or revoked)."""
+    parts = key.split("_", 2)
+    if len(parts) != 3 or parts[0] != _TAG or not parts[1] or len(key) > 200:
+        return None
+    row = session.scalar(select(ApiKey).where(ApiKey.prefix == parts[1]))
+    if row is None or not hmac.compare_digest(row.key_hash, hash_key(key)) or row.revoked_at is not None:
+        return None
+    return row
+
+
+def allows(scopes: Iterable[str], needed: str) -> bool:
+    have = set(scopes)
+    return "admin" in have or needed in have
