@@ -214,7 +214,48 @@ def reap_lapsed(settings: Settings, celery: Any) -> int:
         send_advance(celery, jid) if stage else send_run(celery, jid, q)
     if lapsed:
         log.warning("re-sent %d jobs whose lease lapsed", len(lapsed))
-    return len(lapsed)
+    return len(lapsed) + resend_unqueued(settings, celery)
+
+
+def broker_queue_size(celery: Any, queue: str) -> int:
+    """Messages waiting in ``queue`` (kombu's virtual transports: Redis, SQLAlchemy, memory)."""
+    with celery.connection_for_read() as conn:
+        return int(conn.default_channel.queue_declare(queue=queue, passive=False).message_count)
+
+
+def resend_unqueued(settings: Settings, celery: Any) -> int:
+    """Queued jobs whose message vanished (a broker restarted without persistence, or a
+    send failed after the commit): when a queue holds fewer messages than it has jobs
+    queued for longer than a lease, re-send those jobs. Waiting orchestrators whose
+    children all finished that long ago get their advance again. Duplicates are dropped
+    by the claim, and a re-send fills the queue, so a healthy broker sees none of this."""
+    from sqlalchemy import exists, select
+
+    old = utcnow() - timedelta(seconds=settings.lease_seconds)
+    kid = Job.__table__.alias("kid")
+    with session_factory(settings.database_url)() as s:
+        queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued", Job.updated_at < old)))
+        stuck = list(s.scalars(
+            select(Job.id).where(
+                Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None), Job.updated_at < old,
+                ~exists().where(kid.c.parent_id == Job.id, or_(kid.c.status.not_in(FINISHED), kid.c.finished_at >= old)),
+            )
+        ))
+    sent = 0
+    by_queue: dict[str, list[uuid.UUID]] = {}
+    for jid, q in queued:
+        by_queue.setdefault(q, []).append(jid)
+    for q, ids in by_queue.items():
+        if broker_queue_size(celery, q) < len(ids):
+            for jid in ids:
+                send_run(celery, jid, q)
+            sent += len(ids)
+    for jid in stuck:
+        send_advance(celery, jid)
+    sent += len(stuck)
+    if sent:
+        log.warning("re-sent %d jobs that the store says should run but the broker had no message for", sent)
+    return sent
 
 
 def recover(settings: Settings, celery: Any) -> int:

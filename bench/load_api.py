@@ -1,0 +1,285 @@
+"""Load benchmark (not a test): `GET /jobs/{id}` at a fixed rate against a real API.
+
+Starts, on this machine and loopback only:
+  * a fresh PostgreSQL database (``--pg``, created and dropped here) holding ``--jobs`` jobs,
+    or a SQLite store with ``--store sqlite``;
+  * ``synergy worker --queues train`` (Redis ``--redis``) running a long training job, so
+    the API shares the CPUs with real work;
+  * ``synergy serve --no-worker`` (uvicorn) on a free port;
+then holds ``--rate`` requests/s for ``--duration`` s from a bounded async httpx client
+(one request scheduled every 1/rate s, at most ``--inflight`` outstanding, timeouts 5 s)
+and prints one JSON report (also written to ``--out``).
+
+Latency is measured from the moment a request was sent, and also from the moment it was
+*scheduled* (``from_schedule``: counts the client's own lag, so a stalled server cannot
+hide behind a stalled client). When the service needs API keys (SYNERGY_AUTH, PostgreSQL
+store), the bench creates a ``read`` key and sends it, so the auth check is measured too.
+
+    .venv/bin/python bench/load_api.py --rate 300 --duration 25 --out bench/results/load_api.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import platform
+import random
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def pct(values: list[float], q: float) -> float:
+    if not values:
+        return float("nan")
+    v = sorted(values)
+    return v[min(len(v) - 1, max(0, int(round(q / 100 * len(v) + 0.5)) - 1))]
+
+
+def ms(x: float) -> float:
+    return round(x * 1000, 2)
+
+
+def prepare_store(args: argparse.Namespace, data_dir: Path) -> tuple[str, Any]:
+    """A migrated store with ``args.jobs`` finished-looking jobs; returns (url, cleanup)."""
+    from sqlalchemy import create_engine, text
+    from sqlalchemy.engine import make_url
+
+    from synergy_store import migrate
+
+    if args.store == "sqlite":
+        url = f"sqlite:///{data_dir / 'synergy.sqlite'}"
+        cleanup = lambda: None  # noqa: E731
+    else:
+        name = f"synergy_bench_{uuid.uuid4().hex[:8]}"
+        admin = create_engine(args.pg, isolation_level="AUTOCOMMIT")
+        with admin.connect() as c:
+            c.execute(text(f'CREATE DATABASE "{name}"'))
+        url = make_url(args.pg).set(database=name).render_as_string(hide_password=False)
+
+        def cleanup() -> None:
+            from synergy_store.db import dispose_all
+
+            dispose_all()
+            with admin.connect() as c:
+                c.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+            admin.dispose()
+
+    migrate.upgrade(url)
+    return url, cleanup
+
+
+def seed_jobs(url: str, n: int) -> list[str]:
+    from synergy_store import jobs
+    from synergy_store.db import session_scope
+    from synergy_store.models import Job, utcnow
+
+    ids = []
+    with session_scope(url) as s:
+        for i in range(n):
+            j = jobs.create_job(s, "generalize", {"repertories": [{"source": str(uuid.uuid4()), "n_synergies": 2}], "seed": i})
+            if i % 2:
+                j.status, j.progress, j.message, j.finished_at = "succeeded", 1.0, "done", utcnow()
+                j.metrics = {"target_error_cm": 1.5 + i % 7, "generations": 200}
+            ids.append(str(j.id))
+    return ids
+
+
+def make_key(url: str) -> str | None:
+    try:
+        from synergy_store import keys
+        from synergy_store.db import session_scope
+
+        with session_scope(url) as s:
+            _, key = keys.create_key(s, ["read"], name="load bench")
+        return key
+    except Exception as e:  # no key support in this checkout: the service runs open
+        print(f"no API key created ({type(e).__name__}: {e}); running open", file=sys.stderr)
+        return None
+
+
+async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str]) -> dict[str, Any]:
+    import httpx
+
+    n = int(rate * duration)
+    lat: list[float] = []
+    lat_sched: list[float] = []
+    codes: Counter[str] = Counter()
+    sem = asyncio.Semaphore(inflight)
+    rng = random.Random(0)
+    limits = httpx.Limits(max_connections=inflight, max_keepalive_connections=inflight)
+    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=5.0, headers=headers) as client:
+        for jid in ids[:50]:  # warm the connection pool and the server's caches a little
+            await client.get(f"/jobs/{jid}")
+
+        async def one(jid: str, scheduled: float) -> None:
+            async with sem:
+                t0 = time.perf_counter()
+                try:
+                    r = await client.get(f"/jobs/{jid}")
+                    codes[str(r.status_code)] += 1
+                except Exception as e:  # a timeout or a refused connection is an error too
+                    codes[type(e).__name__] += 1
+                    return
+                t1 = time.perf_counter()
+                lat.append(t1 - t0)
+                lat_sched.append(t1 - scheduled)
+
+        start = time.perf_counter()
+        tasks = []
+        for i in range(n):
+            at = start + i / rate
+            delay = at - time.perf_counter()
+            if delay > 0:
+                await asyncio.sleep(delay)
+            jid = hot if rng.random() < 0.1 else rng.choice(ids)  # 10%: the job a worker is running
+            tasks.append(asyncio.create_task(one(jid, at)))
+        sent_s = time.perf_counter() - start
+        await asyncio.gather(*tasks)
+        elapsed = time.perf_counter() - start
+    ok = codes.get("200", 0)
+    return {
+        "requests": n,
+        "ok": ok,
+        "errors": n - ok,
+        "status_counts": dict(codes),
+        "target_rate": rate,
+        "achieved_rate": round(ok / elapsed, 1),
+        "send_window_s": round(sent_s, 2),
+        "elapsed_s": round(elapsed, 2),
+        "latency_ms": {"p50": ms(pct(lat, 50)), "p95": ms(pct(lat, 95)), "p99": ms(pct(lat, 99)), "max": ms(max(lat) if lat else float("nan"))},
+        "latency_from_schedule_ms": {"p50": ms(pct(lat_sched, 50)), "p95": ms(pct(lat_sched, 95)), "p99": ms(pct(lat_sched, 99))},
+    }
+
+
+def wait_http(url: str, timeout: float) -> None:
+    import httpx
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(url, timeout=1.0).status_code == 200:
+                return
+        except Exception:
+            pass
+        time.sleep(0.2)
+    raise RuntimeError(f"{url} did not answer in {timeout} s")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--rate", type=float, default=300.0)
+    ap.add_argument("--duration", type=float, default=25.0)
+    ap.add_argument("--jobs", type=int, default=1000, help="jobs in the store")
+    ap.add_argument("--inflight", type=int, default=64, help="most outstanding requests")
+    ap.add_argument("--store", choices=["postgres", "sqlite"], default="postgres")
+    ap.add_argument("--pg", default=os.environ.get("SYNERGY_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"))
+    ap.add_argument("--redis", default="redis://127.0.0.1:6379/12")
+    ap.add_argument("--no-busy-worker", action="store_true", help="no training job running meanwhile")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    assert 0 < args.rate <= 2000 and 0 < args.duration <= 120 and 0 < args.jobs <= 100_000, "bounded runs only"
+
+    import tempfile
+
+    data_dir = Path(tempfile.mkdtemp(prefix="synergy-bench-"))
+    url, cleanup = prepare_store(args, data_dir)
+    procs: list[subprocess.Popen[bytes]] = []
+    port = free_port()
+    env = {**os.environ, "SYNERGY_DATABASE_URL": url, "SYNERGY_BROKER_URL": args.redis, "SYNERGY_DATA_DIR": str(data_dir),
+           "SYNERGY_HOST": "127.0.0.1", "SYNERGY_PORT": str(port)}
+    try:
+        ids = seed_jobs(url, args.jobs)
+        key = make_key(url)
+        if key is None:
+            env["SYNERGY_AUTH"] = "off"
+        headers = {"Authorization": f"Bearer {key}"} if key else {}
+        hot = ids[0]
+        if not args.no_busy_worker:
+            from synergy_store import jobs
+            from synergy_store.broker import make_celery, send_run
+            from synergy_store.db import session_scope
+            from synergy_store.settings import Settings
+
+            with session_scope(url) as s:
+                t = jobs.create_job(s, "train", {"preset": "smoke", "total_steps": 400_000, "n_envs": 4, "torch_threads": 1})
+                hot = str(t.id)
+            wlog = (data_dir / "worker.log").open("wb")
+            procs.append(subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "worker", "--queues", "train", "--loglevel", "WARNING"],
+                                          env=env, cwd=ROOT, stdout=wlog, stderr=subprocess.STDOUT, start_new_session=True))
+            send_run(make_celery(Settings(database_url=url, broker_url=args.redis)), uuid.UUID(hot), "train")
+        slog = (data_dir / "serve.log").open("wb")
+        procs.append(subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "serve", "--no-worker", "--loglevel", "warning"],
+                                      env=env, cwd=ROOT, stdout=slog, stderr=subprocess.STDOUT, start_new_session=True))
+        base = f"http://127.0.0.1:{port}"
+        wait_http(base + "/healthz", 60)
+        if not args.no_busy_worker:  # measure while the worker is really training
+            import httpx
+
+            deadline = time.monotonic() + 90
+            while time.monotonic() < deadline and httpx.get(f"{base}/jobs/{hot}", headers=headers).json().get("status") != "running":
+                time.sleep(0.5)
+        load_before = os.getloadavg()
+        result = asyncio.run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
+        import httpx
+
+        hot_status = httpx.get(f"{base}/jobs/{hot}", headers=headers).json().get("status")
+        report = {
+            "command": "python bench/load_api.py " + " ".join(sys.argv[1:]),
+            "endpoint": "GET /jobs/{id}",
+            "store": "postgresql" if args.store == "postgres" else "sqlite",
+            "broker": args.redis,
+            "server": "synergy serve --no-worker (uvicorn, 1 process)",
+            "auth": "bearer key (scope read)" if key else "off",
+            "jobs_in_store": args.jobs,
+            "busy_worker": None if args.no_busy_worker else f"train job {hot}: {hot_status}",
+            "machine": {"cpus": os.cpu_count(), "loadavg_before": [round(x, 2) for x in load_before],
+                        "loadavg_after": [round(x, 2) for x in os.getloadavg()], "python": platform.python_version()},
+            **result,
+            "target": {"p99_ms": 20, "errors": 0},
+            "meets_target": result["errors"] == 0 and result["latency_ms"]["p99"] <= 20 and result["achieved_rate"] >= 0.95 * args.rate,
+        }
+        text = json.dumps(report, indent=2)
+        print(text)
+        if args.out:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(text + "\n")
+        return 0
+    finally:
+        for p in procs:
+            try:
+                os.killpg(p.pid, signal.SIGTERM)
+                p.wait(timeout=20)
+            except Exception:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except Exception:
+                    pass
+        try:
+            import redis
+
+            r = redis.Redis.from_url(args.redis)
+            r.delete("train", "compute", "unacked", "unacked_index")
+        except Exception:
+            pass
+        cleanup()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
