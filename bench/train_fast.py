@@ -52,7 +52,9 @@ def main() -> None:
         ev = ""
         if metrics and "eval_target_error_cm" in metrics:
             ev = f" | eval {metrics['eval_target_error_cm']:.2f} / {metrics['eval_home_error_cm']:.2f} cm"
-        print(f"{time.strftime('%H:%M:%S')} {metrics.get('wall_s', 0) if metrics else 0:7.1f}s {message}{ev}", flush=True)
+        wall = metrics.get("wall_s", 0) if metrics else 0
+        std = metrics.get("action_std", float("nan")) if metrics else float("nan")
+        print(f"{time.strftime('%H:%M:%S')} {wall:7.1f}s cpu {time.process_time():7.1f}s std {std:.3f} {message}{ev}", flush=True)
 
     result = train_policy(params, Reporter(progress), hyperparams=hp)
     evaluation = evaluate_policy(load_policy(result.policy_zip, result.config), params.task, params.arm)

@@ -87,11 +87,13 @@ def test_same_seed_same_numbers_other_seed_other_numbers():
 
 
 def test_training_raises_the_return():
-    result = train_policy(TrainParams(preset="smoke", total_steps=64 * 100 * 10, torch_threads=2))
+    # 64 episodes per update, or the updates' means are too noisy to compare (~10 s).
+    result = train_policy(TrainParams(preset="smoke", n_envs=64, total_steps=8 * 6400, torch_threads=1))
     returns = [row["mean_return"] for row in result.learning_curve]
-    assert len(returns) == 10
-    assert np.mean(returns[-2:]) > np.mean(returns[:2])
-    assert result.learning_curve[-1]["target_error_cm"] < result.learning_curve[0]["target_error_cm"]
+    errors = [row["target_error_cm"] for row in result.learning_curve]
+    assert len(returns) == 8
+    assert np.mean(returns[-2:]) > np.mean(returns[:2]) + 0.05
+    assert np.mean(errors[-2:]) < np.mean(errors[:2]) - 3
 
 
 def test_policy_handle_predicts_clipped_mean_actions():
@@ -104,27 +106,33 @@ def test_policy_handle_predicts_clipped_mean_actions():
 
 
 def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_run(tmp_path):
-    full = train_policy(tiny(4), checkpoint_dir=tmp_path / "full")
+    full = train_policy(tiny(4))
+    # An interrupted run: the same job, checkpointing every update, cancelled during its
+    # third rollout; the latest checkpoint then holds two updates.
     ckpt_dir = tmp_path / "cut"
-    train_policy(tiny(2, checkpoint_every=1), checkpoint_dir=ckpt_dir)
+    rows: list[float] = []
+    stop_at_third = Reporter(lambda f, m, x=None: rows.append(f), should_cancel=lambda: len(rows) >= 3)
+    with pytest.raises(Cancelled):
+        train_policy(tiny(4, checkpoint_every=1), stop_at_third, checkpoint_dir=ckpt_dir)
     latest = latest_checkpoint(ckpt_dir)
     assert latest is not None and load_checkpoint(latest).steps == 2 * UPDATE
     saved = PPO.load(latest / "model.zip", device="cpu")
+    assert saved.num_timesteps == 2 * UPDATE
 
     reports: list[float] = []
     resumed = train_policy(tiny(4), Reporter(lambda f, m, x=None: reports.append(f)), resume_from=ckpt_dir)
     assert reports[0] == pytest.approx(3 / 4)  # step count restored: the first report is update 3
     assert resumed.steps == full.steps == 4 * UPDATE
     assert [r["steps"] for r in resumed.learning_curve] == [UPDATE * k for k in (1, 2, 3, 4)]
-    # The first two rows come from the checkpoint; the rest match the uninterrupted run
-    # exactly, which needs weights, Adam state, schedules and RNG states all restored.
+    # The first two rows come from the checkpoint; all match the uninterrupted run exactly,
+    # which needs weights, Adam state, the lr schedule's position and RNG states restored.
     for got, want in zip(resumed.learning_curve, full.learning_curve):
         assert got["mean_return"] == want["mean_return"]
     wr, wf = weights(model_of(resumed)), weights(model_of(full))
     assert all(np.array_equal(wr[k], wf[k]) for k in wf)
     opt_r, opt_f = model_of(resumed).policy.optimizer.state_dict(), model_of(full).policy.optimizer.state_dict()
     assert opt_r["state"][0]["step"] == opt_f["state"][0]["step"]
-    assert saved.num_timesteps == 2 * UPDATE
+    assert all(np.array_equal(opt_r["state"][i]["exp_avg_sq"], opt_f["state"][i]["exp_avg_sq"]) for i in opt_f["state"])
 
 
 def test_resume_of_a_finished_run_changes_nothing(tmp_path):

@@ -52,25 +52,28 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eval_every": 10,  # ours: deterministic errors in the learning curve every N updates
     },
     # Our tuned recipe: sub-cm at the 8 horizontal targets in the least wall time on 2 cores.
-    # Measured in results/fast_preset/ (command, curve, per-target errors, policy).
+    # Measured (2M-step runs, seed 0; see results/fast_preset/NOTES.md): more gradient steps
+    # per sample won most (5 -> 10 epochs: 2.7 -> 1.0 cm), smaller updates next (256 -> 64
+    # envs); lambda 0.9, log-std -1.6, 32 envs or 20 epochs did worse per CPU second, ReLU
+    # the same as tanh. Runs in results/fast_preset/ (command, curve, errors, policy).
     "fast": {
-        "total_steps": 12_000_000,
-        "n_envs": 256,  # lock-step vec env: 256 arms cost little more per step than 16
-        "n_steps": 100,  # one whole episode per env per update (25 600 steps)
-        "batch_size": 6400,  # 4 minibatches: more steps per sample than full batch
-        "n_epochs": 5,  # the update dominates wall time; 5 passes is the sweet spot measured
-        "target_kl": None,  # the KL stop cut late updates short in the paper recipe
+        "total_steps": 3_000_000,  # 2M gave ~1.0 cm; the last 1M is the margin below 1 cm
+        "n_envs": 64,  # 6400 steps per update: more, smaller updates than the paper's 10 000
+        "n_steps": 100,  # one whole episode per env per update
+        "batch_size": 1600,  # 4 minibatches x 10 epochs = 40 gradient steps per update
+        "n_epochs": 10,
+        "target_kl": None,  # no KL stop: it cut late updates short in the paper recipe
         "gamma": 0.99,
-        "gae_lambda": 0.97,
+        "gae_lambda": 0.97,  # 0.9 learnt the target step (50 steps away) much slower
         "clip_range": 0.2,
         "learning_rate": 1e-3,
-        "lr_final_fraction": 0.05,  # linear decay: large steps early, fine ones at the end
+        "lr_final_fraction": 0.05,  # linear decay: the last sub-cm comes as the rate falls
         "vf_lr_scale": 1.0,
         "vf_coef": 0.5,
         "ent_coef": 0.0,
         "max_grad_norm": 0.5,
         "normalize_advantage": True,
-        "log_std_init": -1.0,  # less exploration noise: effort of noise swamps cm errors
+        "log_std_init": -1.0,  # std 0.37 of full torque; -0.5 wastes effort, -1.6 explores too little
         "ortho_init": True,
         # Targets differ by only +-15 cm in the raw obs: fixed scaling (policy.ObsScaler)
         # lets the net tell them apart; rewards x 20 put the critic's targets near 1 (the
@@ -79,31 +82,11 @@ PRESETS: dict[str, dict[str, Any]] = {
         "reward_scale": 20.0,
         "eval_every": 10,
     },
-    # A tiny budget for tests and demos; no accuracy expected.
-    "smoke": {
-        "total_steps": 76_800,
-        "n_envs": 64,
-        "n_steps": 100,
-        "batch_size": 1600,
-        "n_epochs": 4,
-        "target_kl": None,
-        "gamma": 0.99,
-        "gae_lambda": 0.97,
-        "clip_range": 0.2,
-        "learning_rate": 1e-3,
-        "lr_final_fraction": 1.0,
-        "vf_lr_scale": 1.0,
-        "vf_coef": 0.5,
-        "ent_coef": 0.0,
-        "max_grad_norm": 0.5,
-        "normalize_advantage": True,
-        "log_std_init": -1.0,
-        "ortho_init": True,
-        "normalize_obs": True,
-        "reward_scale": 20.0,
-        "eval_every": 10,
-    },
 }
+# A tiny budget for tests and demos (~30 s on 2 cores): the fast recipe, cut short. No
+# accuracy expected (about 5 cm).
+PRESETS["smoke"] = {**PRESETS["fast"], "total_steps": 320_000}
+
 
 def resolve(params: TrainParams) -> dict[str, Any]:
     """The preset's hyperparameters with ``params`` overrides applied (JSON-able)."""

@@ -1,0 +1,56 @@
+"""The best any policy can do under the paper's reward: open-loop torques per target by L-BFGS-B.
+
+The start state and the physics are deterministic, so every policy's movement to a
+target is one torque sequence a(0..T-1); minimising -G (eq. 2.15) over those 700 numbers
+directly gives the reward's own optimum, and its errors are a floor for the policy's
+(up to local optima). Gradients by forward differences in one batched rollout.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py > results/fast_preset/reward_optimum.json
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from scipy.optimize import minimize
+
+from synergy_core.arm import ArmSpec, build_model
+from synergy_core.kinematics import HandKinematics
+from synergy_core.params import TaskParams
+from synergy_core.simulate import BatchSimulator, open_loop_returns
+from synergy_core.task import ReachingTask
+
+EPS = 1e-5  # forward-difference step in control units
+
+
+def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int = 7) -> dict:
+    n = steps * joints
+    targets = np.repeat(target[None], n + 1, axis=0)
+
+    def cost_and_grad(x: np.ndarray):
+        batch = np.repeat(x[None], n + 1, axis=0)
+        batch[1:] += EPS * np.eye(n)
+        g, _, _ = open_loop_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task)
+        return -g[0], -(g[1:] - g[0]) / EPS
+
+    res = minimize(cost_and_grad, np.zeros(n), jac=True, method="L-BFGS-B", bounds=[(-1, 1)] * n,
+                   options={"maxiter": 3000, "ftol": 1e-15, "gtol": 1e-12})
+    g, te, he = open_loop_returns(sim, kin, res.x.reshape(1, steps, joints), target[None], task)
+    return {"cost": float(-g[0]), "target_error_cm": float(te[0]), "home_error_cm": float(he[0]), "iterations": int(res.nit)}
+
+
+def main() -> None:
+    spec = ArmSpec()
+    model = build_model(spec)
+    kin = HandKinematics.from_model(model)
+    task = ReachingTask.from_params(TaskParams(), spec)
+    with BatchSimulator(model, 2) as sim:
+        rows = [optimise(sim, kin, task, t) for t in task.targets]
+    te = np.array([r["target_error_cm"] for r in rows])
+    he = np.array([r["home_error_cm"] for r in rows])
+    print(json.dumps({"per_target": rows, "target_error_cm_mean": te.mean(), "home_error_cm_mean": he.mean()}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
