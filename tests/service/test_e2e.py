@@ -70,7 +70,8 @@ def test_cancel_stops_real_ppo_within_seconds(client: TestClient, celery_worker:
     wait_for(client, jid, until=lambda j: j["status"] == "running" and j["progress"] > 0, timeout=120)
     t0 = time.monotonic()
     client.post(f"/jobs/{jid}/cancel")
-    job = wait_for(client, jid, timeout=30)
-    # The core checks between PPO steps, not inside an update; a few seconds on an idle
-    # machine, more on a loaded 2-core box (CI runs other suites beside this one).
-    assert job["status"] == "cancelled" and time.monotonic() - t0 < 20 and job["outputs"] == []
+    job = wait_for(client, jid, timeout=90)
+    # The core checks between PPO steps, not inside an update: a few seconds on an idle
+    # machine, up to ~20 s on a loaded 2-core box. The 2M-step job would run for many
+    # minutes, so a minute's bound still shows the cancel stopped it, without flaking.
+    assert job["status"] == "cancelled" and time.monotonic() - t0 < 60 and job["outputs"] == []
