@@ -177,3 +177,10 @@ def test_save_checkpoint_is_atomic_on_failure(tmp_path):
     with pytest.raises(OSError):
         save_checkpoint(tmp_path, Broken(), {})
     assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_keeps_the_checkpoints_recipe_and_may_extend_the_budget(tmp_path):
+    train_policy(tiny(1), checkpoint_dir=tmp_path)
+    longer = train_policy(tiny(2), resume_from=tmp_path)
+    assert longer.steps == 2 * UPDATE and len(longer.learning_curve) == 2
+    assert longer.config["hyperparams"]["n_envs"] == 16 and longer.config["hyperparams"]["total_steps"] == 2 * UPDATE

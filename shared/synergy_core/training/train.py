@@ -27,7 +27,7 @@ from ..progress import Reporter
 from ..results import TrainResult
 from ..vecenv import ReachVecEnv
 from .callbacks import TrainingCallback
-from .checkpoint import load_checkpoint
+from .checkpoint import Checkpoint, load_checkpoint
 from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
 from .presets import resolve
 
@@ -139,6 +139,16 @@ def train_config(params: TrainParams, hp: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _hyperparams(params: TrainParams, given: dict[str, Any] | None, ckpt: Checkpoint | None) -> dict[str, Any]:
+    """Explicit ``given`` > the checkpoint's own (so a resumed job keeps its recipe even if
+    the presets changed since) > the preset. ``params.total_steps`` may extend a resume."""
+    if given is not None:
+        return given
+    if ckpt is None:
+        return resolve(params)
+    return {**ckpt.state["config"]["hyperparams"], "total_steps": resolve(params)["total_steps"]}
+
+
 def train_policy(
     params: TrainParams,
     reporter: Reporter | None = None,
@@ -148,21 +158,22 @@ def train_policy(
 ) -> TrainResult:
     """Train one PPO policy on ``params.task``'s targets and return it with its curve.
 
+    ``checkpoint_dir``: save every ``params.checkpoint_every`` updates and at the end.
     ``resume_from``: a checkpoint folder or a directory of them (the latest is taken);
+    weights, Adam state, step count, curve, wall time and RNG states are restored and
     training goes on to ``total_steps``. ``hyperparams`` replaces the resolved preset
-    (for tuning); by default ``presets.resolve(params)``.
-    Raises ``progress.Cancelled`` when the reporter's cancel check fires.
+    (for tuning). Raises ``progress.Cancelled`` when the reporter's cancel check fires.
     """
     reporter = reporter or Reporter()
-    hp = hyperparams if hyperparams is not None else resolve(params)
+    ckpt = load_checkpoint(resume_from) if resume_from is not None else None
+    hp = _hyperparams(params, hyperparams, ckpt)
     th.set_num_threads(params.torch_threads)
     config = train_config(params, hp)
     base, env = make_env(params, hp)
     curve: list[dict[str, float]] = []
     wall_offset = 0.0
     try:
-        if resume_from is not None:
-            ckpt = load_checkpoint(resume_from)
+        if ckpt is not None:
             model = PPO.load(ckpt.model_path, env=env, device="cpu", custom_objects=sb3_custom_objects(hp))
             curve = list(ckpt.state["learning_curve"])
             wall_offset = float(ckpt.state["wall_s"])
