@@ -89,3 +89,12 @@ def test_open_loop_returns_match_env_returns():
     e2, h2 = simulate.reach_errors_cm(traj.hand, env.task.targets[:3], env.task)
     np.testing.assert_allclose(err, e2)
     np.testing.assert_allclose(home, h2)
+
+
+def test_a_blow_up_fails_loudly_instead_of_returning_a_reset_arm(model):
+    with simulate.BatchSimulator(model, 2) as sim:
+        start = sim.home_states(4)
+        start[1, sim.qvel_slice] = np.nan  # MuJoCo would reset this arm and carry on
+        with pytest.raises(simulate.PhysicsError, match="diverged in 1 of 4 rollouts"):
+            sim.run(start, np.zeros((4, 10, 7)))
+        assert np.isfinite(sim.run(sim.home_states(4), np.zeros((4, 10, 7)))).all()  # the pool lives on

@@ -21,6 +21,10 @@ from .task import ReachingTask, effort_cost, hand_and_velocity
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 
 
+class PhysicsError(RuntimeError):
+    """The simulation diverged: MuJoCo met NaN/Inf or huge values and reset the arm."""
+
+
 def default_threads() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
@@ -71,7 +75,22 @@ class BatchSimulator:
             chunk_size=max(1, b // (4 * self.nthread)),
             skip_checks=True,
         )
+        self._check_no_reset(initial_state, out)
         return out
+
+    def _check_no_reset(self, initial_state: np.ndarray, out: np.ndarray) -> None:
+        """MuJoCo answers a blow-up by resetting the data (time back to 0) with a warning on
+        stderr, which a rollout would silently return as a trajectory. Time must advance by
+        one timestep a step; anything else, or a non-finite state, fails loudly."""
+        t = out.shape[1]
+        expected = initial_state[:, :1] + self.model.opt.timestep * np.arange(1, t + 1)
+        bad = ~np.isclose(out[..., 0], expected, rtol=0, atol=1e-9).all(axis=1) | ~np.isfinite(out).all(axis=(1, 2))
+        if bad.any():
+            raise PhysicsError(
+                f"the simulation diverged in {int(bad.sum())} of {len(bad)} rollouts (first: #{int(np.argmax(bad))}): "
+                "MuJoCo met NaN, Inf or huge velocities/accelerations and reset the arm; "
+                "check the torques or activations for extreme or non-finite values"
+            )
 
     def _no_sensors(self, b: int, t: int) -> np.ndarray:
         if self._sensordata.shape[:2] != (b, t):
