@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import and_, or_, select, update
+from sqlalchemy import and_, literal, or_, select, union_all, update
 from sqlalchemy.orm import Session
 
 from .models import FINISHED, OUTPUT_TABLES, Job, utcnow
@@ -283,8 +283,9 @@ def list_jobs(
 
 
 def outputs_of(s: Session, job_id: uuid.UUID) -> list[tuple[str, uuid.UUID]]:
-    out: list[tuple[str, uuid.UUID]] = []
-    for name, table in OUTPUT_TABLES.items():
-        for oid in s.scalars(select(table.id).where(table.job_id == job_id)):
-            out.append((name, oid))
-    return out
+    """Every output of a job, as (type, id), in one round trip (GET /jobs/{id} is hot)."""
+    per_table = [
+        select(literal(name).label("type"), table.id.label("id")).where(table.job_id == job_id)
+        for name, table in OUTPUT_TABLES.items()
+    ]
+    return [(kind, oid) for kind, oid in s.execute(union_all(*per_table))]
