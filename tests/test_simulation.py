@@ -91,7 +91,8 @@ def test_open_loop_returns_match_env_returns():
     np.testing.assert_allclose(home, h2)
 
 
-def test_a_blow_up_fails_loudly_instead_of_returning_a_reset_arm(model):
+def test_a_blow_up_fails_loudly_instead_of_returning_a_reset_arm(model, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to ./MUJOCO_LOG.TXT
     with simulate.BatchSimulator(model, 2) as sim:
         start = sim.home_states(4)
         start[1, sim.qvel_slice] = np.nan  # MuJoCo would reset this arm and carry on
