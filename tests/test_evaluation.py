@@ -89,3 +89,19 @@ def test_trained_policy_defaults_to_its_own_targets_and_is_deterministic(trained
 def test_trained_policy_runs_on_new_planes_and_other_arms(trained):
     result = evaluate_policy(trained, TaskParams(target_set="sagittal"), ArmParams(name="shorter"))
     assert result.actions.shape == (8, 100, 7) and np.all(np.isfinite(result.hand))
+
+
+def test_the_committed_fast_policy_reaches_within_a_centimetre():
+    """results/fast_preset/ holds the measured fast-preset run; it must still load and
+    reach as recorded (guards the network's input scaling and the evaluation path)."""
+    import json
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[1] / "results" / "fast_preset"
+    if not (folder / "policy.zip").is_file():
+        pytest.skip("no committed fast-preset policy")
+    config = json.loads((folder / "config.json").read_text())
+    result = evaluate_policy(load_policy((folder / "policy.zip").read_bytes(), config))
+    recorded = json.loads((folder / "evaluation.json").read_text())
+    np.testing.assert_allclose(result.target_error_cm, recorded["target_error_cm"], rtol=1e-6)
+    assert result.target_error_cm.mean() < 1.0 and result.home_error_cm.mean() < 1.0

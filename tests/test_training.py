@@ -184,3 +184,13 @@ def test_resume_keeps_the_checkpoints_recipe_and_may_extend_the_budget(tmp_path)
     longer = train_policy(tiny(2), resume_from=tmp_path)
     assert longer.steps == 2 * UPDATE and len(longer.learning_curve) == 2
     assert longer.config["hyperparams"]["n_envs"] == 16 and longer.config["hyperparams"]["total_steps"] == 2 * UPDATE
+
+
+def test_paper_preset_trains_with_two_learning_rates_and_raw_observations():
+    result = train_policy(TrainParams(preset="paper", n_envs=10, total_steps=1000, torch_threads=1))
+    policy = model_of(result).policy
+    scales = sorted(g["lr_scale"] for g in policy.optimizer.param_groups)
+    assert scales == pytest.approx([1.0, 1e-3 / 3e-4])
+    assert not isinstance(policy.features_extractor, ObsScaler)
+    assert result.config["hyperparams"]["batch_size"] == 1000  # still one full batch
+    assert result.config["obs_scaling"] is None

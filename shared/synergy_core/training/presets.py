@@ -52,16 +52,16 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eval_every": 10,  # ours: deterministic errors in the learning curve every N updates
     },
     # Our tuned recipe: sub-cm at the 8 horizontal targets in the least wall time on 2 cores.
-    # Measured (2M-step runs, seed 0; see results/fast_preset/NOTES.md): more gradient steps
-    # per sample won most (5 -> 10 epochs: 2.7 -> 1.0 cm), smaller updates next (256 -> 64
-    # envs); lambda 0.9, log-std -1.6, 32 envs or 20 epochs did worse per CPU second, ReLU
-    # the same as tanh. Runs in results/fast_preset/ (command, curve, errors, policy).
+    # Measured on 2M-step runs (results/fast_preset/NOTES.md): gradient passes per sample
+    # won most (5 -> 10 -> 20 epochs: 2.7 -> 1.0 -> 0.89 cm), smaller updates next (256 ->
+    # 64 envs); lambda 0.9, gamma 1, log-std -1.6, 32 envs or rewards x 100 did worse, ReLU
+    # the same as tanh. 3M steps at 10 epochs plateaued at 1.1 cm.
     "fast": {
-        "total_steps": 3_000_000,  # 2M gave ~1.0 cm; the last 1M is the margin below 1 cm
+        "total_steps": 2_000_000,
         "n_envs": 64,  # 6400 steps per update: more, smaller updates than the paper's 10 000
         "n_steps": 100,  # one whole episode per env per update
-        "batch_size": 1600,  # 4 minibatches x 10 epochs = 40 gradient steps per update
-        "n_epochs": 10,
+        "batch_size": 1600,  # 4 minibatches x 20 epochs = 80 gradient steps per update
+        "n_epochs": 20,  # the update dominates wall time, but each sample is worth 20 passes
         "target_kl": None,  # no KL stop: it cut late updates short in the paper recipe
         "gamma": 0.99,
         "gae_lambda": 0.97,  # 0.9 learnt the target step (50 steps away) much slower
@@ -83,9 +83,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eval_every": 10,
     },
 }
-# A tiny budget for tests and demos (~30 s on 2 cores): the fast recipe, cut short. No
-# accuracy expected (about 5 cm).
-PRESETS["smoke"] = {**PRESETS["fast"], "total_steps": 320_000}
+# A tiny budget for tests and demos (~30 s on 2 cores): the fast recipe at half the epochs,
+# cut short. No accuracy expected (about 5 cm).
+PRESETS["smoke"] = {**PRESETS["fast"], "total_steps": 320_000, "n_epochs": 10}
 
 
 def resolve(params: TrainParams) -> dict[str, Any]:
