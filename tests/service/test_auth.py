@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import logging
+import re
 import os
 import signal
 import subprocess
@@ -61,15 +62,32 @@ def a_job(settings: Settings) -> str:
         return str(jobs.create_job(s, "experiment", {"preset": "smoke"}).id)
 
 
-def endpoints(job_id: str) -> list[tuple[str, str, str, dict[str, Any] | None]]:
-    """(method, path, scope needed, json body): every mutating endpoint and reads."""
-    return [
-        ("POST", "/jobs", "submit", SMOKE),
-        ("POST", f"/jobs/{job_id}/cancel", "submit", None),
-        ("GET", f"/jobs/{job_id}", "read", None),
-        ("GET", "/jobs", "read", None),
-        ("GET", f"/experiments/{uuid.uuid4()}", "read", None),
-    ]
+MUTATING = ("post", "put", "patch", "delete")
+OPEN = {"/healthz", "/readyz"}  # probes carry no key
+
+
+def endpoints(app: Any, job_id: str) -> list[tuple[str, str, str, dict[str, Any] | None]]:
+    """(method, path, scope needed, json body) for every operation in the OpenAPI but the
+    open probes, so a new endpoint is checked as soon as it exists. Path parameters get the
+    given job's id (any id: auth answers before the lookup); POST /jobs gets a valid body."""
+    out = []
+    for template, ops in app.openapi()["paths"].items():
+        if template in OPEN:
+            continue
+        path = re.sub(r"\{[^}]+\}", job_id, template)
+        for method in ops:
+            scope = "submit" if method in MUTATING else "read"
+            out.append((method.upper(), path, scope, SMOKE if (method, template) == ("post", "/jobs") else None))
+    return out
+
+
+def test_the_openapi_lists_the_mutating_endpoints_and_each_declares_bearer_auth(secured: TestClient) -> None:
+    spec = secured.app.openapi()
+    mutating = {(m, p) for p, ops in spec["paths"].items() for m in ops if m in MUTATING}
+    assert {("post", "/jobs"), ("post", "/jobs/{job_id}/cancel")} <= mutating  # the walk below is not empty
+    for p, ops in spec["paths"].items():
+        for m, op in ops.items():
+            assert (p in OPEN) != bool(op.get("security")), (m, p)
 
 
 def _assert_401(r: Any) -> None:
@@ -82,7 +100,7 @@ def _assert_401(r: Any) -> None:
 def test_401_without_a_key_or_with_a_bad_one_on_every_endpoint(secured: TestClient, auth_settings: Settings) -> None:
     jid = a_job(auth_settings)
     good = new_key(auth_settings, "admin")
-    for method, path, _, body in endpoints(jid):
+    for method, path, _, body in endpoints(secured.app, jid):
         for headers in ({}, bearer("syn_deadbeef_nope"), bearer(good + "x"), bearer("garbage"), {"Authorization": f"Basic {good}"}):
             _assert_401(secured.request(method, path, json=body, headers=headers))
         assert "API key is required" in secured.request(method, path, json=body).json()["message"]
@@ -92,7 +110,7 @@ def test_403_without_the_scope_and_2xx_with_it(secured: TestClient, auth_setting
     jid = a_job(auth_settings)
     only = {"read": new_key(auth_settings, "read"), "submit": new_key(auth_settings, "submit")}
     admin = new_key(auth_settings, "admin")
-    for method, path, scope, body in endpoints(jid):
+    for method, path, scope, body in endpoints(secured.app, jid):
         other = "submit" if scope == "read" else "read"
         r = secured.request(method, path, json=body, headers=bearer(only[other]))
         assert r.status_code == 403, (method, path, r.text)
