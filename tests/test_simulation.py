@@ -99,3 +99,26 @@ def test_a_blow_up_fails_loudly_instead_of_returning_a_reset_arm(model, tmp_path
         with pytest.raises(simulate.PhysicsError, match="diverged in 1 of 4 rollouts"):
             sim.run(start, np.zeros((4, 10, 7)))
         assert np.isfinite(sim.run(sim.home_states(4), np.zeros((4, 10, 7)))).all()  # the pool lives on
+
+
+@pytest.mark.parametrize("upper,fore", [(0.15, 0.1), (0.15, 0.5), (0.6, 0.1), (0.6, 0.5)])
+def test_no_arm_within_the_bounds_blows_up_under_the_hardest_torques(upper, fore):
+    """Why a blow-up cannot be asked for with request parameters: the corner arms of
+    ArmParams' bounds, driven by the extreme torques a job can send (|u| = 1, constant or
+    switching every step or two), stay finite and never reset."""
+    from synergy_core.params import ArmParams
+
+    bounds = ArmParams.model_json_schema()["properties"]
+    assert {upper, fore} <= {b["anyOf"][0][k] for b in bounds.values() if "anyOf" in b for k in ("minimum", "maximum")}
+    rng = np.random.default_rng(0)
+    steps = np.arange(300)
+    signs = np.sign(rng.standard_normal((96, 1, 7)))
+    controls = np.concatenate([
+        np.broadcast_to(signs[:32], (32, 300, 7)),  # constant
+        signs[32:64] * np.where(steps % 2 == 0, 1.0, -1.0)[None, :, None],  # switching every step
+        signs[64:] * np.where((steps // 2) % 2 == 0, 1.0, -1.0)[None, :, None],  # every two steps
+        rng.choice([-1.0, 1.0], size=(32, 300, 7)),  # random bang-bang
+    ])
+    with simulate.BatchSimulator(arm.build_model(arm.ArmSpec(upper=upper, fore=fore)), 1) as sim:
+        states = sim.run(sim.home_states(len(controls)), controls)  # raises PhysicsError on a reset
+    assert np.abs(states[..., sim.qvel_slice]).max() < 100.0

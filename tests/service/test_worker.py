@@ -132,6 +132,29 @@ def test_a_failing_cell_fails_the_sweep_with_the_reason(client: TestClient, cele
     assert job["status"] == "failed" and "cell:1:1" in job["error"] and "NaN in qacc" in job["error"]
 
 
+def test_a_real_divergence_fails_the_job_readably_and_the_worker_runs_the_next(
+    client: TestClient, celery_worker: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Any, synergies: list[str]
+) -> None:
+    """No raised stand-in: the worker thread runs the real generalize step on an arm whose
+    motors are 1e9 times too strong for its inertia (built by the real ``arm_mjcf``), so
+    MuJoCo's accelerations run away, it resets the arm and the core raises PhysicsError.
+    No request parameter can do this (torques are clipped, link lengths bounded), hence the
+    patched gear table; tests/integration/test_physics_blowup.py gets a blow-up from a
+    stored input instead, with nothing patched."""
+    from synergy_core import choices
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working folder
+    body = {"kind": "generalize", "params": {"repertories": [{"source": synergies[0], "n_synergies": 2}], "cma": CMA}}
+    with monkeypatch.context() as m:
+        m.setattr(choices, "MOTOR_GEARS", tuple(g * 1e9 for g in choices.MOTOR_GEARS))
+        bad = wait_for(client, client.post("/jobs", json=body).json()["id"])
+    assert bad["status"] == "failed" and bad["outputs"] == [], bad
+    assert bad["error"].startswith("PhysicsError: the simulation diverged") and "Traceback" not in bad["error"]
+    assert "QACC" in (tmp_path / "MUJOCO_LOG.TXT").read_text()  # MuJoCo's own report of the runaway
+    nxt = wait_for(client, client.post("/jobs", json=body).json()["id"])
+    assert nxt["status"] == "succeeded" and len(nxt["outputs"]) == 1, nxt
+
+
 def test_synergy_rows_are_1400_by_l(synergies: list[str], client: TestClient) -> None:
     W = np.array(client.get(f"/synergies/{synergies[0]}", params={"n": 2}).json()["synergies"]["2"]["W"])
     assert W.shape == (ROWS, 2)
