@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import and_, literal, or_, select, union_all, update
+from sqlalchemy import Connection, Float, String, and_, bindparam, cast, literal, null, or_, select, union_all, update
 from sqlalchemy.orm import Session
 
 from .models import FINISHED, OUTPUT_TABLES, Job, utcnow
@@ -282,10 +282,30 @@ def list_jobs(
     return rows, (encode_cursor(rows[-1]) if more and rows else None)
 
 
-def outputs_of(s: Session, job_id: uuid.UUID) -> list[tuple[str, uuid.UUID]]:
-    """Every output of a job, as (type, id), in one round trip (GET /jobs/{id} is hot)."""
-    per_table = [
-        select(literal(name).label("type"), table.id.label("id")).where(table.job_id == job_id)
-        for name, table in OUTPUT_TABLES.items()
+def _outputs_query() -> Any:
+    jid = bindparam("job_id")
+    return union_all(*(select(literal(name).label("type"), table.id.label("id")).where(table.job_id == jid) for name, table in OUTPUT_TABLES.items()))
+
+
+# Built once: GET /jobs/{id} is hot and building a 7-way UNION costs more than running it.
+_OUTPUTS = _outputs_query()
+
+
+def outputs_of(s: Session | Connection, job_id: uuid.UUID) -> list[tuple[str, uuid.UUID]]:
+    """Every output of a job, as (type, id), in one round trip."""
+    return [(kind, oid) for kind, oid in s.execute(_OUTPUTS, {"job_id": job_id})]
+
+
+def children_and_outputs_query() -> Any:
+    """A job's children (id, kind, role, status, progress; ``output`` null) and outputs
+    (``output`` the type, id; the rest null) in one statement, children first in creation
+    order. Bind ``job_id``."""
+    jid, c = bindparam("job_id"), Job.__table__.c
+    kids = select(literal(0).label("part"), c.id, cast(null(), String).label("output"), c.kind, c.role, c.status, c.progress, c.created_at).where(c.parent_id == jid)
+    outs = [
+        select(literal(1), t.id, literal(name, String), cast(null(), String), cast(null(), String), cast(null(), String), cast(null(), Float), t.created_at)
+        .where(t.job_id == jid)
+        for name, t in OUTPUT_TABLES.items()
     ]
-    return [(kind, oid) for kind, oid in s.execute(union_all(*per_table))]
+    u = union_all(kids, *outs).subquery()
+    return select(u.c.id, u.c.output, u.c.kind, u.c.role, u.c.status, u.c.progress).order_by(u.c.part, u.c.created_at, u.c.id)

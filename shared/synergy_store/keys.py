@@ -9,8 +9,9 @@ import hmac
 import secrets
 import uuid
 from collections.abc import Iterable
+from typing import NamedTuple
 
-from sqlalchemy import or_, select
+from sqlalchemy import Connection, bindparam, or_, select
 from sqlalchemy.orm import Session
 
 from .models import ApiKey, utcnow
@@ -61,15 +62,25 @@ def revoke_key(session: Session, ident: str) -> ApiKey | None:
     return row
 
 
-def verify(session: Session, key: str) -> ApiKey | None:
-    """The live key row for a presented key, or None (unknown, malformed or revoked)."""
+_K = ApiKey.__table__.c
+_BY_PREFIX = select(_K.key_hash, _K.scopes, _K.revoked_at).where(_K.prefix == bindparam("prefix"))
+
+
+class Grant(NamedTuple):
+    prefix: str
+    scopes: list[str]
+
+
+def verify(conn: Session | Connection, key: str) -> Grant | None:
+    """The live key's prefix and scopes for a presented key, or None (unknown, malformed
+    or revoked). Plain columns, no ORM object: it runs on every authenticated request."""
     parts = key.split("_", 2)
     if len(parts) != 3 or parts[0] != _TAG or not parts[1] or len(key) > 200:
         return None
-    row = session.scalar(select(ApiKey).where(ApiKey.prefix == parts[1]))
+    row = conn.execute(_BY_PREFIX, {"prefix": parts[1]}).first()
     if row is None or not hmac.compare_digest(row.key_hash, hash_key(key)) or row.revoked_at is not None:
         return None
-    return row
+    return Grant(parts[1], list(row.scopes))
 
 
 def allows(scopes: Iterable[str], needed: str) -> bool:

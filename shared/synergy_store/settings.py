@@ -28,6 +28,7 @@ class Settings(BaseSettings):
         default=None, description="`synergy serve` also starts a worker; default: on for the embedded broker."
     )
     worker_concurrency: int = Field(default=1, ge=1, le=64)
+    api_workers: int = Field(default=1, ge=1, le=64, description="API processes `synergy serve` starts (uvicorn workers).")
     lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
     heartbeat_seconds: float = Field(default=1.0, gt=0.0, description="Progress writes, lease renewals and cancel checks.")
     visibility_timeout: int = Field(default=7 * 24 * 3600, description="Redis redelivery delay; longer than any task.")

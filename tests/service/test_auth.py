@@ -132,9 +132,12 @@ def test_health_and_docs_stay_open(secured: TestClient) -> None:
 def test_revoked_key_is_401(secured: TestClient, auth_settings: Settings) -> None:
     key = new_key(auth_settings, "read", "submit")
     assert secured.get("/jobs", headers=bearer(key)).status_code == 200
+    jid = a_job(auth_settings)
+    assert secured.get(f"/jobs/{jid}", headers=bearer(key)).status_code == 200
     with session_scope(auth_settings.database_url) as s:
         assert keys.revoke_key(s, key.split("_")[1]) is not None
     _assert_401(secured.get("/jobs", headers=bearer(key)))
+    _assert_401(secured.get(f"/jobs/{jid}", headers=bearer(key)))  # the endpoint that checks its key itself
     _assert_401(secured.post("/jobs", json=SMOKE, headers=bearer(key)))
 
 

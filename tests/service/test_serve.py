@@ -79,3 +79,29 @@ def _alive(pid: int) -> bool:
             return False
         time.sleep(0.2)
     return True
+
+
+def test_serve_with_several_api_processes_serves_the_store_and_stops_them_all(tmp_path: Path) -> None:
+    """`--workers 2`: two uvicorn processes, each building the app from the environment,
+    share the port and the store; SIGTERM stops them all."""
+    port, pids = free_port(), set()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")} | {"SYNERGY_DATA_DIR": str(tmp_path), "SYNERGY_PORT": str(port)}
+    log = tmp_path / "serve.log"
+    proc = subprocess.Popen([sys.executable, "-m", "synergy_core.cli", "serve", "--no-worker", "--workers", "2"], env=env, cwd=ROOT,
+                            stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and "Started server process" not in log.read_text():
+            time.sleep(0.3)
+        jid = Client(f"http://127.0.0.1:{port}").submit("experiment", {"preset": "smoke"})["id"]  # auth off: embedded, localhost
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as c:
+            for _ in range(20):
+                r = c.get(f"/jobs/{jid}", headers={"Connection": "close"})
+                assert r.status_code == 200 and r.json()["id"] == jid
+            text = log.read_text()
+        pids = {line.split("[")[1].split("]")[0] for line in text.splitlines() if "Started server process" in line}
+        assert "API processes: 2" in text and len(pids) == 2, text[-2000:]
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+    assert not any(_alive(int(p)) for p in pids)

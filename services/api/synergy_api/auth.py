@@ -1,15 +1,23 @@
 """Bearer API keys. Every router but health's is included with ``Depends(authorize)``:
 GET (and HEAD) need scope ``read``, anything else ``submit``; ``admin`` implies both.
 With auth off (the embedded default on localhost) requests pass unchecked. Keys are never
-logged: errors name the key's prefix at most."""
+logged: errors name the key's prefix at most.
+
+The hottest endpoint (``GET /jobs/{id}``, polled by every dashboard) checks its key itself,
+on the connection and in the worker thread it reads the job with, so a poll costs one
+database checkout and one thread hop instead of two of each. A request without a key is
+refused by ``authorize`` all the same; only the lookup of a presented key moves, which
+means a malformed id or query there is answered 422 before a bad key is found out."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from collections.abc import Callable
+from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import Connection
 
 from synergy_store import keys
 
@@ -17,6 +25,15 @@ from .errors import ApiError
 
 bearer = HTTPBearer(auto_error=False, description="An API key from `synergy keys create`.")
 CHALLENGE = {"WWW-Authenticate": "Bearer"}
+
+F = TypeVar("F", bound=Callable[..., Any])
+_CHECKS_ITSELF: set[Callable[..., Any]] = set()
+
+
+def checks_key_itself(endpoint: F) -> F:
+    """Mark an endpoint that calls ``check`` with its own connection."""
+    _CHECKS_ITSELF.add(endpoint)
+    return endpoint
 
 
 def needed_scope(method: str) -> str:
@@ -28,19 +45,32 @@ async def authorize(request: Request, creds: Annotated[HTTPAuthorizationCredenti
         return
     if creds is None or not creds.credentials:
         raise ApiError(401, "an API key is required: send `Authorization: Bearer <key>` (create one with `synergy keys create`)", headers=CHALLENGE)
-    factory = request.app.state.read_sessions
+    if request.scope.get("endpoint") in _CHECKS_ITSELF:
+        request.state.presented_key = creds.credentials
+        return
+    engine = request.app.state.engine
 
-    def lookup() -> tuple[str, list[str]] | None:
-        with factory() as s:
-            row = keys.verify(s, creds.credentials)
-            return (row.prefix, list(row.scopes)) if row is not None else None
+    def lookup() -> keys.Grant | None:
+        with engine.connect() as conn:
+            return keys.verify(conn, creds.credentials)
 
-    found = await run_in_threadpool(lookup)
+    request.state.api_key = judge(await run_in_threadpool(lookup), request.method)
+
+
+def check(conn: Connection, request: Request) -> None:
+    """For a ``checks_key_itself`` endpoint: the key ``authorize`` let through, looked up
+    on ``conn``. Safe to call from a worker thread."""
+    key = getattr(request.state, "presented_key", None)
+    if key is not None:
+        request.state.api_key = judge(keys.verify(conn, key), request.method)
+
+
+def judge(found: keys.Grant | None, method: str) -> str:
+    """The key's prefix, or the 401/403 it earns."""
     if found is None:
         raise ApiError(401, "invalid or revoked API key", headers={"WWW-Authenticate": 'Bearer error="invalid_token"'})
-    prefix, scopes = found
-    scope = needed_scope(request.method)
-    if not keys.allows(scopes, scope):
-        raise ApiError(403, f"API key {prefix} lacks scope '{scope}' (it has: {', '.join(scopes)})",
+    scope = needed_scope(method)
+    if not keys.allows(found.scopes, scope):
+        raise ApiError(403, f"API key {found.prefix} lacks scope '{scope}' (it has: {', '.join(found.scopes)})",
                        headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", scope="{scope}"'})
-    request.state.api_key = prefix
+    return found.prefix

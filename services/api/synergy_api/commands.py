@@ -90,8 +90,17 @@ def cmd_serve(args: argparse.Namespace) -> int:
     print(f"synergy API listening on {where} (OpenAPI at {where}/docs)\n{_describe(settings)}", flush=True)
     print(f"worker: {'embedded, pid ' + str(child.pid) if child else 'external (start one with `synergy worker`)'}", flush=True)
     print(settings.auth_description(), flush=True)
+    workers = args.workers or settings.api_workers
     try:
-        uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.loglevel.lower())
+        if workers > 1:
+            # Each uvicorn process builds its own app from the environment, so the flags go
+            # there; the processes share the listening socket and nothing else.
+            os.environ.update(SYNERGY_HOST=settings.host, SYNERGY_PORT=str(settings.port))
+            print(f"API processes: {workers}", flush=True)
+            uvicorn.run("synergy_api.main:create_app", factory=True, workers=workers, host=settings.host, port=settings.port,
+                        log_level=args.loglevel.lower())
+        else:
+            uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.loglevel.lower())
     finally:
         if child is not None and child.poll() is None:
             child.send_signal(signal.SIGTERM)  # warm shutdown: a running task is re-queued (acks_late)
@@ -175,6 +184,7 @@ def add_service_commands(sub: "argparse._SubParsersAction[argparse.ArgumentParse
     p.add_argument("--host", default=None, help="default: SYNERGY_HOST or 127.0.0.1")
     p.add_argument("--port", type=int, default=None, help="default: SYNERGY_PORT or 8000")
     p.add_argument("--no-worker", action="store_true", help="do not start the embedded worker")
+    p.add_argument("--workers", type=int, default=None, help="API processes (uvicorn workers); default: SYNERGY_API_WORKERS or 1")
     p.add_argument("--loglevel", default="INFO")
     p.set_defaults(fn=cmd_serve)
 

@@ -6,12 +6,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import Depends, FastAPI, Request
+from fastapi import Depends, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 
 from synergy_store.broker import make_celery
-from synergy_store.db import session_factory
+from synergy_store.db import get_engine, session_factory
 from synergy_store.settings import Settings, get_settings
 
 from . import errors, health
@@ -27,11 +27,30 @@ combined repertories, sweep (L_h, L_s), or run the whole paper as one `experimen
 then follow its `outputs` links."""
 
 
+class CapBody:
+    """Refuse big bodies by their declared length before anything reads them. Plain ASGI:
+    ``@app.middleware("http")`` would wrap every request in a task group and streams, a
+    large share of a GET /jobs/{id}."""
+
+    def __init__(self, app: Any, limit: int):
+        self.app, self.limit = app, limit
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] == "http":
+            for name, value in scope["headers"]:
+                if name == b"content-length" and (not value.isdigit() or int(value) > self.limit):
+                    body = {"detail": "request body too large", "message": f"request body over {self.limit} bytes"}
+                    await JSONResponse(body, status_code=413)(scope, receive, send)
+                    return
+        await self.app(scope, receive, send)
+
+
 def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     settings = settings or get_settings()
     settings.check_auth()  # never open to other machines
     app = FastAPI(title="synergy job service", version="0.1.0", description=DESCRIPTION)
     app.state.settings = settings
+    app.state.engine = get_engine(settings.database_url)  # hot reads run on plain connections
     app.state.read_sessions = session_factory(settings.database_url)
     app.state.write_sessions = session_factory(settings.database_url, write=True)
     app.state.celery = celery if celery is not None else make_celery(settings)
@@ -39,16 +58,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"], expose_headers=["ETag", "Location"])
 
-    limit = settings.max_request_bytes
-
-    @app.middleware("http")
-    async def cap_body(request: Request, call_next: Any) -> Any:
-        # Refuse big bodies by their declared length before anything reads them.
-        length = request.headers.get("content-length")
-        if length is not None and (not length.isdigit() or int(length) > limit):
-            return JSONResponse({"detail": "request body too large", "message": f"request body over {limit} bytes"}, status_code=413)
-        return await call_next(request)
-
+    app.add_middleware(CapBody, limit=settings.max_request_bytes)
     app.include_router(health.router)
     # Health stays open (probes carry no key); everything else needs a key when auth is on.
     app.include_router(jobs_router, dependencies=[Depends(authorize)])

@@ -9,11 +9,11 @@ from typing import Annotated
 
 from fastapi import APIRouter, Body, Header, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import JSONResponse
 
 from synergy_store import jobs as store
 from synergy_store.models import FINISHED
 
+from .. import auth
 from ..deps import CeleryDep, ReadSession, WriteSessions
 from ..errors import invalid
 from . import service
@@ -61,31 +61,34 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobOut, responses={304: {"description": "Not modified (If-None-Match)"}, **ERRORS})
+@auth.checks_key_itself
 async def get_job(
     job_id: uuid.UUID,
     request: Request,
     wait: Annotated[float, Query(ge=0.0, le=MAX_WAIT_S, description="Long-poll: answer as soon as the job changes, or after this many seconds.")] = 0.0,
     if_none_match: Annotated[str | None, Header(max_length=200)] = None,
 ) -> Response:
-    factory = request.app.state.read_sessions
+    engine = request.app.state.engine
     bound = min(wait, request.app.state.settings.max_wait_seconds)
 
-    def load() -> tuple[JobOut, str]:
-        with factory() as s:
-            out = service.detail(s, job_id)
-        return out, service.etag(out)
+    def load(first: bool = False) -> tuple[str, bytes, str]:
+        with engine.connect() as conn:
+            if first:
+                auth.check(conn, request)
+            out = service.detail(conn, job_id)
+        return (out.status, *service.render(out))
 
-    out, tag = await run_in_threadpool(load)
+    status, body, tag = await run_in_threadpool(load, True)
     # Wait for a change against what the client has (If-None-Match) or, without one,
     # against the state when it asked.
     seen = if_none_match or tag
     deadline = time.monotonic() + bound
-    while tag == seen and out.status not in FINISHED and time.monotonic() < deadline:
+    while tag == seen and status not in FINISHED and time.monotonic() < deadline:
         await asyncio.sleep(POLL_S)
-        out, tag = await run_in_threadpool(load)
+        status, body, tag = await run_in_threadpool(load)
     if if_none_match and tag in {t.strip() for t in if_none_match.split(",")}:
         return Response(status_code=304, headers={"ETag": tag})
-    return JSONResponse(out.model_dump(mode="json"), headers={"ETag": tag, "Cache-Control": "no-cache"})
+    return Response(body, media_type="application/json", headers={"ETag": tag, "Cache-Control": "no-cache"})
 
 
 @router.post("/{job_id}/cancel", status_code=202, response_model=JobOut, responses={409: {"description": "The job already finished"}, **ERRORS})

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 import uuid
 from typing import TYPE_CHECKING, Any
 
+from sqlalchemy import Connection, bindparam, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -97,7 +97,8 @@ def _replay(old: Job, digest: str) -> Job:
     return old
 
 
-def summary(job: Job) -> JobSummary:
+def summary(job: Any) -> JobSummary:
+    """From a Job or a row with the same columns."""
     return JobSummary(
         id=job.id,
         url=f"/jobs/{job.id}",
@@ -112,11 +113,22 @@ def summary(job: Job) -> JobSummary:
     )
 
 
-def detail(s: Session, job_id: uuid.UUID) -> JobOut:
-    job = s.get(Job, job_id)
+_J = Job.__table__.c
+# GET /jobs/{id} is the hottest read: two statements built once (the id bound per call),
+# plain rows, which cost a fraction of ORM objects (no identity map, no unit of work).
+_DETAIL = select(_J.id, _J.kind, _J.params, _J.status, _J.progress, _J.message, _J.metrics, _J.error, _J.created_at, _J.updated_at,
+                 _J.started_at, _J.finished_at, _J.parent_id, _J.role, _J.attempts, _J.lease_owner, _J.cancel_requested,
+                 _J.state).where(_J.id == bindparam("job_id"))
+_KIDS_AND_OUTPUTS = store.children_and_outputs_query()
+
+
+def detail(s: Session | Connection, job_id: uuid.UUID) -> JobOut:
+    conn = s.connection() if isinstance(s, Session) else s
+    job = conn.execute(_DETAIL, {"job_id": job_id}).first()
     if job is None:
         raise not_found("job", job_id)
-    kids = store.children(s, job_id)
+    rows = conn.execute(_KIDS_AND_OUTPUTS, {"job_id": job_id}).all()
+    kids = [r for r in rows if r.output is None]
     base = summary(job)
     span = (job.state or {}).get("span")
     if job.status == "running" and job.lease_owner is None and span and kids:
@@ -140,13 +152,15 @@ def detail(s: Session, job_id: uuid.UUID) -> JobOut:
             ChildJob(id=k.id, url=f"/jobs/{k.id}", kind=k.kind, role=k.role, status=k.status, progress=k.progress)  # type: ignore[arg-type]
             for k in kids
         ],
-        outputs=[OutputLink(type=t, id=i, url=OUTPUT_URLS[t].format(i)) for t, i in store.outputs_of(s, job_id)],
+        outputs=[OutputLink(type=r.output, id=r.id, url=OUTPUT_URLS[r.output].format(r.id)) for r in rows if r.output is not None],
     )
 
 
-def etag(out: JobOut) -> str:
-    body = json.dumps(out.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-    return '"' + hashlib.sha256(body.encode()).hexdigest()[:32] + '"'
+def render(out: JobOut) -> tuple[bytes, str]:
+    """The JSON body and its ETag, from one serialisation (the ETag is over those bytes, so
+    any process serving the same row gives the same tag)."""
+    body = out.__pydantic_serializer__.to_json(out)
+    return body, '"' + hashlib.sha256(body).hexdigest()[:32] + '"'
 
 
 def cancel(writer: sessionmaker[Session], job_id: uuid.UUID) -> None:
