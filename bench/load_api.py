@@ -6,8 +6,9 @@ Starts, on this machine and loopback only:
   * ``synergy worker --queues train`` (Redis ``--redis``) running a long training job, so
     the API shares the CPUs with real work;
   * ``synergy serve --no-worker`` (uvicorn) on a free port;
-then holds ``--rate`` requests/s for ``--duration`` s from a bounded async httpx client
-(one request scheduled every 1/rate s, at most ``--inflight`` outstanding, timeouts 5 s)
+then holds ``--rate`` requests/s for ``--duration`` s from a bounded async client
+(one request scheduled every 1/rate s, at most ``--inflight`` outstanding on as many
+keep-alive connections, timeouts 5 s; a plain asyncio HTTP/1.1 client, see ``Conn``)
 and prints one JSON report (also written to ``--out``).
 
 Latency is measured from the moment a request was sent, and also from the moment it was
@@ -114,45 +115,87 @@ def make_key(url: str) -> str | None:
         return None
 
 
-async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str]) -> dict[str, Any]:
-    import httpx
+class Conn:
+    """One keep-alive HTTP/1.1 connection that sends a GET and reads the whole answer.
+    httpx costs ~4 ms of CPU a request, more than the server it measures on 2 cores; this
+    costs a fraction, so the client does not crowd out what it measures."""
 
+    def __init__(self, host: str, port: int, headers: dict[str, str]):
+        self.host, self.port, self.reader, self.writer = host, port, None, None
+        self.extra = "".join(f"{k}: {v}\r\n" for k, v in headers.items())
+
+    async def get(self, path: str) -> tuple[int, bytes]:
+        if self.writer is None:
+            self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
+        self.writer.write(f"GET {path} HTTP/1.1\r\nHost: {self.host}\r\n{self.extra}\r\n".encode())
+        head = await self.reader.readuntil(b"\r\n\r\n")
+        status = int(head[9:12])
+        i = head.lower().find(b"\r\ncontent-length:")
+        if i < 0:
+            raise RuntimeError("no Content-Length")  # the API always sends one
+        length = int(head[i + 17:head.index(b"\r\n", i + 2)])
+        return status, await self.reader.readexactly(length)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+        self.reader = self.writer = None
+
+
+async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str]) -> dict[str, Any]:
+    """Open loop: a request is scheduled every 1/rate s whatever the answers do, and
+    ``inflight`` connections take them in turn (a request waiting for a free connection
+    counts in ``from_schedule``)."""
+    from urllib.parse import urlsplit
+
+    u = urlsplit(base)
     n = int(rate * duration)
     lat: list[float] = []
     lat_sched: list[float] = []
     codes: Counter[str] = Counter()
-    sem = asyncio.Semaphore(inflight)
     rng = random.Random(0)
-    limits = httpx.Limits(max_connections=inflight, max_keepalive_connections=inflight)
-    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=5.0, headers=headers) as client:
-        for jid in ids[:50]:  # warm the connection pool and the server's caches a little
-            await client.get(f"/jobs/{jid}")
+    queue: asyncio.Queue[tuple[str, float] | None] = asyncio.Queue()
+    conns = [Conn(u.hostname or "127.0.0.1", u.port or 80, headers) for _ in range(inflight)]
+    for i, jid in enumerate(ids[:50]):  # open the connections and warm the server a little
+        assert (await conns[i % inflight].get(f"/jobs/{jid}"))[0] == 200
 
-        async def one(jid: str, scheduled: float) -> None:
-            async with sem:
-                t0 = time.perf_counter()
-                try:
-                    r = await client.get(f"/jobs/{jid}")
-                    codes[str(r.status_code)] += 1
-                except Exception as e:  # a timeout or a refused connection is an error too
-                    codes[type(e).__name__] += 1
-                    return
-                t1 = time.perf_counter()
-                lat.append(t1 - t0)
-                lat_sched.append(t1 - scheduled)
+    async def consume(conn: Conn) -> None:
+        k = 0
+        while (item := await queue.get()) is not None:
+            jid, scheduled = item
+            t0 = time.perf_counter()
+            try:
+                async with asyncio.timeout(5.0):
+                    status, body = await conn.get(f"/jobs/{jid}")
+                # Check a sample of the answers really are the job asked for.
+                if status == 200 and k % 50 == 0 and json.loads(body)["id"] != jid:
+                    status = 0
+                codes[str(status)] += 1
+            except Exception as e:  # a timeout or a refused connection is an error too
+                codes[type(e).__name__] += 1
+                conn.close()
+                continue
+            finally:
+                k += 1
+            t1 = time.perf_counter()
+            lat.append(t1 - t0)
+            lat_sched.append(t1 - scheduled)
 
-        start = time.perf_counter()
-        tasks = []
-        for i in range(n):
-            at = start + i / rate
-            delay = at - time.perf_counter()
-            if delay > 0:
-                await asyncio.sleep(delay)
-            jid = hot if rng.random() < 0.1 else rng.choice(ids)  # 10%: the job a worker is running
-            tasks.append(asyncio.create_task(one(jid, at)))
-        sent_s = time.perf_counter() - start
-        await asyncio.gather(*tasks)
-        elapsed = time.perf_counter() - start
+    workers = [asyncio.create_task(consume(c)) for c in conns]
+    start = time.perf_counter()
+    for i in range(n):
+        at = start + i / rate
+        delay = at - time.perf_counter()
+        if delay > 0:
+            await asyncio.sleep(delay)
+        queue.put_nowait((hot if rng.random() < 0.1 else rng.choice(ids), at))  # 10%: the job a worker is running
+    sent_s = time.perf_counter() - start
+    for _ in conns:
+        queue.put_nowait(None)
+    await asyncio.gather(*workers)
+    elapsed = time.perf_counter() - start
+    for c in conns:
+        c.close()
     ok = codes.get("200", 0)
     return {
         "requests": n,
@@ -166,6 +209,39 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
         "latency_ms": {"p50": ms(pct(lat, 50)), "p95": ms(pct(lat, 95)), "p99": ms(pct(lat, 99)), "max": ms(max(lat) if lat else float("nan"))},
         "latency_from_schedule_ms": {"p50": ms(pct(lat_sched, 50)), "p95": ms(pct(lat_sched, 95)), "p99": ms(pct(lat_sched, 99))},
     }
+
+
+def _cpu_s(match: Any) -> float:
+    """CPU seconds (user + system) of the live processes ``match(stat_fields, comm)`` picks, from /proc."""
+    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            raw = (d / "stat").read_text()
+        except OSError:
+            continue
+        comm, rest = raw[raw.index("(") + 1:raw.rindex(")")], raw[raw.rindex(")") + 2:].split()
+        if match(rest, comm):
+            total += (int(rest[11]) + int(rest[12])) / tick
+    return total
+
+
+def cpu_split(api_pgid: int, worker_pgid: int | None) -> dict[str, float]:
+    """Where the machine's CPU goes: the API processes, PostgreSQL, the busy worker, this client."""
+    me = os.times()
+    return {
+        "api": _cpu_s(lambda f, c: int(f[2]) == api_pgid),
+        "postgres": _cpu_s(lambda f, c: c.startswith("postgres")),
+        "worker": _cpu_s(lambda f, c: worker_pgid is not None and int(f[2]) == worker_pgid),
+        "client": me.user + me.system,
+    }
+
+
+def _has(module: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(module) is not None
 
 
 def wait_http(url: str, timeout: float) -> None:
@@ -192,6 +268,7 @@ def main() -> int:
     ap.add_argument("--pg", default=os.environ.get("SYNERGY_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"))
     ap.add_argument("--redis", default="redis://127.0.0.1:6379/12")
     ap.add_argument("--no-busy-worker", action="store_true", help="no training job running meanwhile")
+    ap.add_argument("--api-workers", type=int, default=1, help="API processes (synergy serve --workers)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     assert 0 < args.rate <= 2000 and 0 < args.duration <= 120 and 0 < args.jobs <= 100_000, "bounded runs only"
@@ -225,7 +302,8 @@ def main() -> int:
                                           env=env, cwd=ROOT, stdout=wlog, stderr=subprocess.STDOUT, start_new_session=True))
             send_run(make_celery(Settings(database_url=url, broker_url=args.redis)), uuid.UUID(hot), "train")
         slog = (data_dir / "serve.log").open("wb")
-        procs.append(subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "serve", "--no-worker", "--loglevel", "warning"],
+        procs.append(subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "serve", "--no-worker", "--loglevel", "warning",
+                                       "--workers", str(args.api_workers)],
                                       env=env, cwd=ROOT, stdout=slog, stderr=subprocess.STDOUT, start_new_session=True))
         base = f"http://127.0.0.1:{port}"
         wait_http(base + "/healthz", 60)
@@ -236,7 +314,18 @@ def main() -> int:
             while time.monotonic() < deadline and httpx.get(f"{base}/jobs/{hot}", headers=headers).json().get("status") != "running":
                 time.sleep(0.5)
         load_before = os.getloadavg()
-        result = asyncio.run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
+        worker_pgid = procs[0].pid if not args.no_busy_worker else None
+        cpu0 = cpu_split(procs[-1].pid, worker_pgid)
+        run = asyncio.run
+        if _has("uvloop"):
+            import uvloop
+
+            run = uvloop.run
+        result = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
+        cpu1 = cpu_split(procs[-1].pid, worker_pgid)
+        done = max(result["ok"], 1)
+        result["cpu_ms_per_request"] = {k: round(1000 * (cpu1[k] - cpu0[k]) / done, 3) for k in cpu0}
+        result["cpu_share_of_one_core"] = {k: round((cpu1[k] - cpu0[k]) / result["elapsed_s"], 2) for k in cpu0}
         import httpx
 
         hot_status = httpx.get(f"{base}/jobs/{hot}", headers=headers).json().get("status")
@@ -245,7 +334,8 @@ def main() -> int:
             "endpoint": "GET /jobs/{id}",
             "store": "postgresql" if args.store == "postgres" else "sqlite",
             "broker": args.redis,
-            "server": "synergy serve --no-worker (uvicorn, 1 process)",
+            "server": f"synergy serve --no-worker --workers {args.api_workers} (uvicorn, {args.api_workers} process{'es' if args.api_workers > 1 else ''}, "
+                      f"{'httptools' if _has('httptools') else 'h11'} + {'uvloop' if _has('uvloop') else 'asyncio'})",
             "auth": "bearer key (scope read)" if key else "off",
             "jobs_in_store": args.jobs,
             "busy_worker": None if args.no_busy_worker else f"train job {hot}: {hot_status}",
