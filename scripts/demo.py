@@ -1,10 +1,13 @@
 """`make demo`: the whole product on the embedded default, as a user meets it.
 
 Starts `synergy serve` (API + worker, SQLite store, SQLite-backed broker) on a free local
-port, submits a smoke experiment over HTTP, follows its progress, prints the table-3 rows
-read back from the API and saves the figures it serves. Stops the server at the end.
+port, submits an experiment over HTTP, follows its progress, prints the table-3 rows read
+back from the API and saves the figures it serves. Stops the server at the end. The default
+preset, demo, starts from the policies shipped in assets/policies and searches the paper's
+cells of the two new planes (500 CMA-ES generations, one repeat); smoke trains tiny
+policies from scratch instead.
 
-    python scripts/demo.py [--preset smoke] [--data-dir runs/demo] [--keep-serving]
+    python scripts/demo.py [--preset demo] [--data-dir runs/demo] [--keep-serving]
 """
 
 from __future__ import annotations
@@ -69,7 +72,7 @@ def follow(client: httpx.Client, job_id: str) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--preset", default="smoke", choices=["smoke", "fast", "paper"])
+    parser.add_argument("--preset", default="demo", choices=["demo", "smoke", "fast", "paper"])
     parser.add_argument("--data-dir", type=Path, default=ROOT / "runs" / "demo")
     parser.add_argument("--keep-serving", action="store_true", help="leave the server running at the end")
     args = parser.parse_args()

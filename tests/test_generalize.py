@@ -101,6 +101,21 @@ def test_sweep_cells_match_alone(extractions):
     assert result.best_cell() in [(lh, ls) for lh in (0, 1, 2) for ls in (0, 2)]
 
 
+def test_an_interrupted_sweep_resumes_from_saved_activations(extractions):
+    p = SweepParams(sources=["h", "s"], lh_values=[0, 1, 2], ls_values=[0, 1], cma=CMAParams(generations=6, repeats=2))
+    saved: list[dict] = []
+    whole, cells = sweep.sweep(extractions, p, on_chunk=lambda results: saved.append(dict(results)))
+    assert saved and set(saved[-1]) == set(cells)
+    done = {c: cells[c].h for c in [(1, 0), (2, 1)]}  # as if the run stopped after these
+    searched: list[int] = []
+    resumed, again = sweep.sweep(extractions, p, done=done, on_chunk=lambda results: searched.append(len(results)))
+    np.testing.assert_array_equal(resumed.cell_errors_cm, whole.cell_errors_cm)
+    for c in cells:
+        np.testing.assert_array_equal(again[c].torques, cells[c].torques)
+        assert again[c].n_synergies == list(c)
+    assert searched == [len(cells)]  # one chunk searched, the two replayed cells included
+
+
 def test_bounds_reject_a_year_of_compute():
     with pytest.raises(ValueError):
         CMAParams(generations=10**6)

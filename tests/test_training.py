@@ -138,9 +138,11 @@ def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_r
 def test_resume_of_a_finished_run_changes_nothing(tmp_path):
     first = train_policy(tiny(1), checkpoint_dir=tmp_path)
     again = train_policy(tiny(1), resume_from=tmp_path)
-    assert again.steps == first.steps and again.learning_curve == first.learning_curve
-    w1, w2 = weights(model_of(first)), weights(model_of(again))
-    assert all(np.array_equal(w1[k], w2[k]) for k in w1)
+    # as the experiment resumes: checkpointing into the folder it resumes from
+    twice = train_policy(tiny(1), checkpoint_dir=tmp_path, resume_from=tmp_path)
+    assert again.steps == twice.steps == first.steps and again.learning_curve == first.learning_curve
+    w1, w2, w3 = weights(model_of(first)), weights(model_of(again)), weights(model_of(twice))
+    assert all(np.array_equal(w1[k], w2[k]) and np.array_equal(w1[k], w3[k]) for k in w1)
 
 
 def test_latest_checkpoint_ignores_partial_and_foreign_folders(tmp_path):

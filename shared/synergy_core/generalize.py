@@ -215,6 +215,13 @@ def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history) 
     )
 
 
+def replay_searches(group: SearchGroup, h: np.ndarray, arena: Arena, generations: int) -> GeneralizationResult:
+    """Answers found before, h (R*N, L'), decoded and simulated again (no search history):
+    how an interrupted sweep resumes, exactly, from the activations it saved."""
+    nothing = np.zeros((group.n_searches, generations))
+    return _final_result(group, np.asarray(h, dtype=float), arena, nothing, nothing, None, [], keep_history=False)
+
+
 def combine(repertories: list[np.ndarray]) -> np.ndarray:
     """W' = [W_1 ... W_k]."""
     return np.concatenate(repertories, axis=1)

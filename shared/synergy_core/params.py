@@ -77,6 +77,12 @@ class TrainParams(StrictModel):
         default=10, description="Save a checkpoint every N PPO updates."
     )
     torch_threads: Annotated[int, Field(ge=1, le=64)] = 2
+    shipped: bool = Field(
+        default=False,
+        description="Return the policy shipped in assets/policies for this arm and target set "
+        "(trained by scripts/train_policies.sh with the fast preset) instead of training; "
+        "trains as asked when none is shipped.",
+    )
 
 
 class EvaluateParams(StrictModel):
@@ -150,8 +156,17 @@ class SweepParams(StrictModel):
 class ExperimentParams(StrictModel):
     """The paper end to end: two policies, synergies, sweeps, table 3, figures."""
 
-    preset: Literal["smoke", "fast", "paper"] = "smoke"
+    preset: Literal["smoke", "demo", "fast", "paper"] = Field(
+        default="smoke",
+        description="smoke: minutes, tiny budgets; demo: the shipped policies, the paper's cells only; "
+        "fast: the paper's budgets with the fast PPO preset; paper: the paper's PPO budget too.",
+    )
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    shipped_policies: bool | None = Field(
+        default=None,
+        description="Load the policies shipped in assets/policies (by arm and target set) instead of "
+        "training them; default: the preset's (only demo). A policy not shipped is trained.",
+    )
     horizontal_policy: Reference | None = Field(default=None, description="Load instead of training.")
     sagittal_policy: Reference | None = Field(default=None, description="Load instead of training.")
     train_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = None
@@ -161,6 +176,11 @@ class ExperimentParams(StrictModel):
         default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's."
     )
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
+    sweep_sets: Annotated[list[TargetSetName], Field(min_length=1, max_length=4)] | None = Field(
+        default=None,
+        description="The target sets whose error maps to sweep; default: the preset's (all four, the new "
+        "planes first; demo: frontal and upper).",
+    )
 
 
 JOB_PARAMS: dict[str, type[StrictModel]] = {

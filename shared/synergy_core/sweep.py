@@ -10,11 +10,12 @@ service fans cells out) as inside a whole sweep.
 from __future__ import annotations
 
 import warnings
+from typing import Callable
 
 import numpy as np
 
 from .arm import ArmSpec
-from .generalize import Arena, SearchGroup, combine, run_searches
+from .generalize import Arena, SearchGroup, combine, replay_searches, run_searches
 from .params import SweepParams
 from .progress import Reporter
 from .results import ExtractionResult, GeneralizationResult, SweepResult
@@ -78,16 +79,32 @@ def assemble(params: SweepParams, results: dict[tuple[int, int], GeneralizationR
         )
 
 
+Cell = tuple[int, int]
+
+
 def sweep(
-    sources: list[ExtractionResult], params: SweepParams, reporter: Reporter | None = None
-) -> tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]:
-    """The whole map, and each cell's result (torques and trajectories, no search history)."""
+    sources: list[ExtractionResult],
+    params: SweepParams,
+    reporter: Reporter | None = None,
+    done: dict[Cell, np.ndarray] | None = None,
+    on_chunk: Callable[[dict[Cell, GeneralizationResult]], None] | None = None,
+) -> tuple[SweepResult, dict[Cell, GeneralizationResult]]:
+    """The whole map, and each cell's result (torques and trajectories, no search history).
+
+    ``done`` holds the activations h (R, N, L') of cells searched before with these same
+    params and sources: they are replayed, not searched again. ``on_chunk`` receives every
+    result so far after each chunk, so a caller can save them and resume after a crash.
+    """
     reporter = reporter or Reporter()
-    grid = cells(params)
     arena = _arena(params)
     n_targets = len(arena.task.targets)
     per_chunk = max(1, SEARCHES_PER_CHUNK // (n_targets * params.cma.repeats))
-    results: dict[tuple[int, int], GeneralizationResult] = {}
+    results: dict[Cell, GeneralizationResult] = {}
+    for (lh, ls), h in (done or {}).items():
+        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats)
+        results[(lh, ls)] = replay_searches(group, np.reshape(h, (-1, lh + ls)), arena, params.cma.generations)
+        results[(lh, ls)].n_synergies = [lh, ls]
+    grid = [c for c in cells(params) if c not in results]
     try:
         for start in range(0, len(grid), per_chunk):
             chunk = grid[start : start + per_chunk]
@@ -96,7 +113,9 @@ def sweep(
             for (lh, ls), r in zip(chunk, run_searches(groups, arena, params.cma, part, keep_history=False)):
                 r.n_synergies = [lh, ls]
                 results[(lh, ls)] = r
-            reporter((start + len(chunk)) / len(grid), f"sweep: {start + len(chunk)}/{len(grid)} cells done")
+            if on_chunk is not None:
+                on_chunk(results)
+            reporter((start + len(chunk)) / len(grid), f"sweep: {len(results)}/{len(results) + len(grid) - start - len(chunk)} cells done")
     finally:
         arena.sim.close()
     return assemble(params, results), results

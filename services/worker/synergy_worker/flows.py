@@ -166,7 +166,7 @@ def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
 
 def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     """Synergies ready: sweep every target set's map, run the transfer and progress searches."""
-    from synergy_core.experiment.plan import ALL_SETS, TRANSFER_ARMS
+    from synergy_core.experiment.plan import TRANSFER_ARMS
 
     plan = _plan(ctx)
     state = dict(ctx.state)
@@ -180,7 +180,7 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
         return gp.model_copy(update={"repertories": reps}).model_dump(mode="json")
 
     children = []
-    for ts in ALL_SETS:
+    for ts in plan.sweep_sets:
         sp = plan.sweep_params(ts)
         sp = sp.model_copy(update={"sources": [syn[k] for k in sp.sources]})
         children.append(Child(f"sweep:{ts}", "sweep", sp.model_dump(mode="json")))

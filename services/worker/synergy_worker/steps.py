@@ -45,11 +45,16 @@ def policy_handle(row: Policy) -> Any:
 def train(ctx: JobContext) -> Writer:
     from synergy_core.training import latest_checkpoint, train_policy
 
+    from synergy_core.training.shipped import load_shipped_policy, shipped_policy_path
+
     p = TrainParams.model_validate(ctx.params)
     # Checkpoints are per job, so a redelivered job resumes where the lost worker stopped.
     ckpt = ctx.settings.checkpoint_dir / str(ctx.job_id)
-    ckpt.mkdir(parents=True, exist_ok=True)
-    result = train_policy(p, ctx.reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt))
+    if p.shipped and (path := shipped_policy_path(p)):
+        result = load_shipped_policy(path)  # our own asset, never a client's upload
+    else:
+        ckpt.mkdir(parents=True, exist_ok=True)
+        result = train_policy(p, ctx.reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt))
 
     def write(s: Session) -> None:
         outputs.save_policy(s, ctx.job_id, result, p.arm.model_dump(mode="json"), p.task.target_set)

@@ -36,9 +36,37 @@ def _jsonable(o: Any):
 
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
+    """Write atomically, like ``write_json`` (a resumed run trusts what it finds)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **arrays)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    os.replace(tmp, path)
     return path
+
+
+def _cell_key(lh: int, ls: int) -> str:
+    return f"h__Lh{lh}_Ls{ls}"
+
+
+def save_activations(path: Path, fingerprint: str, activations: dict[tuple[int, int], np.ndarray]) -> Path:
+    """A sweep's answers so far, h (R, N, L') per cell, under what produced them."""
+    arrays = {_cell_key(lh, ls): h for (lh, ls), h in activations.items()}
+    return write_npz(path, arrays | {"fingerprint": np.array(fingerprint)})
+
+
+def load_activations(path: Path, fingerprint: str) -> dict[tuple[int, int], np.ndarray]:
+    """The cells saved by ``save_activations``, or none if they came from other inputs."""
+    if not path.is_file():
+        return {}
+    arrays = read_npz(path)
+    if str(arrays.pop("fingerprint", "")) != fingerprint:
+        return {}
+    cells = {}
+    for key, h in arrays.items():
+        lh, ls = key.removeprefix("h__Lh").split("_Ls")
+        cells[(int(lh), int(ls))] = h
+    return cells
 
 
 def read_npz(path: Path) -> dict[str, np.ndarray]:

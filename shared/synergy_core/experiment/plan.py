@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 from .. import choices
 from ..params import ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TaskParams, TrainParams
+from ..training.shipped import shipped_policy_path
 
 TRAINED_SETS = ("horizontal", "sagittal")
 ALL_SETS = ("horizontal", "sagittal", "frontal", "upper")
@@ -14,12 +16,19 @@ NEW_SETS = ("frontal", "upper")
 # Per experiment preset: the training preset and the CMA-ES / sweep budgets. "smoke" is
 # sized to finish in minutes on 2 cores; "fast" and "paper" run the paper's full budgets
 # (500 generations, 3 repeats, L_h, L_s = 0..8) and differ in how the policies are trained.
+# "demo" loads the shipped policies and searches only the paper's cells of the new planes
+# (500 generations, one repeat): the paper's headline in minutes.
+# ``cells``: "grid" sweeps every set over 0..grid_max; "paper" sweeps the new sets over the
+# L_h and L_s values of the paper's cells (and 0) only.
+_FULL = {"generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2,
+         "shipped": False, "cells": "grid"}
 PRESETS: dict[str, dict] = {
     # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
     # torques make coordinate descent crawl); the others keep the code's 10 000.
-    "smoke": {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
-    "fast": {"train_preset": "fast", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2},
-    "paper": {"train_preset": "paper", "generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2},
+    "smoke": _FULL | {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
+    "demo": _FULL | {"train_preset": "fast", "repeats": 1, "shipped": True, "cells": "paper"},
+    "fast": _FULL | {"train_preset": "fast"},
+    "paper": _FULL | {"train_preset": "paper"},
 }
 
 # Table 3's synergy rows: the paper's (L_h, L_s) cells on each new target set.
@@ -43,6 +52,15 @@ class ExperimentPlan:
     grid_max: int
     arm_transfer: bool
     nmf_max_iter_r2: int
+    cells_mode: str = "grid"
+    shipped: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def sweep_sets(self) -> tuple[str, ...]:
+        """The new planes first: they carry the paper's claim, and a stopped run has them."""
+        if self.params.sweep_sets:
+            return tuple(dict.fromkeys(self.params.sweep_sets))
+        return NEW_SETS + TRAINED_SETS if self.cells_mode == "grid" else NEW_SETS
 
     @property
     def extract(self) -> ExtractParams:
@@ -53,12 +71,16 @@ class ExperimentPlan:
         return CMAParams(generations=self.generations, repeats=self.repeats, seed=self.params.seed)
 
     def sweep_params(self, target_set: str) -> SweepParams:
-        grid = list(range(self.grid_max + 1))
+        if self.cells_mode == "grid":
+            lh_values = ls_values = list(range(self.grid_max + 1))
+        else:
+            cells = self.reported_cells(target_set)
+            lh_values, ls_values = (sorted({0} | {c[i] for c in cells}) for i in (0, 1))
         return SweepParams(
             sources=[policy_key("original", s) for s in TRAINED_SETS],
             task=TaskParams(target_set=target_set),
-            lh_values=grid,
-            ls_values=grid,
+            lh_values=lh_values,
+            ls_values=ls_values,
             cma=self.cma,
         )
 
@@ -89,6 +111,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     preset = PRESETS[params.preset]
     transfer = preset["arm_transfer"] if params.arm_transfer is None else params.arm_transfer
     arms = ["original"] + (list(TRANSFER_ARMS) if transfer else [])
+    shipped = preset["shipped"] if params.shipped_policies is None else params.shipped_policies
     train = {}
     for a, arm in enumerate(arms):
         for s, target_set in enumerate(TRAINED_SETS):
@@ -98,6 +121,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
                 task=TaskParams(target_set=target_set),
                 total_steps=params.train_steps,
                 seed=params.seed + 2 * a + s,  # one seed per policy, as the authors ran
+                shipped=shipped,
             )
     return ExperimentPlan(
         params=params,
@@ -107,4 +131,6 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
         grid_max=params.grid_max if params.grid_max is not None else min(preset["grid_max"], choices.MAX_SYNERGIES),
         arm_transfer=transfer,
         nmf_max_iter_r2=preset["nmf_max_iter_r2"],
+        cells_mode=preset["cells"],
+        shipped={k: path for k, tp in train.items() if tp.shipped and (path := shipped_policy_path(tp))},
     )

@@ -6,13 +6,17 @@ with ``plan_experiment`` and the table with ``summary_rows``.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..evaluation import evaluate_policy
 from ..generalize import generalize
-from ..params import ArmParams, ExperimentParams, ExtractParams, TaskParams
+from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
 from ..progress import Reporter
 from ..results import ExtractionResult
 from ..sweep import sweep
@@ -28,16 +32,31 @@ STAGES = {"train": 0.55, "evaluate": 0.6, "sweep": 0.93, "transfer": 0.97, "figu
 
 
 def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter) -> tuple[PolicyHandle, dict[str, Any]]:
-    """Load the given policy, or train it (resuming from this folder's checkpoints)."""
+    """Load the given or shipped policy, or train it (resuming from this folder's checkpoints)."""
     given = {"horizontal": plan.params.horizontal_policy, "sagittal": plan.params.sagittal_policy}.get(key)
-    if given:
-        zip_bytes, config, sidecar = files.load_policy_file(Path(given), plan.train[key])
+    if given or key in plan.shipped:
+        zip_bytes, config, sidecar = files.load_policy_file(Path(given or plan.shipped[key]), plan.train[key])
         return load_policy(zip_bytes, config), sidecar
     checkpoints = out / "checkpoints" / files.file_stem(key)
     result = train_policy(plan.train[key], reporter, checkpoint_dir=checkpoints, resume_from=latest_checkpoint(checkpoints))
     files.save_policy(out / "policies", key, result)
     sidecar = {k: v for k, v in result.meta().items() if k != "policy_zip"}
     return load_policy(result.policy_zip, result.config), sidecar
+
+
+def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter):
+    """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
+    cells a run with the same params and synergies saved there before."""
+    digest = hashlib.sha256()
+    for ex in sources:
+        for n in sorted(ex.synergies):
+            digest.update(np.ascontiguousarray(ex.synergies[n].W).tobytes())
+    fingerprint = json.dumps(params.model_dump(mode="json"), sort_keys=True) + digest.hexdigest()
+    done = files.load_activations(path, fingerprint)
+    if done:
+        reporter(0.0, f"resuming the {params.task.target_set} map: {len(done)} cells saved")
+    save = lambda results: files.save_activations(path, fingerprint, {c: r.h for c, r in results.items()})  # noqa: E731
+    return sweep(sources, params, reporter, done=done, on_chunk=save)
 
 
 def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
@@ -78,10 +97,11 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
 
     sweeps = {}
     sources = [extractions[s] for s in TRAINED_SETS]
-    lo = STAGES["evaluate"]
-    for i, target_set in enumerate(ALL_SETS):
-        span = (STAGES["sweep"] - lo) / len(ALL_SETS)
-        result, cells = sweep(sources, plan.sweep_params(target_set), reporter.sub(lo + span * i, lo + span * (i + 1)))
+    lo, sets = STAGES["evaluate"], plan.sweep_sets
+    for i, target_set in enumerate(sets):
+        span = (STAGES["sweep"] - lo) / len(sets)
+        result, cells = resumable_sweep(sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz",
+                                        reporter.sub(lo + span * i, lo + span * (i + 1)))
         sweeps[target_set] = (result, cells)
         files.write_json(out / "maps" / f"{target_set}.json", result.meta() | {
             k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")

@@ -195,8 +195,9 @@ def train_policy(
         remaining = max(0, hp["total_steps"] - model.num_timesteps)
         if remaining > 0:
             model.learn(remaining, callback=callback, reset_num_timesteps=False)
-        if checkpoint_dir is not None:
-            callback.save()
+            if checkpoint_dir is not None:
+                callback.save()
+        # else: resumed from a finished run's checkpoint; it is the result as it stands.
         buffer = io.BytesIO()
         model.save(buffer)
         return TrainResult(

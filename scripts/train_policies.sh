@@ -1,0 +1,25 @@
+#!/bin/sh
+# Trains the shipped policies (issue 4) with the `fast` preset, one after another, from the
+# repository root. Each run checkpoints under runs/policies/<arm>_<set>/ and `--resume`
+# continues an interrupted one; the finished policy is shipped (slim zip + sidecar with
+# config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
+# are the experiment plan's (2 * arm index + target-set index), so `synergy experiment run
+# --preset fast` trains the same six policies.
+# A name may carry a step budget, name:steps, to extend a run past the preset's 2 M steps
+# (the resumed run keeps its recipe; the learning rate follows the longer schedule).
+#   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. original_sagittal:3000000 longer_horizontal
+set -e
+export OPENBLAS_NUM_THREADS=1
+PY=${PY:-.venv/bin/python}
+ALL="original_horizontal original_sagittal shorter_horizontal shorter_sagittal longer_horizontal longer_sagittal"
+for item in ${*:-$ALL}; do
+  name=${item%%:*}; steps=""
+  [ "$item" != "$name" ] && steps="--steps ${item#*:}"
+  arm=${name%_*}; set_=${name#*_}
+  case $arm in original) a=0;; shorter) a=1;; longer) a=2;; *) echo "unknown arm in $name"; exit 2;; esac
+  case $set_ in horizontal) s=0;; sagittal) s=1;; *) echo "unknown target set in $name"; exit 2;; esac
+  seed=$((2 * a + s))
+  cmd="synergy train --preset fast --arm $arm --target-set $set_ --seed $seed $steps --resume --out runs/policies/$name"
+  $PY -m synergy_core.cli ${cmd#synergy }
+  $PY -m synergy_core.training.shipped "runs/policies/$name" "$name" "OPENBLAS_NUM_THREADS=1 $cmd"
+done

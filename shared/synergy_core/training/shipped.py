@@ -1,0 +1,93 @@
+"""The policies shipped with the product (issue 4), so nobody waits for PPO to see the paper.
+
+``assets/policies/<arm>_<target set>.zip`` is an SB3 zip trained by
+``scripts/train_policies.sh`` (the ``fast`` preset); ``<name>.json`` beside it is its
+sidecar: config (params, seed, hyperparameters, package versions), learning curve, steps,
+wall time and the command that made it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import torch as th
+
+from ..arm import ASSET_PATH
+from ..params import TrainParams
+from ..results import TrainResult
+
+SHIPPED_POLICY_DIR = ASSET_PATH.parent / "policies"
+_OPTIMIZER_ENTRY = "policy.optimizer.pth"
+
+
+def shipped_name(params: TrainParams) -> str:
+    return f"{params.arm.name}_{params.task.target_set}"
+
+
+def shipped_policy_path(params: TrainParams, directory: Path | None = None) -> Path | None:
+    """The shipped zip for this arm and target set, if there is one."""
+    path = (directory or SHIPPED_POLICY_DIR) / f"{shipped_name(params)}.zip"
+    return path if path.is_file() else None
+
+
+def load_shipped_policy(path: Path) -> TrainResult:
+    """A shipped policy as the training step would have returned it."""
+    sidecar = json.loads(Path(path).with_suffix(".json").read_text())
+    return TrainResult(
+        policy_zip=Path(path).read_bytes(),
+        config=sidecar["config"],
+        learning_curve=sidecar["learning_curve"],
+        steps=int(sidecar["steps"]),
+        wall_time_s=float(sidecar["wall_time_s"]),
+    )
+
+
+def slim_policy_zip(zip_bytes: bytes) -> bytes:
+    """The same SB3 zip with Adam's moment estimates zeroed, so it deflates to a third.
+
+    The weights, and so every action and evaluation, are untouched; only a training run
+    resumed from the slim zip would restart Adam's moments (checkpoints keep them).
+    """
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(zip_bytes)) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == _OPTIMIZER_ENTRY:
+                state = th.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+                for moments in state["state"].values():
+                    for name, value in moments.items():
+                        if name != "step" and isinstance(value, th.Tensor):
+                            value.zero_()
+                buffer = io.BytesIO()
+                th.save(state, buffer)
+                data = buffer.getvalue()
+            dst.writestr(info.filename, data, compress_type=zipfile.ZIP_DEFLATED, compresslevel=9)
+    return out.getvalue()
+
+
+def ship_policy(policy_zip: Path, sidecar: dict[str, Any], name: str, command: str, directory: Path | None = None) -> Path:
+    """Write ``<directory>/<name>.zip`` (slimmed) and its sidecar, recording ``command``."""
+    directory = directory or SHIPPED_POLICY_DIR
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{name}.zip"
+    path.write_bytes(slim_policy_zip(Path(policy_zip).read_bytes()))
+    meta = sidecar | {"policy_zip": path.name, "command": command, "adam_moments": "zeroed (see slim_policy_zip)"}
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    """python -m synergy_core.training.shipped RUN_DIR NAME COMMAND: ship RUN_DIR/policy.zip."""
+    import sys
+
+    run_dir, name, command = (argv or sys.argv[1:])[:3]
+    sidecar = json.loads((Path(run_dir) / "policy.json").read_text())
+    print(f"shipped {ship_policy(Path(run_dir) / 'policy.zip', sidecar, name, command)}")
+
+
+if __name__ == "__main__":
+    main()

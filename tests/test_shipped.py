@@ -1,0 +1,78 @@
+"""The shipped policies (issue 4), the demo preset that uses them, resumable sweep files."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from synergy_core.evaluation import evaluate_policy
+from synergy_core.experiment import files
+from synergy_core.experiment.plan import NEW_SETS, PAPER_CELLS, plan_experiment
+from synergy_core.params import ArmParams, ExperimentParams, TaskParams, TrainParams
+from synergy_core.training import load_policy
+from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, ship_policy, shipped_policy_path, slim_policy_zip
+
+ROOT = Path(__file__).resolve().parents[1]
+ORIGINAL_HORIZONTAL = TrainParams(arm=ArmParams(name="original"), task=TaskParams(target_set="horizontal"))
+
+
+def test_every_shipped_policy_has_its_record():
+    zips = sorted(SHIPPED_POLICY_DIR.glob("*.zip"))
+    assert zips, "assets/policies holds no policy"
+    for path in zips:
+        sidecar = json.loads(path.with_suffix(".json").read_text())
+        params = sidecar["config"]["params"]
+        assert path.stem == f"{params['arm']['name']}_{params['task']['target_set']}"
+        assert sidecar["command"] and sidecar["learning_curve"] and sidecar["wall_time_s"] > 0
+        assert params["preset"] == "fast" and isinstance(params["seed"], int)
+
+
+def test_slim_zip_keeps_the_weights_and_the_actions(tmp_path):
+    fat = ROOT / "results" / "fast_preset" / "policy.zip"  # the training run's own zip, Adam state and all
+    slim = slim_policy_zip(fat.read_bytes())
+    assert len(slim) < len(fat.read_bytes()) / 2
+    config = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL)).config
+    a = evaluate_policy(load_policy(fat.read_bytes(), config)).actions
+    b = evaluate_policy(load_policy(slim, config)).actions
+    np.testing.assert_array_equal(a, b)
+    shipped = ship_policy(fat, {"config": config, "learning_curve": [{}], "steps": 1, "wall_time_s": 1.0}, "x_y", "cmd", tmp_path / "out")
+    assert shipped_policy_path(TrainParams(arm=ArmParams(name="original")), tmp_path / "out") is None
+    assert load_shipped_policy(shipped).steps == 1 and json.loads(shipped.with_suffix(".json").read_text())["command"] == "cmd"
+
+
+def test_the_shipped_horizontal_policy_reaches_its_targets():
+    result = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL))
+    summary = evaluate_policy(load_policy(result.policy_zip, result.config)).summary()
+    assert summary["target_error_cm"]["mean"] < 1.0 and summary["initial_error_cm"]["mean"] < 1.0
+
+
+def test_demo_plan_loads_shipped_policies_and_sweeps_only_the_paper_cells():
+    plan = plan_experiment(ExperimentParams(preset="demo"))
+    assert plan.sweep_sets == NEW_SETS and plan.repeats == 1 and plan.generations == 500
+    assert "horizontal" in plan.shipped and all(tp.shipped for tp in plan.train.values())
+    for target_set in NEW_SETS:
+        sp = plan.sweep_params(target_set)
+        for lh, ls in PAPER_CELLS[target_set]:
+            assert lh in sp.lh_values and ls in sp.ls_values
+        assert len(sp.lh_values) * len(sp.ls_values) <= 9
+    full = plan_experiment(ExperimentParams(preset="fast"))
+    assert full.shipped == {} and full.sweep_sets == ("frontal", "upper", "horizontal", "sagittal") and full.sweep_params("frontal").lh_values == list(range(9))
+    assert plan_experiment(ExperimentParams(preset="fast", shipped_policies=True)).shipped == plan.shipped
+    assert plan_experiment(ExperimentParams(preset="fast", sweep_sets=["upper", "upper"])).sweep_sets == ("upper",)
+
+
+def test_saved_activations_are_used_only_for_the_same_inputs(tmp_path):
+    path = tmp_path / "frontal_activations.npz"
+    cells = {(1, 0): np.ones((3, 8, 1)), (2, 3): np.arange(120.0).reshape(3, 8, 5)}
+    files.save_activations(path, "params+W", cells)
+    back = files.load_activations(path, "params+W")
+    assert set(back) == set(cells) and all(np.array_equal(back[c], cells[c]) for c in cells)
+    assert files.load_activations(path, "other params") == {}
+    assert files.load_activations(tmp_path / "missing.npz", "params+W") == {}
+
+
+@pytest.mark.parametrize("name", ["../etc", "original_horizontal/../x"])
+def test_shipped_names_come_from_validated_params_only(name):
+    with pytest.raises(ValueError):
+        TrainParams.model_validate({"arm": {"name": name}})
