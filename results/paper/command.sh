@@ -1,0 +1,24 @@
+#!/bin/sh
+# The reproduction (issue 4), from the repository root, in stretches that resume.
+#
+# 1. The policies: scripts/train_policies.sh trains the six shipped policies with the
+#    `fast` preset (assets/policies/*.json record each one's exact command, seed, curve
+#    and wall time). The original arm's sagittal policy needed 3 M steps (2 M gave 1.13 cm).
+#
+# 2. The experiment from the shipped policies. Every map saves each finished chunk's
+#    activations to results/paper/maps/<set>_activations.npz; running the same command
+#    again replays the saved cells exactly (same params, same synergies) and searches only
+#    the rest, so the long sweeps can span several stretches of work. Each stretch rewrites
+#    summary.json, the figures and run.json from everything done so far.
+#
+#    The new planes' maps first (the paper's claim):
+#      SWEEP_SETS='["frontal", "upper"]' ARM_TRANSFER=false sh results/paper/command.sh
+#    then everything (the learned planes' maps and the arm transfer):
+#      sh results/paper/command.sh
+set -e
+export OPENBLAS_NUM_THREADS=1
+SETS=${SWEEP_SETS:-'["frontal", "upper", "horizontal", "sagittal"]'}
+TRANSFER=${ARM_TRANSFER:-true}
+.venv/bin/synergy experiment run --preset fast --seed 0 --out results/paper \
+  --params "{\"shipped_policies\": true, \"sweep_sets\": $SETS, \"arm_transfer\": $TRANSFER}"
+.venv/bin/python scripts/verify_reproduction.py results/paper
