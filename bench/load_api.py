@@ -152,6 +152,7 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
     n = int(rate * duration)
     lat: list[float] = []
     lat_sched: list[float] = []
+    sent: list[float] = []
     codes: Counter[str] = Counter()
     rng = random.Random(0)
     queue: asyncio.Queue[tuple[str, float] | None] = asyncio.Queue()
@@ -180,6 +181,7 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
             t1 = time.perf_counter()
             lat.append(t1 - t0)
             lat_sched.append(t1 - scheduled)
+            sent.append(t0)
 
     workers = [asyncio.create_task(consume(c)) for c in conns]
     start = time.perf_counter()
@@ -197,6 +199,10 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
     for c in conns:
         c.close()
     ok = codes.get("200", 0)
+    # Tails by second of the run: a few stalls and a steady drag look alike in one p99.
+    per_s: dict[int, list[float]] = {}
+    for t, x in zip(sent, lat):
+        per_s.setdefault(int(t - start), []).append(x)
     return {
         "requests": n,
         "ok": ok,
@@ -208,6 +214,7 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
         "elapsed_s": round(elapsed, 2),
         "latency_ms": {"p50": ms(pct(lat, 50)), "p95": ms(pct(lat, 95)), "p99": ms(pct(lat, 99)), "max": ms(max(lat) if lat else float("nan"))},
         "latency_from_schedule_ms": {"p50": ms(pct(lat_sched, 50)), "p95": ms(pct(lat_sched, 95)), "p99": ms(pct(lat_sched, 99))},
+        "p99_by_second_ms": [ms(pct(per_s[k], 99)) for k in sorted(per_s)],
     }
 
 
@@ -269,6 +276,8 @@ def main() -> int:
     ap.add_argument("--redis", default="redis://127.0.0.1:6379/12")
     ap.add_argument("--no-busy-worker", action="store_true", help="no training job running meanwhile")
     ap.add_argument("--api-workers", type=int, default=1, help="API processes (synergy serve --workers)")
+    ap.add_argument("--pause", type=int, nargs="*", default=[], metavar="PID",
+                    help="on a shared machine: SIGSTOP these processes for the measured window only (SIGCONT after, always)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     assert 0 < args.rate <= 2000 and 0 < args.duration <= 120 and 0 < args.jobs <= 100_000, "bounded runs only"

@@ -27,7 +27,7 @@ def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
     cur.close()
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, autocommit: bool = False) -> Engine:
     u = make_url(url)
     if u.get_backend_name() == "sqlite":
         if u.database and u.database != ":memory:":
@@ -39,6 +39,10 @@ def make_engine(url: str) -> Engine:
         event.listen(engine, "begin", _begin)
         _disable_pysqlite_transactions(engine)
         return engine
+    if autocommit:
+        # For reads of single rows: no BEGIN and no ROLLBACK round trips around them. On
+        # PostgreSQL (READ COMMITTED) each statement sees its own snapshot either way.
+        return create_engine(url, pool_pre_ping=True, isolation_level="AUTOCOMMIT")
     return create_engine(url, pool_pre_ping=True)
 
 
@@ -55,10 +59,14 @@ def _disable_pysqlite_transactions(engine: Engine) -> None:
         dbapi_conn.isolation_level = None
 
 
-def get_engine(url: str) -> Engine:
-    if url not in _engines:
-        _engines[url] = make_engine(url)
-    return _engines[url]
+def get_engine(url: str, autocommit: bool = False) -> Engine:
+    """One engine per URL; ``autocommit`` gives a second one for reads (SQLite: the same,
+    its own BEGIN handling stays)."""
+    autocommit = autocommit and make_url(url).get_backend_name() != "sqlite"
+    key = f"{url}#autocommit" if autocommit else url
+    if key not in _engines:
+        _engines[key] = make_engine(url, autocommit)
+    return _engines[key]
 
 
 def dispose_all() -> None:

@@ -28,6 +28,7 @@ class Settings(BaseSettings):
         default=None, description="`synergy serve` also starts a worker; default: on for the embedded broker."
     )
     worker_concurrency: int = Field(default=1, ge=1, le=64)
+    worker_nice: int = Field(default=10, ge=0, le=19, description="`synergy worker` lowers its CPU priority by this much (0: not at all).")
     api_workers: int = Field(default=1, ge=1, le=64, description="API processes `synergy serve` starts (uvicorn workers).")
     lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
     heartbeat_seconds: float = Field(default=1.0, gt=0.0, description="Progress writes, lease renewals and cancel checks.")

@@ -48,7 +48,7 @@ async def authorize(request: Request, creds: Annotated[HTTPAuthorizationCredenti
     if request.scope.get("endpoint") in _CHECKS_ITSELF:
         request.state.presented_key = creds.credentials
         return
-    engine = request.app.state.engine
+    engine = request.app.state.read_engine
 
     def lookup() -> keys.Grant | None:
         with engine.connect() as conn:

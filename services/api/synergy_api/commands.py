@@ -47,6 +47,10 @@ def cmd_worker(args: argparse.Namespace) -> int:
     settings = _settings(args)
     settings.ensure_dirs()
     worker.configure(settings)
+    if settings.worker_nice:
+        # Jobs are batch work; an API on the same machine answers people. The pool processes
+        # inherit this.
+        os.nice(settings.worker_nice)
     queues = args.queues or ",".join(QUEUES)
     concurrency = args.concurrency or settings.worker_concurrency
     print(f"synergy worker: queues {queues}, concurrency {concurrency}\n{_describe(settings)}", flush=True)

@@ -50,7 +50,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     settings.check_auth()  # never open to other machines
     app = FastAPI(title="synergy job service", version="0.1.0", description=DESCRIPTION)
     app.state.settings = settings
-    app.state.engine = get_engine(settings.database_url)  # hot reads run on plain connections
+    app.state.read_engine = get_engine(settings.database_url, autocommit=True)  # hot reads run on plain connections
     app.state.read_sessions = session_factory(settings.database_url)
     app.state.write_sessions = session_factory(settings.database_url, write=True)
     app.state.celery = celery if celery is not None else make_celery(settings)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import asyncio
 import time
 import uuid
+import weakref
 from typing import Annotated
 
+from anyio import CapacityLimiter, to_thread
 from fastapi import APIRouter, Body, Header, Query, Request, Response
-from fastapi.concurrency import run_in_threadpool
 
 from synergy_store import jobs as store
 from synergy_store.models import FINISHED
@@ -60,6 +61,21 @@ def list_jobs(
     return JobPage(items=[service.summary(j) for j in rows], next_cursor=nxt)
 
 
+READ_THREADS = 4  # fewer than the pool's 5 connections, so a read never waits for one
+_limiters: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, CapacityLimiter] = weakref.WeakKeyDictionary()
+
+
+def _read_limiter() -> CapacityLimiter:
+    """Job reads get a few threads of their own, not anyio's shared 40: under a burst of
+    polls, 40 threads trading the GIL after every round trip to the database stretch each
+    request; a few busy threads and a queue on the event loop do not. One per event loop
+    (tests run several)."""
+    loop = asyncio.get_running_loop()
+    if loop not in _limiters:
+        _limiters[loop] = CapacityLimiter(READ_THREADS)
+    return _limiters[loop]
+
+
 @router.get("/{job_id}", response_model=JobOut, responses={304: {"description": "Not modified (If-None-Match)"}, **ERRORS})
 @auth.checks_key_itself
 async def get_job(
@@ -68,7 +84,7 @@ async def get_job(
     wait: Annotated[float, Query(ge=0.0, le=MAX_WAIT_S, description="Long-poll: answer as soon as the job changes, or after this many seconds.")] = 0.0,
     if_none_match: Annotated[str | None, Header(max_length=200)] = None,
 ) -> Response:
-    engine = request.app.state.engine
+    engine = request.app.state.read_engine
     bound = min(wait, request.app.state.settings.max_wait_seconds)
 
     def load(first: bool = False) -> tuple[str, bytes, str]:
@@ -78,14 +94,14 @@ async def get_job(
             out = service.detail(conn, job_id)
         return (out.status, *service.render(out))
 
-    status, body, tag = await run_in_threadpool(load, True)
+    status, body, tag = await to_thread.run_sync(load, True, limiter=_read_limiter())
     # Wait for a change against what the client has (If-None-Match) or, without one,
     # against the state when it asked.
     seen = if_none_match or tag
     deadline = time.monotonic() + bound
     while tag == seen and status not in FINISHED and time.monotonic() < deadline:
         await asyncio.sleep(POLL_S)
-        status, body, tag = await run_in_threadpool(load)
+        status, body, tag = await to_thread.run_sync(load, limiter=_read_limiter())
     if if_none_match and tag in {t.strip() for t in if_none_match.split(",")}:
         return Response(status_code=304, headers={"ETag": tag})
     return Response(body, media_type="application/json", headers={"ETag": tag, "Cache-Control": "no-cache"})
