@@ -88,6 +88,11 @@ CMA_REPEATS = 3  # code: each error-map cell is 3 runs x 8 targets
 # pycma needs at least 2 dimensions. For L' = 1 we do as the authors: search in 2-D and
 # use the first coordinate only (the second is ignored by the decoder).
 CMA_MIN_DIMENSION = 2
+# Ours: run the searches with the batched engine (synergy_core.cma_batch), which gives
+# pycma 4.6.0's default CMA-ES numbers bit for bit (tests/test_cma_engine.py) at a small
+# fraction of pycma's Python cost; "pycma" runs pycma itself (the reference). Populations
+# below 6 always run pycma (its default mirrored sampling is not reproduced).
+CMA_ENGINE = "batched"
 
 
 def cma_population_size(n_dims: int) -> int:

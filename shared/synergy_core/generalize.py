@@ -1,9 +1,11 @@
 """Generalisation by combining synergy repertories (paper §2.4, eqs 2.15-2.18).
 
-W' = [W_1 ... W_k] (2MT x L'). Per target, CMA-ES (pycma) searches x in R^L' maximising
-the return G of the open-loop torques decoded from h = |x|. Every search of a call (all
-targets, repeats and, for sweeps, all cells) advances one generation together, and the
-whole generation's candidates run as one batched native rollout.
+W' = [W_1 ... W_k] (2MT x L'). Per target, CMA-ES searches x in R^L' maximising the return
+G of the open-loop torques decoded from h = |x|: pycma's default CMA-ES, run for many
+searches at once as stacked arrays by ``cma_batch.BatchedCMA`` (pycma's numbers exactly;
+pycma itself with ``engine="pycma"`` and for populations below 6). Every search of a call
+(all targets, repeats and, for sweeps, all cells) advances one generation together, and
+the whole generation's candidates run as one batched native rollout.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import cma
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from . import choices
+from . import choices, cma_batch
 from .arm import ArmSpec, build_model
 from .kinematics import HandKinematics
 from .params import CMAParams, GeneralizeParams
@@ -67,15 +69,12 @@ def search_seed(seed: int, repeat: int, target: int) -> np.random.Generator:
 def make_strategy(n_synergies: int, rng: np.random.Generator, params: CMAParams) -> cma.CMAEvolutionStrategy:
     """Mean 0, sigma0, popsize 4 + floor(3 ln L'); L' = 1 searches in 2-D (choices)."""
     dim = max(n_synergies, choices.CMA_MIN_DIMENSION)
-    opts = {
-        "popsize": params.popsize or choices.cma_population_size(n_synergies),
-        "randn": lambda *shape: rng.standard_normal(shape),
-        "seed": np.nan,  # randomness comes from ``randn``; pycma must not reseed np.random
-        "verbose": -9,
-        "verb_log": 0,
-        "verb_disp": 0,
-    }
+    opts = cma_batch.reference_options(population_size(n_synergies, params), rng)
     return cma.CMAEvolutionStrategy(np.zeros(dim), params.sigma0, opts)
+
+
+def population_size(n_synergies: int, params: CMAParams) -> int:
+    return params.popsize or choices.cma_population_size(n_synergies)
 
 
 def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
@@ -83,48 +82,143 @@ def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
     return np.abs(np.asarray(x)[..., :n_synergies])
 
 
-class _Half:
-    """A contiguous slice of all searches: asks, decodes and tells one generation at a time."""
+class _PycmaSearches:
+    """The reference: one pycma object per search, behind BatchedCMA's interface."""
 
-    def __init__(self, searches: list[tuple[int, int, cma.CMAEvolutionStrategy]], groups: list[SearchGroup], n_gen: int, snapshots: list[int]):
-        self.searches, self.groups, self.snapshots = searches, groups, snapshots
-        self.fitness = np.zeros((len(searches), n_gen))
-        self.errors = np.zeros((len(searches), n_gen))
-        self.best_g = np.full(len(searches), -np.inf)
-        self.best_x: list[np.ndarray] = [np.zeros(0)] * len(searches)
-        self.means = [np.zeros((len(snapshots), groups[k].n_synergies)) for k, _, _ in searches]
+    def __init__(self, strategies: list[cma.CMAEvolutionStrategy]):
+        self.strategies = strategies
+
+    def ask(self) -> np.ndarray:
+        return np.array([es.ask() for es in self.strategies])
+
+    def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None:
+        for es, xs, f in zip(self.strategies, candidates, fitness):
+            es.tell(list(xs), list(f))
+
+    @property
+    def mean(self) -> np.ndarray:
+        return np.array([es.mean for es in self.strategies])
+
+
+Engine = cma_batch.BatchedCMA | _PycmaSearches
+
+
+def _engine(n_synergies: int, seeds: list[tuple[int, int]], params: CMAParams) -> Engine:
+    """Searches sharing (dimension, popsize); ``seeds`` holds each one's (repeat, target)."""
+    rngs = [search_seed(params.seed, r, n) for r, n in seeds]
+    dim, lam = max(n_synergies, choices.CMA_MIN_DIMENSION), population_size(n_synergies, params)
+    if params.engine == "batched" and cma_batch.supports(lam):
+        return cma_batch.BatchedCMA(len(rngs), dim, lam, params.sigma0, rngs)
+    return _PycmaSearches([make_strategy(n_synergies, rng, params) for rng in rngs])
+
+
+@dataclass
+class _Run:
+    """A run of consecutive searches of one group, rows ``rows`` of one engine."""
+
+    group: int
+    targets: np.ndarray  # (S,) target index of each search
+    engine: int
+    rows: slice
+    positions: slice  # where its searches sit in the population
+
+
+class _Population:
+    """Searches (group, repeat, target) that ask, decode and tell one generation at a time.
+
+    Searches of equal (dimension, popsize) share one engine, so the bookkeeping of a
+    generation is a few stacked array operations whatever the number of searches.
+    """
+
+    def __init__(self, searches: list[tuple[int, int, int]], groups: list[SearchGroup], params: CMAParams, n_gen: int, snapshots: list[int]):
+        self.groups, self.snapshots = groups, snapshots
+        keys: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        members: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
+        for k, r, n in searches:
+            g = groups[k]
+            key = (max(g.n_synergies, choices.CMA_MIN_DIMENSION), population_size(g.n_synergies, params))
+            keys.setdefault(key, []).append((r, n))
+            members.setdefault(key, []).append((k, r, n))
+        order = list(keys)
+        self.engines: list[Engine] = [_engine(groups[members[key][0][0]].n_synergies, keys[key], params) for key in order]
+        row_of = {s: (order.index(key), i) for key in order for i, s in enumerate(members[key])}
+        self.runs: list[_Run] = []
+        i = 0
+        while i < len(searches):  # maximal runs of one group (one engine, consecutive rows)
+            k, e, row = searches[i][0], *row_of[searches[i]]
+            j = i + 1
+            while j < len(searches) and searches[j][0] == k and row_of[searches[j]] == (e, row + j - i):
+                j += 1
+            targets = np.array([n for _, _, n in searches[i:j]])
+            self.runs.append(_Run(k, targets, e, slice(row, row + j - i), slice(i, j)))
+            i = j
+        P = len(searches)
+        self.fitness, self.errors = np.zeros((P, n_gen)), np.zeros((P, n_gen))
+        self.best_g = np.full(P, -np.inf)
+        self.best_x = [np.zeros((run.rows.stop - run.rows.start, self._dim(run))) for run in self.runs]
+        self.means = [np.zeros((run.rows.stop - run.rows.start, len(snapshots), groups[run.group].n_synergies)) for run in self.runs]
         self._asked: list[np.ndarray] = []
+
+    def _dim(self, run: _Run) -> int:
+        return max(self.groups[run.group].n_synergies, choices.CMA_MIN_DIMENSION)
+
+    @property
+    def n_searches(self) -> int:
+        return self.fitness.shape[0]
 
     def ask(self) -> tuple[np.ndarray, np.ndarray]:
         """Candidates of every search, decoded: controls (C,T,7) and each one's target (C,3)."""
-        self._asked = [np.asarray(es.ask()) for _, _, es in self.searches]
+        self._asked = [e.ask() for e in self.engines]
         controls, goals = [], []
-        i = 0
-        while i < len(self.searches):  # decode each run of searches sharing a W' at once
-            k = self.searches[i][0]
-            j = i
-            while j < len(self.searches) and self.searches[j][0] == k:
-                j += 1
-            g = self.groups[k]
-            controls.append(decode(g.W, activations(np.concatenate(self._asked[i:j]), g.n_synergies)))
-            goals += [np.broadcast_to(g.targets[t], (len(x), 3)) for (_, t, _), x in zip(self.searches[i:j], self._asked[i:j])]
-            i = j
+        for run in self.runs:
+            g = self.groups[run.group]
+            X = self._asked[run.engine][run.rows]
+            controls.append(decode(g.W, activations(X.reshape(-1, X.shape[-1]), g.n_synergies)))
+            goals.append(np.repeat(g.targets[run.targets], X.shape[1], axis=0))
         return np.concatenate(controls), np.concatenate(goals)
 
     def tell(self, scored: tuple[np.ndarray, np.ndarray, np.ndarray], gen: int) -> None:
         G, err, _ = scored
+        fitness = [np.zeros(X.shape[:2]) for X in self._asked]
         offset = 0
-        for i, (k, _, es) in enumerate(self.searches):
-            xs = self._asked[i]
-            g, e = G[offset : offset + len(xs)], err[offset : offset + len(xs)]
-            offset += len(xs)
-            es.tell(list(xs), list(-g))  # pycma minimises; we maximise G
-            j = int(np.argmax(g))
-            self.fitness[i, gen], self.errors[i, gen] = g[j], e[j]
-            if g[j] > self.best_g[i]:
-                self.best_g[i], self.best_x[i] = g[j], xs[j].copy()
-            if gen + 1 in self.snapshots:
-                self.means[i][self.snapshots.index(gen + 1)] = activations(es.mean, self.groups[k].n_synergies)
+        for i, run in enumerate(self.runs):
+            X = self._asked[run.engine][run.rows]
+            n = X.shape[0] * X.shape[1]
+            g, e = G[offset : offset + n].reshape(X.shape[:2]), err[offset : offset + n].reshape(X.shape[:2])
+            offset += n
+            fitness[run.engine][run.rows] = -g  # the engines minimise; we maximise G
+            j = np.argmax(g, axis=1)
+            rows = np.arange(len(j))
+            self.fitness[run.positions, gen], self.errors[run.positions, gen] = g[rows, j], e[rows, j]
+            better = g[rows, j] > self.best_g[run.positions]
+            self.best_g[run.positions] = np.where(better, g[rows, j], self.best_g[run.positions])
+            self.best_x[i][better] = X[rows[better], j[better]]
+        for engine, X, f in zip(self.engines, self._asked, fitness):
+            engine.tell(X, f)
+        if gen + 1 in self.snapshots:
+            s = self.snapshots.index(gen + 1)
+            means = [e.mean for e in self.engines]
+            for i, run in enumerate(self.runs):
+                self.means[i][:, s] = activations(means[run.engine][run.rows], self.groups[run.group].n_synergies)
+
+    def answers(self, answer: str) -> list[np.ndarray]:
+        """Per search: the final mean ("mean") or the best sample seen ("best")."""
+        if answer == "best":
+            return [x for xs in self.best_x for x in xs]
+        means = [e.mean for e in self.engines]
+        return [x for run in self.runs for x in means[run.engine][run.rows]]
+
+    def mean_snapshots(self) -> list[np.ndarray]:
+        return [m for ms in self.means for m in ms]
+
+
+# True: score two halves of the searches in turns, one half's rollout (native threads, no
+# GIL) hiding the other's bookkeeping. That paid with pycma (~0.4 ms per search and
+# generation); the batched engine needs 2-9 ms per generation for 240 searches, and in
+# interleaved runs (240 searches, 10 generations, 2 loaded cores) the halves were no
+# faster than one whole-generation rollout (9.9/16.0/11.4 s vs 10.6/14.0/7.1 s). So one
+# rollout per generation; the switch stays for measurements.
+PIPELINE_HALVES = False
 
 
 def run_searches(
@@ -132,28 +226,27 @@ def run_searches(
 ) -> list[GeneralizationResult]:
     """Run every search of every group for ``params.generations`` generations, in lock step.
 
-    The searches are cut in two halves that take turns: while one half's candidates run
-    in the rollout's native threads (which release the GIL), Python tells and asks the
-    other, so pycma's bookkeeping hides behind the physics.
+    Searches sharing (dimension, popsize) advance as one stacked CMA-ES
+    (``cma_batch.BatchedCMA``, pycma's numbers to the bit) unless ``params.engine`` is
+    "pycma" or the population is below 6 (pycma then mirrors): those run pycma itself.
+    Each search draws from its own stream (seed, repeat, target), so a search gives the
+    same numbers whatever runs beside it. A generation's candidates of all searches run
+    as one batched rollout (``PIPELINE_HALVES`` splits them in two halves taking turns).
     """
     reporter = reporter or Reporter()
     n_gen = params.generations
     snapshots = [s for s in SNAPSHOT_GENERATIONS if s <= n_gen] or [n_gen]
-    searches = [
-        (k, n, make_strategy(g.n_synergies, search_seed(params.seed, r, n), params))
-        for k, g in enumerate(groups)
-        for r in range(g.repeats)
-        for n in range(len(g.targets))
-    ]
-    cut = len(searches) // 2
-    first, second = _Half(searches[:cut], groups, n_gen, snapshots), _Half(searches[cut:], groups, n_gen, snapshots)
+    searches = [(k, r, n) for k, g in enumerate(groups) for r in range(g.repeats) for n in range(len(g.targets))]
+    cut = len(searches) // 2 if PIPELINE_HALVES else 0
+    halves = [_Population(part, groups, params, n_gen, snapshots) for part in (searches[:cut], searches[cut:])]
+    first, second = halves
     score = lambda candidates: open_loop_returns(arena.sim, arena.kin, *candidates, arena.task)  # noqa: E731
     # Idle BLAS threads would spin on the cores the rollout needs.
     with threadpool_limits(1), ThreadPoolExecutor(1) as pool:
-        pending = pool.submit(score, first.ask()) if first.searches else None
+        pending = pool.submit(score, first.ask()) if first.n_searches else None
         for gen in range(n_gen):
             reporter.check()
-            if pending is None:  # a single search: nothing to overlap
+            if pending is None:  # one population: nothing to overlap
                 second.tell(score(second.ask()), gen)
             else:
                 candidates = second.ask()
@@ -171,13 +264,13 @@ def run_searches(
                     {"generation": gen + 1, "mean_best_error_cm": float(e.mean())},
                 )
     fitness, errors = np.concatenate([first.fitness, second.fitness]), np.concatenate([first.errors, second.errors])
-    best_x, means = first.best_x + second.best_x, first.means + second.means
+    answers = first.answers(params.answer) + second.answers(params.answer)
+    means = first.mean_snapshots() + second.mean_snapshots()
     results, start = [], 0
     for g in groups:
         sl = slice(start, start + g.n_searches)
         start += g.n_searches
-        xs = np.array([es.mean for _, _, es in searches[sl]]) if params.answer == "mean" else np.array(best_x[sl])
-        snaps = np.array(means[sl])
+        xs, snaps = np.array(answers[sl]), np.array(means[sl])
         results.append(_final_result(g, activations(xs, g.n_synergies), arena, fitness[sl], errors[sl], snaps, snapshots, keep_history))
     return results
 

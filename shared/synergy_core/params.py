@@ -116,6 +116,11 @@ class CMAParams(StrictModel):
     )
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] = 1
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
+    engine: Literal["batched", "pycma"] = Field(
+        default=choices.CMA_ENGINE,
+        description="batched: many searches as stacked arrays, reproducing pycma's default CMA-ES to "
+        "floating-point precision (bit for bit in our tests); pycma: one pycma object per search, the reference.",
+    )
 
 
 class RepertoryRef(StrictModel):
