@@ -51,7 +51,9 @@ def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: 
     for ex in sources:
         for n in sorted(ex.synergies):
             digest.update(np.ascontiguousarray(ex.synergies[n].W).tobytes())
-    fingerprint = json.dumps(params.model_dump(mode="json"), sort_keys=True) + digest.hexdigest()
+    # Not the CMA-ES engine: both give bit-identical numbers (tests/test_cma_engine.py).
+    inputs = params.model_dump(mode="json", exclude={"cma": {"engine"}})
+    fingerprint = json.dumps(inputs, sort_keys=True) + digest.hexdigest()
     done = files.load_activations(path, fingerprint)
     if done:
         reporter(0.0, f"resuming the {params.task.target_set} map: {len(done)} cells saved")
