@@ -324,14 +324,29 @@ def main() -> int:
                 time.sleep(0.5)
         load_before = os.getloadavg()
         worker_pgid = procs[0].pid if not args.no_busy_worker else None
-        cpu0 = cpu_split(procs[-1].pid, worker_pgid)
         run = asyncio.run
         if _has("uvloop"):
             import uvloop
 
             run = uvloop.run
-        result = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
-        cpu1 = cpu_split(procs[-1].pid, worker_pgid)
+        paused_at = time.monotonic()
+        try:
+            for pid in args.pause:
+                try:
+                    os.kill(pid, signal.SIGSTOP)
+                except ProcessLookupError:
+                    pass
+            cpu0 = cpu_split(procs[-1].pid, worker_pgid)
+            result = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
+            cpu1 = cpu_split(procs[-1].pid, worker_pgid)
+        finally:
+            for pid in args.pause:
+                try:
+                    os.kill(pid, signal.SIGCONT)
+                except ProcessLookupError:
+                    pass
+        if args.pause:
+            result["other_work_paused"] = {"pids": args.pause, "seconds": round(time.monotonic() - paused_at, 1)}
         done = max(result["ok"], 1)
         result["cpu_ms_per_request"] = {k: round(1000 * (cpu1[k] - cpu0[k]) / done, 3) for k in cpu0}
         result["cpu_share_of_one_core"] = {k: round((cpu1[k] - cpu0[k]) / result["elapsed_s"], 2) for k in cpu0}

@@ -40,9 +40,10 @@ def make_engine(url: str, autocommit: bool = False) -> Engine:
         _disable_pysqlite_transactions(engine)
         return engine
     if autocommit:
-        # For reads of single rows: no BEGIN and no ROLLBACK round trips around them. On
-        # PostgreSQL (READ COMMITTED) each statement sees its own snapshot either way.
-        return create_engine(url, pool_pre_ping=True, isolation_level="AUTOCOMMIT")
+        # For hot reads of single rows: no BEGIN, ROLLBACK or pre-ping round trips around
+        # them (the caller retries once on a dropped connection). On PostgreSQL (READ
+        # COMMITTED) each statement sees its own snapshot either way.
+        return create_engine(url, isolation_level="AUTOCOMMIT")
     return create_engine(url, pool_pre_ping=True)
 
 

@@ -71,16 +71,30 @@ class Grant(NamedTuple):
     scopes: list[str]
 
 
-def verify(conn: Session | Connection, key: str) -> Grant | None:
-    """The live key's prefix and scopes for a presented key, or None (unknown, malformed
-    or revoked). Plain columns, no ORM object: it runs on every authenticated request."""
+def prefix_of(key: str) -> str | None:
+    """The prefix a well-formed key names, or None."""
     parts = key.split("_", 2)
     if len(parts) != 3 or parts[0] != _TAG or not parts[1] or len(key) > 200:
         return None
-    row = conn.execute(_BY_PREFIX, {"prefix": parts[1]}).first()
-    if row is None or not hmac.compare_digest(row.key_hash, hash_key(key)) or row.revoked_at is not None:
+    return parts[1]
+
+
+def judge_row(key: str, key_hash: str | None, scopes: list[str] | None, revoked_at: object) -> Grant | None:
+    """The grant of a presented key given its row's columns (all None: no such row)."""
+    prefix = prefix_of(key)
+    if prefix is None or key_hash is None or not hmac.compare_digest(key_hash, hash_key(key)) or revoked_at is not None:
         return None
-    return Grant(parts[1], list(row.scopes))
+    return Grant(prefix, list(scopes or []))
+
+
+def verify(conn: Session | Connection, key: str) -> Grant | None:
+    """The live key's prefix and scopes for a presented key, or None (unknown, malformed
+    or revoked). Plain columns, no ORM object: it runs on every authenticated request."""
+    prefix = prefix_of(key)
+    if prefix is None:
+        return None
+    row = conn.execute(_BY_PREFIX, {"prefix": prefix}).first()
+    return None if row is None else judge_row(key, row.key_hash, row.scopes, row.revoked_at)
 
 
 def allows(scopes: Iterable[str], needed: str) -> bool:

@@ -68,3 +68,21 @@ def test_redis_broker_settings_and_readiness(settings: Settings, client: TestCli
     assert app.conf.task_acks_late and app.conf.task_reject_on_worker_lost and app.conf.worker_prefetch_multiplier == 1
     assert broker_reachable(app)[0]
     assert client.get("/readyz").json()["checks"] == {"database": "ok", "broker": "ok"}
+
+
+def test_job_reads_survive_the_server_dropping_their_connections(client: TestClient, settings: Settings) -> None:
+    """GET /jobs/{id} reads on connections it does not ping first: when PostgreSQL drops
+    them (a restart, an idle timeout) the first read on each fails, is replaced and retried,
+    and the client sees 200, never a 500."""
+    from sqlalchemy import text
+
+    with session_scope(settings.database_url) as s:
+        jid = str(jobs.create_job(s, "experiment", {"preset": "smoke"}).id)
+    assert all(client.get(f"/jobs/{jid}").status_code == 200 for _ in range(5))  # the read pool holds connections now
+    with session_scope(settings.database_url) as s:
+        dropped = s.execute(text("SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity "
+                                 "WHERE datname = current_database() AND pid <> pg_backend_pid()")).scalar()
+    assert dropped >= 1
+    for _ in range(5):
+        r = client.get(f"/jobs/{jid}")
+        assert r.status_code == 200 and r.json()["id"] == jid, r.text

@@ -299,3 +299,32 @@ def test_python_client_sends_its_key(secured: TestClient, auth_settings: Setting
     bare.http = TestClient(secured.app)
     with pytest.raises(RuntimeError, match="401"):
         bare.submit("experiment", {"preset": "smoke"})
+
+
+def test_the_fast_job_read_answers_as_the_route_does(secured: TestClient, auth_settings: Settings, monkeypatch: pytest.MonkeyPatch) -> None:
+    """GET /jobs/{id} without a query is answered in front of FastAPI (jobs.reads); with
+    one (`?wait=0`) by the route. Same status, body and headers that matter, every case."""
+    jid = a_job(auth_settings)
+    read, submit = new_key(auth_settings, "read"), new_key(auth_settings, "submit")
+    tag = secured.get(f"/jobs/{jid}", headers=bearer(read)).headers["etag"]
+    cases = [
+        (jid, bearer(read)), (str(uuid.uuid4()), bearer(read)), (jid.replace("-", ""), bearer(read)),
+        (jid, {}), (jid, bearer(read + "x")), (jid, bearer("garbage")), (jid, {"Authorization": f"Basic {read}"}),
+        (jid, {"Authorization": "Bearer "}), (jid, bearer(submit)), (jid, {**bearer(read), "If-None-Match": tag}),
+        (jid, {**bearer(read), "If-None-Match": '"other", ' + tag}), (jid, {**bearer(read), "If-None-Match": '"other"'}),
+    ]
+    for ident, headers in cases:
+        fast, route = secured.get(f"/jobs/{ident}", headers=headers), secured.get(f"/jobs/{ident}?wait=0", headers=headers)
+        assert (fast.status_code, fast.content) == (route.status_code, route.content), (ident, headers, fast.text, route.text)
+        for h in ("etag", "www-authenticate", "content-type", "cache-control"):
+            assert fast.headers.get(h) == route.headers.get(h), (h, ident, headers)
+    assert {secured.get(f"/jobs/{jid}", headers=h).status_code for _, h in cases[:1] + cases[8:10]} == {200, 403, 304}
+    from synergy_api import auth
+
+    routed: list[int] = []
+    real = auth.presented
+    monkeypatch.setattr(auth, "presented", lambda request: routed.append(1) or real(request))
+    secured.get(f"/jobs/{jid}", headers=bearer(read))
+    assert routed == []  # the plain read never reached the route
+    secured.get(f"/jobs/{jid}?wait=0", headers=bearer(read))
+    assert routed == [1]

@@ -4,10 +4,10 @@ With auth off (the embedded default on localhost) requests pass unchecked. Keys 
 logged: errors name the key's prefix at most.
 
 The hottest endpoint (``GET /jobs/{id}``, polled by every dashboard) checks its key itself,
-on the connection and in the worker thread it reads the job with, so a poll costs one
-database checkout and one thread hop instead of two of each. A request without a key is
-refused by ``authorize`` all the same; only the lookup of a presented key moves, which
-means a malformed id or query there is answered 422 before a bad key is found out."""
+in the statement that reads the job (``jobs.reads``), so a poll costs one round trip for
+both. A request without a key is refused by ``authorize`` all the same; only the lookup of
+a presented key moves, which means a malformed id or query there is answered 422 before
+a bad key is found out."""
 
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ from typing import Annotated, Any, TypeVar
 from fastapi import Depends, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy import Connection
 
 from synergy_store import keys
 
@@ -25,13 +24,14 @@ from .errors import ApiError
 
 bearer = HTTPBearer(auto_error=False, description="An API key from `synergy keys create`.")
 CHALLENGE = {"WWW-Authenticate": "Bearer"}
+MISSING = "an API key is required: send `Authorization: Bearer <key>` (create one with `synergy keys create`)"
 
 F = TypeVar("F", bound=Callable[..., Any])
 _CHECKS_ITSELF: set[Callable[..., Any]] = set()
 
 
 def checks_key_itself(endpoint: F) -> F:
-    """Mark an endpoint that calls ``check`` with its own connection."""
+    """Mark an endpoint that looks the presented key up itself (``presented``, ``judge``)."""
     _CHECKS_ITSELF.add(endpoint)
     return endpoint
 
@@ -44,11 +44,11 @@ async def authorize(request: Request, creds: Annotated[HTTPAuthorizationCredenti
     if not request.app.state.settings.auth_required:
         return
     if creds is None or not creds.credentials:
-        raise ApiError(401, "an API key is required: send `Authorization: Bearer <key>` (create one with `synergy keys create`)", headers=CHALLENGE)
+        raise ApiError(401, MISSING, headers=CHALLENGE)
     if request.scope.get("endpoint") in _CHECKS_ITSELF:
         request.state.presented_key = creds.credentials
         return
-    engine = request.app.state.read_engine
+    engine = request.app.state.engine
 
     def lookup() -> keys.Grant | None:
         with engine.connect() as conn:
@@ -57,12 +57,10 @@ async def authorize(request: Request, creds: Annotated[HTTPAuthorizationCredenti
     request.state.api_key = judge(await run_in_threadpool(lookup), request.method)
 
 
-def check(conn: Connection, request: Request) -> None:
-    """For a ``checks_key_itself`` endpoint: the key ``authorize`` let through, looked up
-    on ``conn``. Safe to call from a worker thread."""
-    key = getattr(request.state, "presented_key", None)
-    if key is not None:
-        request.state.api_key = judge(keys.verify(conn, key), request.method)
+def presented(request: Request) -> str | None:
+    """For a ``checks_key_itself`` endpoint: the key ``authorize`` let through unchecked
+    (None when auth is off); the endpoint looks it up and calls ``judge``."""
+    return getattr(request.state, "presented_key", None)
 
 
 def judge(found: keys.Grant | None, method: str) -> str:

@@ -17,6 +17,7 @@ from synergy_store.settings import Settings, get_settings
 from . import errors, health
 from .auth import authorize
 from .jobs.endpoints import router as jobs_router
+from .jobs.reads import FastJobRead
 from .results.endpoints import router as results_router
 
 DESCRIPTION = """Submit, run, watch and query the motor-synergy pipeline of Kutsuzawa & Hayashibe
@@ -50,11 +51,14 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     settings.check_auth()  # never open to other machines
     app = FastAPI(title="synergy job service", version="0.1.0", description=DESCRIPTION)
     app.state.settings = settings
-    app.state.read_engine = get_engine(settings.database_url, autocommit=True)  # hot reads run on plain connections
+    app.state.engine = get_engine(settings.database_url)
+    app.state.read_engine = get_engine(settings.database_url, autocommit=True)  # GET /jobs/{id}: see jobs.reads
     app.state.read_sessions = session_factory(settings.database_url)
     app.state.write_sessions = session_factory(settings.database_url, write=True)
     app.state.celery = celery if celery is not None else make_celery(settings)
     errors.install(app)
+    # Innermost first: CORS and the body cap apply to the fast job read too.
+    app.add_middleware(FastJobRead, settings=settings, engine=app.state.read_engine)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"], expose_headers=["ETag", "Location"])
 

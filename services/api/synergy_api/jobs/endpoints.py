@@ -5,10 +5,9 @@ from __future__ import annotations
 import asyncio
 import time
 import uuid
-import weakref
 from typing import Annotated
 
-from anyio import CapacityLimiter, to_thread
+from anyio import to_thread
 from fastapi import APIRouter, Body, Header, Query, Request, Response
 
 from synergy_store import jobs as store
@@ -17,7 +16,7 @@ from synergy_store.models import FINISHED
 from .. import auth
 from ..deps import CeleryDep, ReadSession, WriteSessions
 from ..errors import invalid
-from . import service
+from . import reads, service
 from .schemas import SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -61,21 +60,6 @@ def list_jobs(
     return JobPage(items=[service.summary(j) for j in rows], next_cursor=nxt)
 
 
-READ_THREADS = 4  # fewer than the pool's 5 connections, so a read never waits for one
-_limiters: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, CapacityLimiter] = weakref.WeakKeyDictionary()
-
-
-def _read_limiter() -> CapacityLimiter:
-    """Job reads get a few threads of their own, not anyio's shared 40: under a burst of
-    polls, 40 threads trading the GIL after every round trip to the database stretch each
-    request; a few busy threads and a queue on the event loop do not. One per event loop
-    (tests run several)."""
-    loop = asyncio.get_running_loop()
-    if loop not in _limiters:
-        _limiters[loop] = CapacityLimiter(READ_THREADS)
-    return _limiters[loop]
-
-
 @router.get("/{job_id}", response_model=JobOut, responses={304: {"description": "Not modified (If-None-Match)"}, **ERRORS})
 @auth.checks_key_itself
 async def get_job(
@@ -86,25 +70,16 @@ async def get_job(
 ) -> Response:
     engine = request.app.state.read_engine
     bound = min(wait, request.app.state.settings.max_wait_seconds)
-
-    def load(first: bool = False) -> tuple[str, bytes, str]:
-        with engine.connect() as conn:
-            if first:
-                auth.check(conn, request)
-            out = service.detail(conn, job_id)
-        return (out.status, *service.render(out))
-
-    status, body, tag = await to_thread.run_sync(load, True, limiter=_read_limiter())
+    key = auth.presented(request)
+    status, body, tag = await to_thread.run_sync(reads.load, engine, job_id, key, key is not None, limiter=reads.limiter())
     # Wait for a change against what the client has (If-None-Match) or, without one,
     # against the state when it asked.
     seen = if_none_match or tag
     deadline = time.monotonic() + bound
     while tag == seen and status not in FINISHED and time.monotonic() < deadline:
         await asyncio.sleep(POLL_S)
-        status, body, tag = await to_thread.run_sync(load, limiter=_read_limiter())
-    if if_none_match and tag in {t.strip() for t in if_none_match.split(",")}:
-        return Response(status_code=304, headers={"ETag": tag})
-    return Response(body, media_type="application/json", headers={"ETag": tag, "Cache-Control": "no-cache"})
+        status, body, tag = await to_thread.run_sync(reads.load, engine, job_id, None, False, limiter=reads.limiter())
+    return reads.respond(status, body, tag, if_none_match)
 
 
 @router.post("/{job_id}/cancel", status_code=202, response_model=JobOut, responses={409: {"description": "The job already finished"}, **ERRORS})

@@ -7,13 +7,14 @@ import logging
 import uuid
 from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import Connection, bindparam, select
+from sqlalchemy import Connection, bindparam, literal, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from synergy_store import jobs as store
+from synergy_store import keys
 from synergy_store.broker import send_run
-from synergy_store.models import FINISHED, Job, Policy, SynergySetRow
+from synergy_store.models import FINISHED, ApiKey, Job, Policy, SynergySetRow
 from synergy_store.outputs import resolve
 
 from ..errors import ApiError, invalid, not_found
@@ -113,20 +114,29 @@ def summary(job: Any) -> JobSummary:
     )
 
 
-_J = Job.__table__.c
-# GET /jobs/{id} is the hottest read: two statements built once (the id bound per call),
-# plain rows, which cost a fraction of ORM objects (no identity map, no unit of work).
-_DETAIL = select(_J.id, _J.kind, _J.params, _J.status, _J.progress, _J.message, _J.metrics, _J.error, _J.created_at, _J.updated_at,
-                 _J.started_at, _J.finished_at, _J.parent_id, _J.role, _J.attempts, _J.lease_owner, _J.cancel_requested,
-                 _J.state).where(_J.id == bindparam("job_id"))
+_J, _K = Job.__table__.c, ApiKey.__table__.c
+# GET /jobs/{id} is the hottest read: two statements built once (ids bound per call), plain
+# rows, which cost a fraction of ORM objects. The first reads the job and the presented API
+# key together: a one-row anchor, outer-joined to both, always gives one row.
+_JOB_AND_KEY = select(
+    _J.id, _J.kind, _J.params, _J.status, _J.progress, _J.message, _J.metrics, _J.error, _J.created_at, _J.updated_at,
+    _J.started_at, _J.finished_at, _J.parent_id, _J.role, _J.attempts, _J.lease_owner, _J.cancel_requested, _J.state,
+    _K.key_hash, _K.scopes.label("key_scopes"), _K.revoked_at.label("key_revoked_at"),
+).select_from(
+    select(literal(1).label("one")).subquery("anchor")
+    .outerjoin(Job.__table__, _J.id == bindparam("job_id"))
+    .outerjoin(ApiKey.__table__, _K.prefix == bindparam("prefix"))
+)
 _KIDS_AND_OUTPUTS = store.children_and_outputs_query()
 
 
-def detail(s: Session | Connection, job_id: uuid.UUID) -> JobOut:
-    conn = s.connection() if isinstance(s, Session) else s
-    job = conn.execute(_DETAIL, {"job_id": job_id}).first()
-    if job is None:
-        raise not_found("job", job_id)
+def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[JobOut | None, keys.Grant | None]:
+    """The job (None if there is none) and the grant of ``key`` (None if no key was given
+    or it is not a live key)."""
+    job = conn.execute(_JOB_AND_KEY, {"job_id": job_id, "prefix": keys.prefix_of(key) if key else None}).one()
+    grant = keys.judge_row(key, job.key_hash, job.key_scopes, job.key_revoked_at) if key else None
+    if job.id is None:
+        return None, grant
     rows = conn.execute(_KIDS_AND_OUTPUTS, {"job_id": job_id}).all()
     kids = [r for r in rows if r.output is None]
     base = summary(job)
@@ -153,7 +163,14 @@ def detail(s: Session | Connection, job_id: uuid.UUID) -> JobOut:
             for k in kids
         ],
         outputs=[OutputLink(type=r.output, id=r.id, url=OUTPUT_URLS[r.output].format(r.id)) for r in rows if r.output is not None],
-    )
+    ), grant
+
+
+def detail(s: Session | Connection, job_id: uuid.UUID) -> JobOut:
+    out, _ = read(s.connection() if isinstance(s, Session) else s, job_id)
+    if out is None:
+        raise not_found("job", job_id)
+    return out
 
 
 def render(out: JobOut) -> tuple[bytes, str]:
