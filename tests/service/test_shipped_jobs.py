@@ -36,3 +36,20 @@ def test_not_shipped_means_trained_as_asked(client: TestClient, celery_worker: A
     assert job["status"] == "succeeded", job
     (out,) = [o for o in job["outputs"] if o["type"] == "policy"]
     assert client.get(out["url"]).json()["steps"] < 5000  # trained here, with the budget asked for
+
+
+def test_demo_experiment_starts_from_the_shipped_policies(client: TestClient, celery_worker: Any) -> None:
+    body = {"kind": "experiment", "params": {"preset": "demo", "generations": 3, "arm_transfer": False}}
+    job = wait_for(client, client.post("/jobs", json=body).json()["id"], timeout=600)
+    assert job["status"] == "succeeded", job
+    trains = [c for c in job["children"] if c["role"].startswith("train:")]
+    assert {c["role"] for c in trains} == {"train:horizontal", "train:sagittal"}
+    for child in trains:  # each train child handed back its shipped policy, untrained
+        out = client.get(child["url"]).json()["outputs"][0]
+        name = f"original_{child['role'].split(':')[1]}"
+        assert client.get(out["url"]).json()["steps"] == json.loads((SHIPPED_POLICY_DIR / f"{name}.json").read_text())["steps"]
+    assert not any(c["role"] in ("sweep:horizontal", "sweep:sagittal") for c in job["children"])
+    exp = next(o for o in job["outputs"] if o["type"] == "experiment")
+    rows = client.get(exp["url"]).json()["rows"]
+    cells = {(r["target_set"], r["L_h"], r["L_s"]) for r in rows if r["method"] == "synergies" and r["cell"] == "paper"}
+    assert cells == {("frontal", 5, 4), ("frontal", 5, 0), ("frontal", 0, 8), ("upper", 5, 5), ("upper", 8, 0), ("upper", 0, 6)}
