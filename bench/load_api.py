@@ -245,6 +245,30 @@ def cpu_split(api_pgid: int, worker_pgid: int | None) -> dict[str, float]:
     }
 
 
+PROBE = """
+import json, sys, time
+gaps, end = [], time.perf_counter() + float(sys.argv[1])
+last = time.perf_counter()
+while last < end:
+    time.sleep(0.001)
+    now = time.perf_counter()
+    gaps.append(now - last)
+    last = now
+gaps.sort()
+q = lambda p: round(gaps[min(len(gaps) - 1, int(p * len(gaps)))] * 1000, 2)
+print(json.dumps({"sleeps": len(gaps), "p50_ms": q(0.5), "p99_ms": q(0.99), "p999_ms": q(0.999), "max_ms": q(1.0),
+                  "over_10ms": sum(g > 0.01 for g in gaps), "over_30ms": sum(g > 0.03 for g in gaps)}))
+"""
+
+
+def start_probe(seconds: float) -> subprocess.Popen[str]:
+    """How long a 1 ms sleep really takes on this machine meanwhile, at the highest CPU
+    priority (so the other processes here cannot be what delays it): the floor under any
+    tail latency measured beside it."""
+    nice = ["nice", "-n", "-20"] if os.geteuid() == 0 else []
+    return subprocess.Popen([*nice, sys.executable, "-c", PROBE, str(seconds)], stdout=subprocess.PIPE, text=True)
+
+
 def _has(module: str) -> bool:
     import importlib.util
 
@@ -337,6 +361,7 @@ def main() -> int:
                 except ProcessLookupError:
                     pass
             cpu0 = cpu_split(procs[-1].pid, worker_pgid)
+            probe = start_probe(args.duration)
             result = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
             cpu1 = cpu_split(procs[-1].pid, worker_pgid)
         finally:
@@ -345,6 +370,7 @@ def main() -> int:
                     os.kill(pid, signal.SIGCONT)
                 except ProcessLookupError:
                     pass
+        result["sleep_probe"] = json.loads(probe.communicate(timeout=60)[0])
         if args.pause:
             result["other_work_paused"] = {"pids": args.pause, "seconds": round(time.monotonic() - paused_at, 1)}
         done = max(result["ok"], 1)

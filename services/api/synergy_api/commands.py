@@ -8,6 +8,7 @@ it uses (passwords redacted).
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import signal
 import subprocess
@@ -101,10 +102,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
             # there; the processes share the listening socket and nothing else.
             os.environ.update(SYNERGY_HOST=settings.host, SYNERGY_PORT=str(settings.port))
             print(f"API processes: {workers}", flush=True)
-            uvicorn.run("synergy_api.main:create_app", factory=True, workers=workers, host=settings.host, port=settings.port,
+            uvicorn.run("synergy_api.main:serve_app", factory=True, workers=workers, host=settings.host, port=settings.port,
                         log_level=args.loglevel.lower())
         else:
-            uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.loglevel.lower())
+            app = create_app(settings)
+            gc.collect()
+            gc.freeze()  # see main.serve_app
+            uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.loglevel.lower())
     finally:
         if child is not None and child.poll() is None:
             child.send_signal(signal.SIGTERM)  # warm shutdown: a running task is re-queued (acks_late)

@@ -68,3 +68,16 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     app.include_router(jobs_router, dependencies=[Depends(authorize)])
     app.include_router(results_router, dependencies=[Depends(authorize)])
     return app
+
+
+def serve_app() -> FastAPI:
+    """The app as `synergy serve` runs it (each uvicorn process calls this). Everything
+    alive once the app is built lives as long as the process: ``gc.freeze`` takes it out
+    of the collector's sweeps, which otherwise walk all of it in a full collection while
+    requests wait."""
+    import gc
+
+    app = create_app()
+    gc.collect()
+    gc.freeze()
+    return app
