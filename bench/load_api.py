@@ -5,7 +5,7 @@ Starts, on this machine and loopback only:
     or a SQLite store with ``--store sqlite``;
   * ``synergy worker --queues train`` (Redis ``--redis``) running a long training job, so
     the API shares the CPUs with real work;
-  * ``synergy serve --no-worker`` (uvicorn) on a free port;
+  * ``synergy serve --no-worker --workers N`` (``--api-workers``) on a free port;
 then holds ``--rate`` requests/s for ``--duration`` s from a bounded async client
 (one request scheduled every 1/rate s, at most ``--inflight`` outstanding on as many
 keep-alive connections, timeouts 5 s; a plain asyncio HTTP/1.1 client, see ``Conn``)
@@ -13,10 +13,11 @@ and prints one JSON report (also written to ``--out``).
 
 Latency is measured from the moment a request was sent, and also from the moment it was
 *scheduled* (``from_schedule``: counts the client's own lag, so a stalled server cannot
-hide behind a stalled client). When the service needs API keys (SYNERGY_AUTH, PostgreSQL
-store), the bench creates a ``read`` key and sends it, so the auth check is measured too.
+hide behind a stalled client). Every request carries a ``read`` API key, so the key check
+is measured too. The report splits the CPU used among the API, PostgreSQL, the worker and
+this client, and gives a sleep probe's view of the machine's own stalls (``start_probe``).
 
-    .venv/bin/python bench/load_api.py --rate 300 --duration 25 --out bench/results/load_api.json
+    .venv/bin/python bench/load_api.py --rate 300 --duration 25 --api-workers 2 --out bench/results/load_api.json
 """
 
 from __future__ import annotations
@@ -102,17 +103,12 @@ def seed_jobs(url: str, n: int) -> list[str]:
     return ids
 
 
-def make_key(url: str) -> str | None:
-    try:
-        from synergy_store import keys
-        from synergy_store.db import session_scope
+def make_key(url: str) -> str:
+    from synergy_store import keys
+    from synergy_store.db import session_scope
 
-        with session_scope(url) as s:
-            _, key = keys.create_key(s, ["read"], name="load bench")
-        return key
-    except Exception as e:  # no key support in this checkout: the service runs open
-        print(f"no API key created ({type(e).__name__}: {e}); running open", file=sys.stderr)
-        return None
+    with session_scope(url) as s:
+        return keys.create_key(s, ["read"], name="load bench")[1]
 
 
 class Conn:
@@ -316,10 +312,7 @@ def main() -> int:
            "SYNERGY_HOST": "127.0.0.1", "SYNERGY_PORT": str(port)}
     try:
         ids = seed_jobs(url, args.jobs)
-        key = make_key(url)
-        if key is None:
-            env["SYNERGY_AUTH"] = "off"
-        headers = {"Authorization": f"Bearer {key}"} if key else {}
+        headers = {"Authorization": f"Bearer {make_key(url)}"}  # keys are required on a server broker: the check is measured too
         hot = ids[0]
         if not args.no_busy_worker:
             from synergy_store import jobs
@@ -386,7 +379,7 @@ def main() -> int:
             "broker": args.redis,
             "server": f"synergy serve --no-worker --workers {args.api_workers} (uvicorn, {args.api_workers} process{'es' if args.api_workers > 1 else ''}, "
                       f"{'httptools' if _has('httptools') else 'h11'} + {'uvloop' if _has('uvloop') else 'asyncio'})",
-            "auth": "bearer key (scope read)" if key else "off",
+            "auth": "bearer key (scope read)",
             "jobs_in_store": args.jobs,
             "busy_worker": None if args.no_busy_worker else f"train job {hot}: {hot_status}",
             "machine": {"cpus": os.cpu_count(), "loadavg_before": [round(x, 2) for x in load_before],
@@ -419,6 +412,9 @@ def main() -> int:
         except Exception:
             pass
         cleanup()
+        import shutil
+
+        shutil.rmtree(data_dir, ignore_errors=True)
 
 
 if __name__ == "__main__":
