@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from synergy_core import choices, generalize, sweep
+from synergy_core.experiment.files import read_npz
+from synergy_core.experiment.run import resumable_sweep
 from synergy_core.params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams
 from synergy_core.progress import Cancelled, Reporter
 from synergy_core.synergies import extract_synergies
@@ -123,3 +125,15 @@ def test_bounds_reject_a_year_of_compute():
         GeneralizeParams(repertories=[RepertoryRef(source="h", n_synergies=0)])
     with pytest.raises(ValueError):
         RepertoryRef(source="h", n_synergies=9)
+
+
+def test_a_resumed_experiment_map_reuses_cells_saved_by_any_grid(extractions, tmp_path):
+    path, cma = tmp_path / "frontal_activations.npz", CMAParams(generations=4, repeats=1)
+    first = SweepParams(sources=["h", "s"], lh_values=[0, 1], ls_values=[0, 1], cma=cma)
+    _, cells_a = resumable_sweep(extractions, first, path, Reporter())
+    messages: list[str] = []
+    other = first.model_copy(update={"lh_values": [1, 2], "cma": cma.model_copy(update={"engine": "pycma"})})
+    _, cells_b = resumable_sweep(extractions, other, path, Reporter(lambda f, m, x=None: messages.append(m)))
+    assert messages[0] == "resuming the frontal map: 2 cells saved"  # (1, 0) and (1, 1)
+    np.testing.assert_array_equal(cells_b[(1, 1)].torques, cells_a[(1, 1)].torques)
+    assert len(read_npz(path)) == 1 + 5  # the fingerprint and every cell of both grids

@@ -19,7 +19,7 @@ from ..generalize import generalize
 from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
 from ..progress import Reporter
 from ..results import ExtractionResult
-from ..sweep import sweep
+from ..sweep import cells, sweep
 from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
 from . import files
@@ -44,20 +44,31 @@ def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter)
     return load_policy(result.policy_zip, result.config), sidecar
 
 
-def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter):
-    """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
-    cells a run with the same params and synergies saved there before."""
+def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> str:
+    """What a saved cell's numbers depend on: the sweep's params and both sources' W.
+
+    Neither the CMA-ES engine (both give bit-identical numbers, tests/test_cma_engine.py)
+    nor the grid: a cell's numbers do not depend on the cells beside it
+    (tests/test_generalize.py::test_sweep_cells_match_alone), so any grid may reuse it.
+    """
     digest = hashlib.sha256()
     for ex in sources:
         for n in sorted(ex.synergies):
             digest.update(np.ascontiguousarray(ex.synergies[n].W).tobytes())
-    # Not the CMA-ES engine: both give bit-identical numbers (tests/test_cma_engine.py).
-    inputs = params.model_dump(mode="json", exclude={"cma": {"engine"}})
-    fingerprint = json.dumps(inputs, sort_keys=True) + digest.hexdigest()
-    done = files.load_activations(path, fingerprint)
+    inputs = params.model_dump(mode="json", exclude={"cma": {"engine"}, "lh_values": True, "ls_values": True})
+    return json.dumps(inputs, sort_keys=True) + digest.hexdigest()
+
+
+def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter):
+    """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
+    cells a run with the same inputs saved there before (from any grid)."""
+    fingerprint = sweep_fingerprint(sources, params)
+    kept = files.load_activations(path, fingerprint)  # cells of other grids stay in the file
+    grid = set(cells(params))
+    done = {c: h for c, h in kept.items() if c in grid}
     if done:
         reporter(0.0, f"resuming the {params.task.target_set} map: {len(done)} cells saved")
-    save = lambda results: files.save_activations(path, fingerprint, {c: r.h for c, r in results.items()})  # noqa: E731
+    save = lambda results: files.save_activations(path, fingerprint, kept | {c: r.h for c, r in results.items()})  # noqa: E731
     return sweep(sources, params, reporter, done=done, on_chunk=save)
 
 
@@ -102,9 +113,9 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     lo, sets = STAGES["evaluate"], plan.sweep_sets
     for i, target_set in enumerate(sets):
         span = (STAGES["sweep"] - lo) / len(sets)
-        result, cells = resumable_sweep(sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz",
-                                        reporter.sub(lo + span * i, lo + span * (i + 1)))
-        sweeps[target_set] = (result, cells)
+        result, by_cell = resumable_sweep(sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz",
+                                          reporter.sub(lo + span * i, lo + span * (i + 1)))
+        sweeps[target_set] = (result, by_cell)
         files.write_json(out / "maps" / f"{target_set}.json", result.meta() | {
             k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")
         } | {"repeats": plan.repeats, "generations": plan.generations})
