@@ -11,14 +11,17 @@
 #    the rest, so the long sweeps can span several stretches of work. Each stretch rewrites
 #    summary.json, the figures and run.json from everything done so far.
 #
-#    The new planes' maps first (the paper's claim):
+#    Saved cells are reused by any later grid, so the stretches can grow the work:
+#    a. table 3's new-plane rows first (the paper's cells, 3 repeats), minutes:
+#      PRESET=demo EXTRA='"repeats": 3, ' ARM_TRANSFER=false SWEEP_SETS='["frontal", "upper"]' sh results/paper/command.sh
+#    b. the new planes' whole maps:
 #      SWEEP_SETS='["frontal", "upper"]' ARM_TRANSFER=false sh results/paper/command.sh
-#    then everything (the learned planes' maps and the arm transfer):
+#    c. everything (the learned planes' maps and the arm transfer):
 #      sh results/paper/command.sh
 set -e
 export OPENBLAS_NUM_THREADS=1
 SETS=${SWEEP_SETS:-'["frontal", "upper", "horizontal", "sagittal"]'}
 TRANSFER=${ARM_TRANSFER:-true}
-.venv/bin/synergy experiment run --preset fast --seed 0 --out results/paper \
-  --params "{\"shipped_policies\": true, \"sweep_sets\": $SETS, \"arm_transfer\": $TRANSFER}"
+.venv/bin/synergy experiment run --preset "${PRESET:-fast}" --seed 0 --out results/paper \
+  --params "{${EXTRA:-}\"shipped_policies\": true, \"sweep_sets\": $SETS, \"arm_transfer\": $TRANSFER}"
 .venv/bin/python scripts/verify_reproduction.py results/paper

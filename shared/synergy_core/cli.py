@@ -262,8 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     esub = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     r = esub.add_parser("run", help="run an experiment into --out (summary.json, figures/, trajectories/, ...)")
     r.set_defaults(fn=cmd_experiment)
-    r.add_argument("--preset", choices=["smoke", "fast", "paper"], default=None,
-                   help="smoke: minutes, tiny budgets; fast: our tuned PPO + full maps; paper: the paper's budgets")
+    r.add_argument("--preset", choices=["smoke", "demo", "fast", "paper"], default=None,
+                   help="smoke: minutes, tiny budgets; demo: the shipped policies at the paper's cells (minutes); "
+                   "fast: our tuned PPO + full maps; paper: the paper's budgets")
     r.add_argument("--seed", type=int, default=None)
     r.add_argument("--horizontal-policy", help="use this policy .zip instead of training one")
     r.add_argument("--sagittal-policy", help="use this policy .zip instead of training one")
