@@ -47,6 +47,7 @@ class BatchSimulator:
         self.qvel_slice = slice(t + model.nq, t + model.nq + model.nv)
         self._models: list[mujoco.MjModel] = []
         self._sensordata = np.empty((0, 0, model.nsensordata))
+        self._scratch = np.empty((0, 0, self.nstate))
         home = mujoco.MjData(model)
         self._home_state = np.empty(self.nstate)
         mujoco.mj_getState(model, home, self._home_state, STATE_SPEC)
@@ -60,6 +61,20 @@ class BatchSimulator:
         b, t, _ = controls.shape
         if out is None:
             out = np.empty((b, t, self.nstate))
+        self._run_into(initial_state, controls, out)
+        return out
+
+    def run_scratch(self, initial_state: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """``run`` into a buffer this simulator keeps and overwrites on the next call: for
+        callers that read a few steps and drop the rest (CMA-ES scoring)."""
+        b, t, _ = controls.shape
+        if self._scratch.shape[:2] != (b, t):
+            self._scratch = np.empty((b, t, self.nstate))
+        self._run_into(initial_state, controls, self._scratch)
+        return self._scratch
+
+    def _run_into(self, initial_state: np.ndarray, controls: np.ndarray, out: np.ndarray) -> None:
+        b, t, _ = controls.shape
         if len(self._models) != b:
             self._models = [self.model] * b
         # Shapes are ours to guarantee, so skip the wrapper's per-call checks: at one step
@@ -76,7 +91,6 @@ class BatchSimulator:
             skip_checks=True,
         )
         self._check_no_reset(initial_state, out)
-        return out
 
     def _check_no_reset(self, initial_state: np.ndarray, out: np.ndarray) -> None:
         """MuJoCo answers a blow-up by resetting the data (time back to 0) with a warning on
@@ -84,7 +98,9 @@ class BatchSimulator:
         one timestep a step; anything else, or a non-finite state, fails loudly."""
         t = out.shape[1]
         expected = initial_state[:, :1] + self.model.opt.timestep * np.arange(1, t + 1)
-        bad = ~np.isclose(out[..., 0], expected, rtol=0, atol=1e-9).all(axis=1) | ~np.isfinite(out).all(axis=(1, 2))
+        # A reset sets time back, so the time column finds every reset; the last step's
+        # state being finite then covers the rest at a fraction of a full isfinite scan.
+        bad = (np.abs(out[..., 0] - expected) > 1e-9).any(axis=1) | ~np.isfinite(out[:, -1]).all(axis=1)
         if bad.any():
             raise PhysicsError(
                 f"the simulation diverged in {int(bad.sum())} of {len(bad)} rollouts (first: #{int(np.argmax(bad))}): "
@@ -153,14 +169,15 @@ def open_loop_returns(
     """
     controls = np.clip(controls, -1.0, 1.0)
     b = controls.shape[0]
-    states = sim.run(sim.home_states(b), controls)
+    states = sim.run_scratch(sim.home_states(b), controls)
     start = sim.home_states(1)[0]
     g = -effort_cost(controls, task).sum(axis=1)
-    hands = []
-    for step, goal in ((task.t_target, targets), (task.t_finish, task.home)):
-        i = reading_index(step, task)
-        s = states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate))
-        hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
-        g -= np.sum((goal - hand) ** 2, axis=-1) + task.k1 * np.sum(vel**2, axis=-1)
-        hands.append(hand)
+    # Both scored steps through the kinematics in one call (row-wise, so the same numbers).
+    scored = [states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate))
+              for i in (reading_index(task.t_target, task), reading_index(task.t_finish, task))]
+    s = np.concatenate(scored)
+    hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
+    hands = (hand[:b], hand[b:])
+    for k, goal in enumerate((targets, task.home)):
+        g -= np.sum((goal - hands[k]) ** 2, axis=-1) + task.k1 * np.sum(vel[k * b : (k + 1) * b] ** 2, axis=-1)
     return g, 100 * np.linalg.norm(targets - hands[0], axis=-1), 100 * np.linalg.norm(task.home - hands[1], axis=-1)
