@@ -51,6 +51,7 @@ def test_demo_plan_loads_shipped_policies_and_sweeps_only_the_paper_cells():
     plan = plan_experiment(ExperimentParams(preset="demo"))
     assert plan.sweep_sets == NEW_SETS and plan.repeats == 1 and plan.generations == 500
     assert "horizontal" in plan.shipped and all(tp.shipped for tp in plan.train.values())
+    assert set(plan.shipped) == set(plan.train)  # the demo never trains (transfer only if shipped)
     for target_set in NEW_SETS:
         sp = plan.sweep_params(target_set)
         for lh, ls in PAPER_CELLS[target_set]:

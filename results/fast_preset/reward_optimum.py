@@ -6,6 +6,7 @@ directly gives the reward's own optimum, and its errors are a floor for the poli
 (up to local optima). Gradients by forward differences in one batched rollout.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py > results/fast_preset/reward_optimum.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py frontal > results/paper/reward_optimum_frontal.json
 """
 
 from __future__ import annotations
@@ -41,10 +42,12 @@ def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int =
 
 
 def main() -> None:
+    import sys
+
     spec = ArmSpec()
     model = build_model(spec)
     kin = HandKinematics.from_model(model)
-    task = ReachingTask.from_params(TaskParams(), spec)
+    task = ReachingTask.from_params(TaskParams(target_set=sys.argv[1] if len(sys.argv) > 1 else "horizontal"), spec)
     with BatchSimulator(model, 2) as sim:
         rows = [optimise(sim, kin, task, t) for t in task.targets]
     te = np.array([r["target_error_cm"] for r in rows])

@@ -26,7 +26,8 @@ PRESETS: dict[str, dict] = {
     # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
     # torques make coordinate descent crawl); the others keep the code's 10 000.
     "smoke": _FULL | {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
-    "demo": _FULL | {"train_preset": "fast", "repeats": 1, "shipped": True, "cells": "paper"},
+    # demo never trains: it runs the arm transfer only when those arms' policies are shipped.
+    "demo": _FULL | {"train_preset": "fast", "repeats": 1, "shipped": True, "cells": "paper", "arm_transfer": "if shipped"},
     "fast": _FULL | {"train_preset": "fast"},
     "paper": _FULL | {"train_preset": "paper"},
 }
@@ -110,6 +111,12 @@ class ExperimentPlan:
 def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     preset = PRESETS[params.preset]
     transfer = preset["arm_transfer"] if params.arm_transfer is None else params.arm_transfer
+    if transfer == "if shipped":
+        transfer = all(
+            shipped_policy_path(TrainParams(arm=ArmParams(name=arm), task=TaskParams(target_set=s)))
+            for arm in TRANSFER_ARMS
+            for s in TRAINED_SETS
+        )
     arms = ["original"] + (list(TRANSFER_ARMS) if transfer else [])
     shipped = preset["shipped"] if params.shipped_policies is None else params.shipped_policies
     train = {}
