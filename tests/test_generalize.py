@@ -137,3 +137,14 @@ def test_a_resumed_experiment_map_reuses_cells_saved_by_any_grid(extractions, tm
     assert messages[0] == "resuming the frontal map: 2 cells saved"  # (1, 0) and (1, 1)
     np.testing.assert_array_equal(cells_b[(1, 1)].torques, cells_a[(1, 1)].torques)
     assert len(read_npz(path)) == 1 + 5  # the fingerprint and every cell of both grids
+
+
+def test_saved_cells_only_replays_and_leaves_the_rest_blank(extractions, tmp_path):
+    path, cma = tmp_path / "upper_activations.npz", CMAParams(generations=3, repeats=1)
+    small = SweepParams(sources=["h", "s"], lh_values=[1], ls_values=[0, 1], cma=cma)
+    _, saved = resumable_sweep(extractions, small, path, Reporter())
+    wide = small.model_copy(update={"lh_values": [0, 1, 2]})
+    result, cells = resumable_sweep(extractions, wide, path, Reporter(), search=False)
+    assert set(cells) == {(1, 0), (1, 1)}
+    assert np.isnan(result.target_error_mean[2]).all() and np.isfinite(result.target_error_mean[1]).all()
+    np.testing.assert_array_equal(cells[(1, 1)].h, saved[(1, 1)].h)

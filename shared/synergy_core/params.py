@@ -181,6 +181,11 @@ class ExperimentParams(StrictModel):
         default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's."
     )
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
+    saved_cells_only: bool = Field(
+        default=False,
+        description="Sweep only the map cells an earlier run into the same folder saved (replayed "
+        "exactly), leaving the others blank: a report of a long run part-way (CLI only).",
+    )
     sweep_sets: Annotated[list[TargetSetName], Field(min_length=1, max_length=4)] | None = Field(
         default=None,
         description="The target sets whose error maps to sweep; default: the preset's (all four, the new "

@@ -88,12 +88,14 @@ def sweep(
     reporter: Reporter | None = None,
     done: dict[Cell, np.ndarray] | None = None,
     on_chunk: Callable[[dict[Cell, GeneralizationResult]], None] | None = None,
+    search: bool = True,
 ) -> tuple[SweepResult, dict[Cell, GeneralizationResult]]:
     """The whole map, and each cell's result (torques and trajectories, no search history).
 
     ``done`` holds the activations h (R, N, L') of cells searched before with these same
     params and sources: they are replayed, not searched again. ``on_chunk`` receives every
     result so far after each chunk, so a caller can save them and resume after a crash.
+    ``search=False`` replays ``done`` only and leaves the other cells NaN.
     """
     reporter = reporter or Reporter()
     arena = _arena(params)
@@ -104,7 +106,7 @@ def sweep(
         group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats)
         results[(lh, ls)] = replay_searches(group, np.reshape(h, (-1, lh + ls)), arena, params.cma.generations)
         results[(lh, ls)].n_synergies = [lh, ls]
-    grid = [c for c in cells(params) if c not in results]
+    grid = [c for c in cells(params) if c not in results] if search else []
     try:
         for start in range(0, len(grid), per_chunk):
             chunk = grid[start : start + per_chunk]

@@ -129,6 +129,8 @@ def _plan(ctx: JobContext) -> Any:
 
 def experiment_start(ctx: JobContext) -> Step:
     plan = _plan(ctx)
+    if plan.params.saved_cells_only:
+        raise ValueError("saved_cells_only reports an experiment folder of `synergy experiment run`; the service keeps none")
     given = {"horizontal": plan.params.horizontal_policy, "sagittal": plan.params.sagittal_policy}
     policies: dict[str, str] = {}
     kids = []

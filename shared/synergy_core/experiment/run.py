@@ -59,9 +59,10 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> s
     return json.dumps(inputs, sort_keys=True) + digest.hexdigest()
 
 
-def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter):
+def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter, search: bool = True):
     """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
-    cells a run with the same inputs saved there before (from any grid)."""
+    cells a run with the same inputs saved there before (from any grid); with
+    ``search=False`` only those."""
     fingerprint = sweep_fingerprint(sources, params)
     kept = files.load_activations(path, fingerprint)  # cells of other grids stay in the file
     grid = set(cells(params))
@@ -69,7 +70,7 @@ def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: 
     if done:
         reporter(0.0, f"resuming the {params.task.target_set} map: {len(done)} cells saved")
     save = lambda results: files.save_activations(path, fingerprint, kept | {c: r.h for c, r in results.items()})  # noqa: E731
-    return sweep(sources, params, reporter, done=done, on_chunk=save)
+    return sweep(sources, params, reporter, done=done, on_chunk=save, search=search)
 
 
 def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
@@ -114,7 +115,7 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     for i, target_set in enumerate(sets):
         span = (STAGES["sweep"] - lo) / len(sets)
         result, by_cell = resumable_sweep(sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz",
-                                          reporter.sub(lo + span * i, lo + span * (i + 1)))
+                                          reporter.sub(lo + span * i, lo + span * (i + 1)), search=not params.saved_cells_only)
         sweeps[target_set] = (result, by_cell)
         files.write_json(out / "maps" / f"{target_set}.json", result.meta() | {
             k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")
