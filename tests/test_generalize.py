@@ -136,7 +136,7 @@ def test_a_resumed_experiment_map_reuses_cells_saved_by_any_grid(extractions, tm
     _, cells_b = resumable_sweep(extractions, other, path, Reporter(lambda f, m, x=None: messages.append(m)))
     assert messages[0] == "resuming the frontal map: 2 cells saved"  # (1, 0) and (1, 1)
     np.testing.assert_array_equal(cells_b[(1, 1)].torques, cells_a[(1, 1)].torques)
-    assert len(read_npz(path)) == 1 + 5  # the fingerprint and every cell of both grids
+    assert len(read_npz(path)) == 2 + 5  # params, W signature and every cell of both grids
 
 
 def test_saved_cells_only_replays_and_leaves_the_rest_blank(extractions, tmp_path):

@@ -66,11 +66,15 @@ def test_demo_plan_loads_shipped_policies_and_sweeps_only_the_paper_cells():
 def test_saved_activations_are_used_only_for_the_same_inputs(tmp_path):
     path = tmp_path / "frontal_activations.npz"
     cells = {(1, 0): np.ones((3, 8, 1)), (2, 3): np.arange(120.0).reshape(3, 8, 5)}
-    files.save_activations(path, "params+W", cells)
-    back = files.load_activations(path, "params+W")
+    inputs = files.MapInputs("params", np.array([1.0, -2.0]))
+    files.save_activations(path, inputs, cells)
+    back = files.load_activations(path, files.MapInputs("params", np.array([1.0 + 1e-14, -2.0])))  # W's last bits
     assert set(back) == set(cells) and all(np.array_equal(back[c], cells[c]) for c in cells)
-    assert files.load_activations(path, "other params") == {}
-    assert files.load_activations(tmp_path / "missing.npz", "params+W") == {}
+    with pytest.raises(files.ForeignActivations, match="2 cells searched with other inputs .the sweep's parameters"):
+        files.load_activations(path, files.MapInputs("other params", inputs.w_signature))
+    with pytest.raises(files.ForeignActivations, match="the synergies W differ"):
+        files.load_activations(path, files.MapInputs("params", np.array([1.1, -2.0])))
+    assert files.load_activations(tmp_path / "missing.npz", inputs) == {}
 
 
 @pytest.mark.parametrize("name", ["../etc", "original_horizontal/../x"])

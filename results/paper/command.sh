@@ -18,6 +18,8 @@
 #      SWEEP_SETS='["frontal", "upper"]' ARM_TRANSFER=false sh results/paper/command.sh
 #    c. everything (the learned planes' maps and the arm transfer):
 #      sh results/paper/command.sh
+#    A report of the work so far (saved cells replayed, the others left blank):
+#      EXTRA='"saved_cells_only": true, ' SWEEP_SETS='["frontal", "upper"]' ARM_TRANSFER=false sh results/paper/command.sh
 set -e
 export OPENBLAS_NUM_THREADS=1
 SETS=${SWEEP_SETS:-'["frontal", "upper", "horizontal", "sagittal"]'}

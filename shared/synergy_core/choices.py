@@ -79,6 +79,9 @@ NMF_INIT = "nndsvd"  # code
 NMF_SOLVER = "cd"  # code: coordinate descent, Frobenius loss
 NMF_MAX_ITER = 1000  # code, for the synergies used by the generalisation
 NMF_MAX_ITER_R2 = 10000  # code, for the R^2 curve
+# Ours: sklearn's nndsvd init runs a randomized SVD; the code leaves its seed to numpy's
+# global state, so W's last bits (~1e-14) depended on what the process did before. Fixed.
+NMF_RANDOM_STATE = 0
 MAX_SYNERGIES = 8  # code: L_h and L_s range over 0..8
 
 # --- generalisation (spec §6, §9) -------------------------------------------------------

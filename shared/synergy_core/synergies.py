@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 from sklearn.decomposition import NMF
 from sklearn.exceptions import ConvergenceWarning
+from threadpoolctl import threadpool_limits
 
 from . import choices
 from .params import ExtractParams
@@ -55,8 +56,11 @@ def fit_nmf(X: np.ndarray, n_synergies: int, max_iter: int = choices.NMF_MAX_ITE
         solver=choices.NMF_SOLVER,
         beta_loss="frobenius",
         max_iter=max_iter,
+        random_state=choices.NMF_RANDOM_STATE,
     )
-    with warnings.catch_warnings():
+    # One BLAS thread: with several, the SVD and products change in the last bits with the
+    # machine's thread count, and W's last bits decide every later CMA-ES path.
+    with warnings.catch_warnings(), threadpool_limits(1):
         # nndsvd on a rank-deficient X (L = N) converges slowly; the fit is still exact enough.
         warnings.simplefilter("ignore", ConvergenceWarning)
         W = model.fit_transform(X)

@@ -6,6 +6,7 @@ import json
 import os
 import platform
 import sys
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -45,33 +46,59 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
     return path
 
 
+def read_npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as f:
+        return {k: f[k] for k in f.files}
+
+
 def _cell_key(lh: int, ls: int) -> str:
     return f"h__Lh{lh}_Ls{ls}"
 
 
-def save_activations(path: Path, fingerprint: str, activations: dict[tuple[int, int], np.ndarray]) -> Path:
+@dataclass(frozen=True)
+class MapInputs:
+    """What a sweep's saved cells came from: its params (exact) and a signature of W."""
+
+    params: str
+    w_signature: np.ndarray
+
+    def same_params(self, other: "MapInputs") -> bool:
+        return self.params == other.params
+
+    def same_w(self, other: "MapInputs") -> bool:
+        return self.w_signature.shape == other.w_signature.shape and bool(
+            np.allclose(self.w_signature, other.w_signature, rtol=1e-9, atol=1e-12)
+        )
+
+
+def save_activations(path: Path, inputs: MapInputs, activations: dict[tuple[int, int], np.ndarray]) -> Path:
     """A sweep's answers so far, h (R, N, L') per cell, under what produced them."""
     arrays = {_cell_key(lh, ls): h for (lh, ls), h in activations.items()}
-    return write_npz(path, arrays | {"fingerprint": np.array(fingerprint)})
+    return write_npz(path, arrays | {"params": np.array(inputs.params), "w_signature": inputs.w_signature})
 
 
-def load_activations(path: Path, fingerprint: str) -> dict[tuple[int, int], np.ndarray]:
-    """The cells saved by ``save_activations``, or none if they came from other inputs."""
+class ForeignActivations(ValueError):
+    """A saved map came from other inputs; resuming over it would overwrite its cells."""
+
+
+def load_activations(path: Path, inputs: MapInputs) -> dict[tuple[int, int], np.ndarray]:
+    """The cells saved by ``save_activations`` (none if there is no file). Raises
+    ``ForeignActivations`` if they came from other inputs: never silently start over."""
     if not path.is_file():
         return {}
     arrays = read_npz(path)
-    if str(arrays.pop("fingerprint", "")) != fingerprint:
-        return {}
+    saved = MapInputs(str(arrays.pop("params", "")), arrays.pop("w_signature", np.zeros(0)))
+    if not (saved.same_params(inputs) and saved.same_w(inputs)):
+        what = "the synergies W" if saved.same_params(inputs) else "the sweep's parameters"
+        raise ForeignActivations(
+            f"{path} holds {len(arrays)} cells searched with other inputs ({what} differ); "
+            "move it away to start this map over, or resume with the command that made it"
+        )
     cells = {}
     for key, h in arrays.items():
         lh, ls = key.removeprefix("h__Lh").split("_Ls")
         cells[(int(lh), int(ls))] = h
     return cells
-
-
-def read_npz(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path, allow_pickle=False) as f:
-        return {k: f[k] for k in f.files}
 
 
 def file_stem(key: str) -> str:

@@ -6,7 +6,6 @@ with ``plan_experiment`` and the table with ``summary_rows``.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from pathlib import Path
@@ -44,32 +43,32 @@ def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter)
     return load_policy(result.policy_zip, result.config), sidecar
 
 
-def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> str:
+def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> files.MapInputs:
     """What a saved cell's numbers depend on: the sweep's params and both sources' W.
 
     Neither the CMA-ES engine (both give bit-identical numbers, tests/test_cma_engine.py)
     nor the grid: a cell's numbers do not depend on the cells beside it
     (tests/test_generalize.py::test_sweep_cells_match_alone), so any grid may reuse it.
+    W enters as a fixed random projection, compared with a tolerance: NMF reruns of one
+    policy agree to ~1e-14, other policies differ at O(1).
     """
-    digest = hashlib.sha256()
-    for ex in sources:
-        for n in sorted(ex.synergies):
-            digest.update(np.ascontiguousarray(ex.synergies[n].W).tobytes())
     inputs = params.model_dump(mode="json", exclude={"cma": {"engine"}, "lh_values": True, "ls_values": True})
-    return json.dumps(inputs, sort_keys=True) + digest.hexdigest()
+    w = np.concatenate([ex.synergies[n].W.ravel() for ex in sources for n in sorted(ex.synergies)])
+    projection = np.random.default_rng(0).standard_normal((16, w.size)) / np.sqrt(w.size)
+    return files.MapInputs(json.dumps(inputs, sort_keys=True), projection @ w)
 
 
 def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter, search: bool = True):
     """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
     cells a run with the same inputs saved there before (from any grid); with
     ``search=False`` only those."""
-    fingerprint = sweep_fingerprint(sources, params)
-    kept = files.load_activations(path, fingerprint)  # cells of other grids stay in the file
+    inputs = sweep_fingerprint(sources, params)
+    kept = files.load_activations(path, inputs)  # cells of other grids stay in the file
     grid = set(cells(params))
     done = {c: h for c, h in kept.items() if c in grid}
     if done:
         reporter(0.0, f"resuming the {params.task.target_set} map: {len(done)} cells saved")
-    save = lambda results: files.save_activations(path, fingerprint, kept | {c: r.h for c, r in results.items()})  # noqa: E731
+    save = lambda results: files.save_activations(path, inputs, kept | {c: r.h for c, r in results.items()})  # noqa: E731
     return sweep(sources, params, reporter, done=done, on_chunk=save, search=search)
 
 
