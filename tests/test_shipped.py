@@ -59,7 +59,8 @@ def test_demo_plan_loads_shipped_policies_and_sweeps_only_the_paper_cells():
         assert len(sp.lh_values) * len(sp.ls_values) <= 9
     full = plan_experiment(ExperimentParams(preset="fast"))
     assert full.shipped == {} and full.sweep_sets == ("frontal", "upper", "horizontal", "sagittal") and full.sweep_params("frontal").lh_values == list(range(9))
-    assert plan_experiment(ExperimentParams(preset="fast", shipped_policies=True)).shipped == plan.shipped
+    shipped_fast = plan_experiment(ExperimentParams(preset="fast", shipped_policies=True)).shipped
+    assert plan.shipped.items() <= shipped_fast.items() and all(p.is_file() for p in shipped_fast.values())
     assert plan_experiment(ExperimentParams(preset="fast", sweep_sets=["upper", "upper"])).sweep_sets == ("upper",)
 
 
