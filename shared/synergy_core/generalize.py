@@ -10,7 +10,6 @@ the whole generation's candidates run as one batched native rollout.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import cma
@@ -162,10 +161,6 @@ class _Population:
     def _dim(self, run: _Run) -> int:
         return max(self.groups[run.group].n_synergies, choices.CMA_MIN_DIMENSION)
 
-    @property
-    def n_searches(self) -> int:
-        return self.fitness.shape[0]
-
     def ask(self) -> tuple[np.ndarray, np.ndarray]:
         """Candidates of every search, decoded: controls (C,T,7) and each one's target (C,3)."""
         self._asked = [e.ask() for e in self.engines]
@@ -212,15 +207,6 @@ class _Population:
         return [m for ms in self.means for m in ms]
 
 
-# True: score two halves of the searches in turns, one half's rollout (native threads, no
-# GIL) hiding the other's bookkeeping. That paid with pycma (~0.4 ms per search and
-# generation); the batched engine needs 2-9 ms per generation for 240 searches, and in
-# interleaved runs (240 searches, 10 generations, 2 loaded cores) the halves were no
-# faster than one whole-generation rollout (9.9/16.0/11.4 s vs 10.6/14.0/7.1 s). So one
-# rollout per generation; the switch stays for measurements.
-PIPELINE_HALVES = False
-
-
 def run_searches(
     groups: list[SearchGroup], arena: Arena, params: CMAParams, reporter: Reporter | None = None, keep_history: bool = True
 ) -> list[GeneralizationResult]:
@@ -231,47 +217,35 @@ def run_searches(
     "pycma" or the population is below 6 (pycma then mirrors): those run pycma itself.
     Each search draws from its own stream (seed, repeat, target), so a search gives the
     same numbers whatever runs beside it. A generation's candidates of all searches run
-    as one batched rollout (``PIPELINE_HALVES`` splits them in two halves taking turns).
+    as one batched rollout. (Two halves of the searches taking turns, one's rollout hiding
+    the other's bookkeeping, paid with pycma's per-search cost; with the batched engine it
+    measured no faster, docs/performance.md.)
     """
     reporter = reporter or Reporter()
     n_gen = params.generations
     snapshots = [s for s in SNAPSHOT_GENERATIONS if s <= n_gen] or [n_gen]
     searches = [(k, r, n) for k, g in enumerate(groups) for r in range(g.repeats) for n in range(len(g.targets))]
-    cut = len(searches) // 2 if PIPELINE_HALVES else 0
-    halves = [_Population(part, groups, params, n_gen, snapshots) for part in (searches[:cut], searches[cut:])]
-    first, second = halves
-    score = lambda candidates: open_loop_returns(arena.sim, arena.kin, *candidates, arena.task)  # noqa: E731
+    population = _Population(searches, groups, params, n_gen, snapshots)
     # Idle BLAS threads would spin on the cores the rollout needs.
-    with threadpool_limits(1), ThreadPoolExecutor(1) as pool:
-        pending = pool.submit(score, first.ask()) if first.n_searches else None
+    with threadpool_limits(1):
         for gen in range(n_gen):
             reporter.check()
-            if pending is None:  # one population: nothing to overlap
-                second.tell(score(second.ask()), gen)
-            else:
-                candidates = second.ask()
-                scored, pending = pending.result(), pool.submit(score, candidates)
-                first.tell(scored, gen)
-                candidates = first.ask() if gen + 1 < n_gen else None
-                scored = pending.result()
-                pending = pool.submit(score, candidates) if candidates is not None else None
-                second.tell(scored, gen)
+            population.tell(open_loop_returns(arena.sim, arena.kin, *population.ask(), arena.task), gen)
             if gen % 5 == 0 or gen == n_gen - 1:
-                e = np.concatenate([first.errors[:, gen], second.errors[:, gen]])
+                e = population.errors[:, gen]
                 reporter(
                     (gen + 1) / n_gen,
                     f"CMA-ES generation {gen + 1}/{n_gen}, best-sample error {e.mean():.2f} cm",
                     {"generation": gen + 1, "mean_best_error_cm": float(e.mean())},
                 )
-    fitness, errors = np.concatenate([first.fitness, second.fitness]), np.concatenate([first.errors, second.errors])
-    answers = first.answers(params.answer) + second.answers(params.answer)
-    means = first.mean_snapshots() + second.mean_snapshots()
+    answers, means = population.answers(params.answer), population.mean_snapshots()
     results, start = [], 0
     for g in groups:
         sl = slice(start, start + g.n_searches)
         start += g.n_searches
         xs, snaps = np.array(answers[sl]), np.array(means[sl])
-        results.append(_final_result(g, activations(xs, g.n_synergies), arena, fitness[sl], errors[sl], snaps, snapshots, keep_history))
+        h = activations(xs, g.n_synergies)
+        results.append(_final_result(g, h, arena, population.fitness[sl], population.errors[sl], snaps, snapshots, keep_history))
     return results
 
 
