@@ -21,7 +21,7 @@ import cma
 import numpy as np
 import pytest
 
-from synergy_core import cma_batch, choices, generalize
+from synergy_core import cma_batch, choices, generalize, simulate
 from synergy_core.cma_batch import BatchedCMA
 from synergy_core.params import CMAParams, ExtractParams, TaskParams
 from synergy_core.synergies import extract_synergies
@@ -88,7 +88,7 @@ def test_matches_pycma_on_the_reach_objective():
 
         def f(X):
             controls = generalize.decode(W, np.abs(X.reshape(-1, X.shape[-1])))
-            G, _, _ = generalize.open_loop_returns(arena.sim, arena.kin, controls, np.broadcast_to(target, (len(controls), 3)), arena.task)
+            G, _, _ = simulate.open_loop_returns(arena.sim, arena.kin, controls, np.broadcast_to(target, (len(controls), 3)), arena.task)
             return -G.reshape(X.shape[:2])
 
         _side_by_side(5, choices.cma_population_size(5), 40, f)

@@ -79,6 +79,34 @@ def test_cancel_stops_the_search(extractions):
         generalize.generalize(mats, params(2, 2, generations=500), reporter)
 
 
+@pytest.mark.parametrize("lanes", [1, 3])
+def test_lanes_change_no_number(extractions, lanes):
+    """Searches split over any number of cores (uneven parts too) give the numbers of one lane."""
+    mats = [extractions[0].repertory(2), extractions[1].repertory(1)]
+    p = params(2, 1, generations=12, repeats=2)
+    arm = generalize.ArmSpec()
+    task = generalize.ReachingTask.from_params(p.task, arm)
+    results = []
+    for n in (2, lanes):
+        arena = generalize.Arena.build(arm, task, nthread=n)
+        try:
+            assert len(arena.lanes) == n
+            results.append(generalize.generalize(mats, p, arena=arena))
+        finally:
+            arena.close()
+    a, b = results
+    for field in ("h", "torques", "target_error_cm", "fitness_history", "error_history_cm", "mean_snapshots"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+
+
+def test_a_lane_that_diverges_fails_the_search(extractions):
+    from synergy_core.simulate import PhysicsError
+
+    mats = [extractions[0].repertory(2) * np.nan, extractions[1].repertory(2)]
+    with pytest.raises(PhysicsError):
+        generalize.generalize(mats, params(2, 2))
+
+
 def test_errors_recomputed_from_torques(extractions):
     from synergy_core.simulate import BatchSimulator, reach_errors_cm, simulate_controls
 

@@ -116,7 +116,9 @@ def bench_envs(n_steps: int, repeats: int) -> dict[str, float]:
         dummy.close()
 
 
-def bench_generalize(mats: list[np.ndarray], generations: int) -> dict[str, float]:
+def bench_generalize(mats: list[np.ndarray], generations: int, repeats: int = 1) -> dict[str, float]:
+    """Seconds of one generalisation configuration, the best of ``repeats`` runs (as the
+    rates are best-of: this VM's noise only ever slows a run down)."""
     from .generalize import generalize
 
     params = GeneralizeParams(
@@ -124,12 +126,14 @@ def bench_generalize(mats: list[np.ndarray], generations: int) -> dict[str, floa
         task=TaskParams(target_set="frontal"),
         cma=CMAParams(generations=generations),
     )
-    t0 = time.perf_counter()
-    result = generalize(mats, params)
-    seconds = time.perf_counter() - t0
+    seconds = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = generalize(mats, params)
+        seconds.append(time.perf_counter() - t0)
     popsize = choices.cma_population_size(sum(m.shape[1] for m in mats))
     steps = len(result.targets) * generations * popsize * T
-    return {"generalize_seconds": seconds, "generalize_generations": generations, "generalize_control_steps": steps}
+    return {"generalize_seconds": min(seconds), "generalize_generations": generations, "generalize_control_steps": steps}
 
 
 def run_benchmarks(quick: bool = False) -> dict[str, float]:
@@ -139,7 +143,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, float]:
     result: dict[str, float] = {"cpu_count": os.cpu_count() or 1, "threads_used": default_threads()}
     result |= bench_physics(visited_torques(mats, 400 if quick else 800), repeats)
     result |= bench_envs(50 if quick else 200, repeats)
-    result |= bench_generalize(mats, 100 if quick else choices.CMA_GENERATIONS)
+    result |= bench_generalize(mats, 100 if quick else choices.CMA_GENERATIONS, 1 if quick else 3)
     cores = result["threads_used"]
     at_raw = result["generalize_control_steps"] / (result["raw_mj_step_per_s_per_core"] * cores)
     result["generalize_vs_raw_all_cores"] = result["generalize_seconds"] / at_raw

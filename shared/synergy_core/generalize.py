@@ -10,6 +10,8 @@ the whole generation's candidates run as one batched native rollout.
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
 import cma
@@ -22,7 +24,7 @@ from .kinematics import HandKinematics
 from .params import CMAParams, GeneralizeParams
 from .progress import Reporter
 from .results import GeneralizationResult
-from .simulate import BatchSimulator, open_loop_returns, reach_errors_cm, simulate_controls
+from .simulate import BatchSimulator, reach_errors_cm, score_open_loop, simulate_controls
 from .synergies import decode
 from .task import ReachingTask
 
@@ -48,16 +50,27 @@ class SearchGroup:
 
 @dataclass
 class Arena:
-    """The simulated arm and the task every search of a call is scored on."""
+    """The simulated arm and the task every search of a call is scored on.
+
+    ``sim`` rolls a batch out on all cores; ``lanes`` are one single-thread simulator per
+    core, on which the searches' populations run side by side (``_search_in_lanes``).
+    """
 
     sim: BatchSimulator
     kin: HandKinematics
     task: ReachingTask
+    lanes: list[BatchSimulator]
 
     @classmethod
     def build(cls, arm: ArmSpec, task: ReachingTask, nthread: int | None = None) -> "Arena":
         model = build_model(arm)
-        return cls(BatchSimulator(model, nthread), HandKinematics.from_model(model), task)
+        sim = BatchSimulator(model, nthread)
+        lanes = [BatchSimulator(model, 1) for _ in range(sim.nthread)]
+        return cls(sim, HandKinematics.from_model(model), task, lanes)
+
+    def close(self) -> None:
+        for sim in (self.sim, *self.lanes):
+            sim.close()
 
 
 def search_seed(seed: int, repeat: int, target: int) -> np.random.Generator:
@@ -216,37 +229,79 @@ def run_searches(
     (``cma_batch.BatchedCMA``, pycma's numbers to the bit) unless ``params.engine`` is
     "pycma" or the population is below 6 (pycma then mirrors): those run pycma itself.
     Each search draws from its own stream (seed, repeat, target), so a search gives the
-    same numbers whatever runs beside it. A generation's candidates of all searches run
-    as one batched rollout. (Two halves of the searches taking turns, one's rollout hiding
-    the other's bookkeeping, paid with pycma's per-search cost; with the batched engine it
-    measured no faster, docs/performance.md.)
+    same numbers whatever runs beside it, and the searches are split into one population
+    per core (``_search_in_lanes``).
     """
     reporter = reporter or Reporter()
     n_gen = params.generations
     snapshots = [s for s in SNAPSHOT_GENERATIONS if s <= n_gen] or [n_gen]
     searches = [(k, r, n) for k, g in enumerate(groups) for r in range(g.repeats) for n in range(len(g.targets))]
-    population = _Population(searches, groups, params, n_gen, snapshots)
-    # Idle BLAS threads would spin on the cores the rollout needs.
-    with threadpool_limits(1):
-        for gen in range(n_gen):
-            reporter.check()
-            population.tell(open_loop_returns(arena.sim, arena.kin, *population.ask(), arena.task), gen)
-            if gen % 5 == 0 or gen == n_gen - 1:
-                e = population.errors[:, gen]
-                reporter(
-                    (gen + 1) / n_gen,
-                    f"CMA-ES generation {gen + 1}/{n_gen}, best-sample error {e.mean():.2f} cm",
-                    {"generation": gen + 1, "mean_best_error_cm": float(e.mean())},
-                )
-    answers, means = population.answers(params.answer), population.mean_snapshots()
+    k = min(len(arena.lanes), len(searches))
+    bounds = [len(searches) * i // k for i in range(k + 1)]
+    parts = [_Population(searches[a:b], groups, params, n_gen, snapshots) for a, b in zip(bounds, bounds[1:])]
+    _search_in_lanes(parts, arena, n_gen, reporter)
+    answers = [x for p in parts for x in p.answers(params.answer)]
+    means = [m for p in parts for m in p.mean_snapshots()]
+    fitness, errors = (np.concatenate([getattr(p, a) for p in parts]) for a in ("fitness", "errors"))
     results, start = [], 0
     for g in groups:
         sl = slice(start, start + g.n_searches)
         start += g.n_searches
         xs, snaps = np.array(answers[sl]), np.array(means[sl])
         h = activations(xs, g.n_synergies)
-        results.append(_final_result(g, h, arena, population.fitness[sl], population.errors[sl], snaps, snapshots, keep_history))
+        results.append(_final_result(g, h, arena, fitness[sl], errors[sl], snaps, snapshots, keep_history))
     return results
+
+
+def _search_in_lanes(parts: list[_Population], arena: Arena, n_gen: int, reporter: Reporter) -> None:
+    """Advance each population on its own core for ``n_gen`` generations.
+
+    Population i lives in thread i, which asks, rolls out on lane i (a single-thread
+    rollout, without the GIL), scores and tells, generation after generation; this thread
+    only reports progress and passes on a cancel. The populations are independent, so
+    running them side by side changes no number. Compared with one population split over
+    MuJoCo's pool, no core waits for another's bookkeeping, for the slowest chunk of a
+    call or for the pool's hand-off (docs/performance.md).
+    """
+    done = [0] * len(parts)
+    stop = threading.Event()
+
+    def advance(i: int) -> None:
+        population, lane = parts[i], arena.lanes[i]
+        states: np.ndarray | None = None
+        for gen in range(n_gen):
+            if stop.is_set():
+                return
+            controls, goals = population.ask()
+            controls = np.clip(controls, -1.0, 1.0)
+            if states is None or states.shape[:2] != controls.shape[:2]:
+                states = np.empty((*controls.shape[:2], lane.nstate))
+            lane.run(lane.home_states(len(controls)), controls, states)
+            population.tell(score_open_loop(lane, arena.kin, controls, states, goals, arena.task), gen)
+            done[i] = gen + 1
+
+    # Idle BLAS threads would spin on the cores the rollouts need.
+    with threadpool_limits(1), ThreadPoolExecutor(len(parts), thread_name_prefix="lane") as workers:
+        running = [workers.submit(advance, i) for i in range(len(parts))]
+        reported = 0
+        try:
+            while reported < n_gen:
+                wait(running, timeout=0.05, return_when=FIRST_EXCEPTION)
+                for future in running:
+                    if future.done():
+                        future.result()  # a lane's error (e.g. PhysicsError) ends the search
+                reporter.check()
+                while reported < min(done):
+                    gen, reported = reported, reported + 1
+                    if gen % 5 == 0 or gen == n_gen - 1:
+                        e = np.concatenate([p.errors[:, gen] for p in parts])
+                        reporter(
+                            (gen + 1) / n_gen,
+                            f"CMA-ES generation {gen + 1}/{n_gen}, best-sample error {e.mean():.2f} cm",
+                            {"generation": gen + 1, "mean_best_error_cm": float(e.mean())},
+                        )
+        finally:
+            stop.set()
 
 
 def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
@@ -306,6 +361,6 @@ def generalize(
         result = run_searches([group], arena, params.cma, reporter)[0]
     finally:
         if own:
-            arena.sim.close()
+            arena.close()
     result.n_synergies = [int(w.shape[1]) for w in repertories]
     return result

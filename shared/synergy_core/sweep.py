@@ -50,7 +50,7 @@ def sweep_cell(
         group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats)
         result = run_searches([group], arena, params.cma, reporter, keep_history=False)[0]
     finally:
-        arena.sim.close()
+        arena.close()
     result.n_synergies = [lh, ls]
     return result
 
@@ -119,5 +119,5 @@ def sweep(
                 on_chunk(results)
             reporter((start + len(chunk)) / len(grid), f"sweep: {len(results)}/{len(results) + len(grid) - start - len(chunk)} cells done")
     finally:
-        arena.sim.close()
+        arena.close()
     return assemble(params, results), results

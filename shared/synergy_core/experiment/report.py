@@ -92,4 +92,4 @@ def _cma_progress(plan: ExperimentPlan, extractions: dict[str, ExtractionResult]
             searched, W, lambda torques: simulate_controls(arena.sim, arena.kin, torques).hand, (0, 2), home=arm.hand_home
         )
     finally:
-        arena.sim.close()
+        arena.close()
