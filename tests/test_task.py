@@ -96,3 +96,9 @@ def test_authors_hand_reading_lags_one_step():
         env.reset(options={"target_index": 0})
     rewards = [[env.step(a)[1] for _ in range(50)][-1] for env in (now, late)]
     assert rewards[0] != rewards[1]
+
+
+@pytest.mark.parametrize("m", [1, 2, 5, 7, 8, 11])
+def test_sum_last_axis_is_numpy_sum_bit_for_bit(m):
+    x = np.random.default_rng(m).uniform(-1, 1, (300, 100, m)) ** 2
+    np.testing.assert_array_equal(task.sum_last_axis(x), np.sum(x, axis=-1))

@@ -22,18 +22,23 @@ def _quat_to_mat(q: np.ndarray) -> np.ndarray:
 
 
 def _axis_rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rodrigues: (B,3) unit axes and (B,) angles -> (B,3,3) rotation matrices."""
+    """Rodrigues: (B,3) unit axes and (B,) angles -> (B,3,3) rotation matrices.
+
+    Each product is formed once and written in place (no stacking): the scoring of every
+    CMA-ES generation runs this per joint, and the numbers stay those of the textbook
+    expressions, e.g. R[0,1] = (t x) y - s z.
+    """
     x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
     c, s = np.cos(angle), np.sin(angle)
     t = 1 - c
-    return np.stack(
-        [
-            np.stack([t * x * x + c, t * x * y - s * z, t * x * z + s * y], -1),
-            np.stack([t * x * y + s * z, t * y * y + c, t * y * z - s * x], -1),
-            np.stack([t * x * z - s * y, t * y * z + s * x, t * z * z + c], -1),
-        ],
-        -2,
-    )
+    tx, ty = t * x, t * y
+    txy, txz, tyz = tx * y, tx * z, ty * z
+    sx, sy, sz = s * x, s * y, s * z
+    r = np.empty((len(angle), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = tx * x + c, txy - sz, txz + sy
+    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = txy + sz, ty * y + c, tyz - sx
+    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = txz - sy, tyz + sx, t * z * z + c
+    return r
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,22 @@ def observation(qpos: np.ndarray, qvel: np.ndarray, target: np.ndarray, step: in
 
 def effort_cost(action: np.ndarray, task: ReachingTask) -> np.ndarray:
     """k2 |a|^2 dt per row, with a in control units."""
-    return task.k2 * np.sum(action**2, axis=-1) * task.dt
+    return task.k2 * sum_last_axis(action**2) * task.dt
+
+
+def sum_last_axis(x: np.ndarray) -> np.ndarray:
+    """``np.sum(x, axis=-1)``, bit for bit, several times faster for a last axis under 8.
+
+    There numpy adds a row's few numbers left to right, one row at a time; adding whole
+    columns left to right gives the same numbers (tested) without the per-row loop, which
+    dominated CMA-ES's scoring of 7-joint torques.
+    """
+    if x.shape[-1] >= 8 or x.shape[-1] == 0:
+        return np.sum(x, axis=-1)
+    total = x[..., 0].copy()
+    for k in range(1, x.shape[-1]):
+        total += x[..., k]
+    return total
 
 
 def reward(
