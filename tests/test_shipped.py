@@ -22,6 +22,7 @@ def test_every_shipped_policy_has_its_record():
     assert zips, "assets/policies holds no policy"
     for path in zips:
         sidecar = json.loads(path.with_suffix(".json").read_text())
+        assert sidecar["commands"][-1] == sidecar["command"]
         params = sidecar["config"]["params"]
         assert path.stem == f"{params['arm']['name']}_{params['task']['target_set']}"
         assert sidecar["command"] and sidecar["learning_curve"] and sidecar["wall_time_s"] > 0
@@ -39,6 +40,10 @@ def test_slim_zip_keeps_the_weights_and_the_actions(tmp_path):
     shipped = ship_policy(fat, {"config": config, "learning_curve": [{}], "steps": 1, "wall_time_s": 1.0}, "x_y", "cmd", tmp_path / "out")
     assert shipped_policy_path(TrainParams(arm=ArmParams(name="original")), tmp_path / "out") is None
     assert load_shipped_policy(shipped).steps == 1 and json.loads(shipped.with_suffix(".json").read_text())["command"] == "cmd"
+    # The same run extended (more steps, --resume) keeps the earlier stage's command first.
+    config2 = config | {"params": config["params"] | {"total_steps": 2}}
+    ship_policy(fat, {"config": config2, "learning_curve": [{}], "steps": 2, "wall_time_s": 2.0}, "x_y", "cmd2", tmp_path / "out")
+    assert json.loads(shipped.with_suffix(".json").read_text())["commands"] == ["cmd", "cmd2"]
 
 
 def test_the_shipped_horizontal_policy_reaches_its_targets():

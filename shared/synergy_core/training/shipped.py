@@ -74,10 +74,25 @@ def ship_policy(policy_zip: Path, sidecar: dict[str, Any], name: str, command: s
     directory = directory or SHIPPED_POLICY_DIR
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{name}.zip"
+    commands = _earlier_stages(path.with_suffix(".json"), sidecar) + [command]
     path.write_bytes(slim_policy_zip(Path(policy_zip).read_bytes()))
-    meta = sidecar | {"policy_zip": path.name, "command": command, "adam_moments": "zeroed (see slim_policy_zip)"}
+    meta = sidecar | {"policy_zip": path.name, "command": command, "commands": commands, "adam_moments": "zeroed (see slim_policy_zip)"}
     path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
     return path
+
+
+def _earlier_stages(old_sidecar: Path, sidecar: dict[str, Any]) -> list[str]:
+    """The commands of the stages before this one, when the policy shipped under this name
+    was this run's earlier stage (fewer steps, same config and seed): a run extended with
+    ``--steps N --resume`` is reproduced by its commands in order, not by its last alone
+    (the learning rate schedule of the first stage ended at its own step budget)."""
+    if not old_sidecar.exists():
+        return []
+    old = json.loads(old_sidecar.read_text())
+    same_run = old.get("config", {}).get("params", {}) | {"total_steps": None} == sidecar.get("config", {}).get("params", {}) | {"total_steps": None}
+    if not same_run or old.get("steps", 0) >= sidecar.get("steps", 0):
+        return []
+    return list(old.get("commands", [old["command"]]))
 
 
 def main(argv: list[str] | None = None) -> None:
