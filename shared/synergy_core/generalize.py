@@ -3,9 +3,9 @@
 W' = [W_1 ... W_k] (2MT x L'). Per target, CMA-ES searches x in R^L' maximising the return
 G of the open-loop torques decoded from h = |x|: pycma's default CMA-ES, run for many
 searches at once as stacked arrays by ``cma_batch.BatchedCMA`` (pycma's numbers exactly;
-pycma itself with ``engine="pycma"`` and for populations below 6). Every search of a call
-(all targets, repeats and, for sweeps, all cells) advances one generation together, and
-the whole generation's candidates run as one batched native rollout.
+pycma itself with ``engine="pycma"`` and for populations below 6). The searches of a call
+(all targets, repeats and, for sweeps, all cells) are shared out over the cores; on each
+core its searches advance one generation together, their candidates in one native rollout.
 """
 
 from __future__ import annotations
