@@ -135,8 +135,9 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     rows, trajectories = summary_rows(plan, evaluations, sweeps, transfers)
     for t in trajectories:
         files.write_npz(out / "trajectories" / f"{t.name}.npz", t.arrays)
+    reported = {t.name for t in trajectories}
     for old in (out / "trajectories").glob("*.npz"):  # rows an earlier stretch reported, no longer
-        if old.stem not in {t.name for t in trajectories}:
+        if old.stem not in reported:
             old.unlink()
     summary = {"rows": rows, "preset": params.preset, "seed": params.seed, "generations": plan.generations, "repeats": plan.repeats}
     files.write_json(out / "summary.json", summary)
