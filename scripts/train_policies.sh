@@ -5,6 +5,8 @@
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
 # are the experiment plan's (2 * arm index + target-set index), so `synergy experiment run
 # --preset fast` trains the same six policies.
+# The original arm's two shipped policies were trained 8 M steps from scratch by
+# results/longer_training_8m/command.sh instead (their sidecars record it).
 # A name may carry a step budget, name:steps, to extend a run past the preset's 2 M steps
 # (the resumed run keeps its recipe; the learning rate follows the longer schedule).
 #   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. original_sagittal:3000000 longer_horizontal

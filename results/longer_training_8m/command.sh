@@ -2,9 +2,11 @@
 # The original arm's two policies trained for 8 M PPO steps each (the fast preset otherwise,
 # seeds 0 and 1 as the plan's: the same runs as results/longer_training's 4 M, on a schedule
 # twice as long), then the full 9 x 9 error maps of the two new planes (3 repeats x 8 targets
-# x 500 generations per cell). Output: summary.json, r2_curves.json, maps/, run.json, the two
-# policies (slimmed) under policies/. Rerunning resumes: training from runs/long8m/checkpoints,
-# the maps from maps/*_activations.npz (copy them into runs/long8m/maps/ on a fresh checkout).
+# x 500 generations per cell). Output: summary.json, r2_curves.json, maps/, run.json,
+# trajectories/; the two policies, slimmed, are shipped as assets/policies/original_*.zip
+# (session 4), and results/paper replays these maps. Rerunning resumes: training from
+# runs/long8m/checkpoints, the maps from maps/*_activations.npz (copy them into
+# runs/long8m/maps/ on a fresh checkout).
 set -e
 export OPENBLAS_NUM_THREADS=1
 .venv/bin/synergy experiment run --preset fast --seed 0 --out runs/long8m \

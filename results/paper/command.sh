@@ -3,7 +3,9 @@
 #
 # 1. The policies: scripts/train_policies.sh trains the six shipped policies with the
 #    `fast` preset (assets/policies/*.json record each one's exact command, seed, curve
-#    and wall time). The original arm's sagittal policy needed 3 M steps (2 M gave 1.13 cm).
+#    and wall time). The original arm's two policies are 8 M-step runs from scratch, made by
+#    results/longer_training_8m/command.sh, whose frontal and upper maps this run replays
+#    (copy that run's maps/*_activations.npz here on a fresh start).
 #
 # 2. The experiment from the shipped policies. Every map saves each finished chunk's
 #    activations to results/paper/maps/<set>_activations.npz; running the same command
