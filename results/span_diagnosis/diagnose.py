@@ -1,7 +1,8 @@
 """Where does the synergy search lose accuracy? A diagnosis on the policies' own planes.
 
 On its own plane each target's trial is *in* the span of the policy's synergies: with L = 8
-(= N trials) h = H[:, n] decodes back to the policy's own torques exactly. So for each
+(= N trials) h = H[:, n] decodes back to the policy's own torques, exactly up to NMF's
+convergence (R^2 >= 0.998 for the policies here). So for each
 training plane and L, two points of the same span are compared, by the return G (eq. 2.15,
 what CMA-ES maximises), the effort part of G and the errors:
 
