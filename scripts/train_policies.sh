@@ -8,8 +8,14 @@
 # The original arm's two shipped policies were trained 8 M steps from scratch by
 # results/longer_training_8m/command.sh instead (their sidecars record it).
 # A name may carry a step budget, name:steps, to extend a run past the preset's 2 M steps
-# (the resumed run keeps its recipe; the learning rate follows the longer schedule).
+# (the resumed run keeps its recipe; the learning rate follows the longer schedule). With no
+# checkpoint under runs/policies/<name>/ the budget is a schedule from scratch, and its
+# sidecar records that one command only (shipped._earlier_stages).
 #   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. original_sagittal:3000000 longer_horizontal
+# The transfer arms' sagittal policies are 8 M-step schedules from scratch (session 5):
+#   sh scripts/train_policies.sh shorter_sagittal:8000000 longer_sagittal:8000000
+# One at a time: two runs side by side on 2 cores each went ~5x slower (their torch and
+# physics threads contend), not half as fast.
 set -e
 export OPENBLAS_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}

@@ -42,8 +42,12 @@ def test_slim_zip_keeps_the_weights_and_the_actions(tmp_path):
     assert load_shipped_policy(shipped).steps == 1 and json.loads(shipped.with_suffix(".json").read_text())["command"] == "cmd"
     # The same run extended (more steps, --resume) keeps the earlier stage's command first.
     config2 = config | {"params": config["params"] | {"total_steps": 2}}
-    ship_policy(fat, {"config": config2, "learning_curve": [{}], "steps": 2, "wall_time_s": 2.0}, "x_y", "cmd2", tmp_path / "out")
+    ship_policy(fat, {"config": config2, "learning_curve": [{}, {"step": 2}], "steps": 2, "wall_time_s": 2.0}, "x_y", "cmd2", tmp_path / "out")
     assert json.loads(shipped.with_suffix(".json").read_text())["commands"] == ["cmd", "cmd2"]
+    # A longer run from scratch (its curve parts from the shipped one's) starts a new record.
+    config3 = config | {"params": config["params"] | {"total_steps": 3}}
+    ship_policy(fat, {"config": config3, "learning_curve": [{"step": 1}, {}, {}], "steps": 3, "wall_time_s": 3.0}, "x_y", "cmd3", tmp_path / "out")
+    assert json.loads(shipped.with_suffix(".json").read_text())["commands"] == ["cmd3"]
 
 
 def test_the_shipped_horizontal_policy_reaches_its_targets():
@@ -74,12 +78,15 @@ def test_saved_activations_are_used_only_for_the_same_inputs(tmp_path):
     cells = {(1, 0): np.ones((3, 8, 1)), (2, 3): np.arange(120.0).reshape(3, 8, 5)}
     inputs = files.MapInputs("params", np.array([1.0, -2.0]))
     files.save_activations(path, inputs, cells)
-    back = files.load_activations(path, files.MapInputs("params", np.array([1.0 + 1e-14, -2.0])))  # W's last bits
-    assert set(back) == set(cells) and all(np.array_equal(back[c], cells[c]) for c in cells)
+    for drift in (1e-14, 2e-6):  # W's last bits on one machine; float32 policy actions on another CPU
+        back = files.load_activations(path, files.MapInputs("params", np.array([1.0 + drift, -2.0])))
+        assert set(back) == set(cells) and all(np.array_equal(back[c], cells[c]) for c in cells)
     with pytest.raises(files.ForeignActivations, match="2 cells searched with other inputs .the sweep's parameters"):
         files.load_activations(path, files.MapInputs("other params", inputs.w_signature))
     with pytest.raises(files.ForeignActivations, match="the synergies W differ"):
         files.load_activations(path, files.MapInputs("params", np.array([1.1, -2.0])))
+    with pytest.raises(files.ForeignActivations, match="the synergies W differ"):
+        files.load_activations(path, files.MapInputs("params", np.array([1.0 + 1e-3, -2.0])))
     assert files.load_activations(tmp_path / "missing.npz", inputs) == {}
 
 

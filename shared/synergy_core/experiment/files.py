@@ -55,6 +55,13 @@ def _cell_key(lh: int, ls: int) -> str:
     return f"h__Lh{lh}_Ls{ls}"
 
 
+# The shipped policies act in float32, whose kernels round differently on other CPUs: one
+# policy's W drifts by ~1e-6 (relative norm of the signature) from one machine to another
+# (Intel vs AMD AVX-512, measured), while another policy's W differs at O(1). 1e-4 admits
+# the first with a hundredfold margin and refuses the second.
+W_SIGNATURE_RTOL = 1e-4
+
+
 @dataclass(frozen=True)
 class MapInputs:
     """What a sweep's saved cells came from: its params (exact) and a signature of W."""
@@ -66,9 +73,10 @@ class MapInputs:
         return self.params == other.params
 
     def same_w(self, other: "MapInputs") -> bool:
-        return self.w_signature.shape == other.w_signature.shape and bool(
-            np.allclose(self.w_signature, other.w_signature, rtol=1e-9, atol=1e-12)
-        )
+        if self.w_signature.shape != other.w_signature.shape:
+            return False
+        scale = max(float(np.linalg.norm(other.w_signature)), 1e-300)
+        return float(np.linalg.norm(self.w_signature - other.w_signature)) <= W_SIGNATURE_RTOL * scale
 
 
 def save_activations(path: Path, inputs: MapInputs, activations: dict[tuple[int, int], np.ndarray]) -> Path:
@@ -137,7 +145,16 @@ def environment_record() -> dict[str, Any]:
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
+        "cpu_model": _cpu_model(),  # float32 policy actions round per CPU kind (W_SIGNATURE_RTOL)
         "cpu_count": os.cpu_count(),
         "packages": versions,
         "command": sys.argv,
     }
+
+
+def _cpu_model() -> str | None:
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return None
+    return next((line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")), None)

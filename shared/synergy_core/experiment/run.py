@@ -49,8 +49,9 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> f
     Neither the CMA-ES engine (both give bit-identical numbers, tests/test_cma_engine.py)
     nor the grid: a cell's numbers do not depend on the cells beside it
     (tests/test_generalize.py::test_sweep_cells_match_alone), so any grid may reuse it.
-    W enters as a fixed random projection, compared with a tolerance: NMF reruns of one
-    policy agree to ~1e-14, other policies differ at O(1).
+    W enters as a fixed random projection, compared with a tolerance
+    (``files.W_SIGNATURE_RTOL``): one policy's W agrees to ~1e-14 on one machine and to
+    ~1e-6 across CPUs, other policies differ at O(1).
     """
     inputs = params.model_dump(mode="json", exclude={"cma": {"engine"}, "lh_values": True, "ls_values": True})
     w = np.concatenate([ex.synergies[n].W.ravel() for ex in sources for n in sorted(ex.synergies)])

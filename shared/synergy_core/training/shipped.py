@@ -83,14 +83,18 @@ def ship_policy(policy_zip: Path, sidecar: dict[str, Any], name: str, command: s
 
 def _earlier_stages(old_sidecar: Path, sidecar: dict[str, Any]) -> list[str]:
     """The commands of the stages before this one, when the policy shipped under this name
-    was this run's earlier stage (fewer steps, same config and seed): a run extended with
-    ``--steps N --resume`` is reproduced by its commands in order, not by its last alone
-    (the learning rate schedule of the first stage ended at its own step budget)."""
+    was this run's earlier stage (fewer steps, same config and seed, and this run's learning
+    curve goes on from its curve): a run extended with ``--steps N --resume`` is reproduced
+    by its commands in order, not by its last alone (the learning rate schedule of the first
+    stage ended at its own step budget). A longer run from scratch replaces the old one's
+    record: its curve parts from the old one as soon as the schedules differ."""
     if not old_sidecar.exists():
         return []
     old = json.loads(old_sidecar.read_text())
     same_run = old.get("config", {}).get("params", {}) | {"total_steps": None} == sidecar.get("config", {}).get("params", {}) | {"total_steps": None}
-    if not same_run or old.get("steps", 0) >= sidecar.get("steps", 0):
+    old_curve, curve = old.get("learning_curve", []), sidecar.get("learning_curve", [])
+    goes_on = len(old_curve) <= len(curve) and curve[: len(old_curve)] == old_curve
+    if not (same_run and goes_on) or old.get("steps", 0) >= sidecar.get("steps", 0):
         return []
     return list(old.get("commands", [old["command"]]))
 
