@@ -2,11 +2,13 @@
 
 The start state and the physics are deterministic, so every policy's movement to a
 target is one torque sequence a(0..T-1); minimising -G (eq. 2.15) over those 700 numbers
-directly gives the reward's own optimum, and its errors are a floor for the policy's
-(up to local optima). Gradients by forward differences in one batched rollout.
+directly gives the reward's own optimum (up to local optima): the errors a policy that
+maximised G exactly would make (a policy may beat them at a target by paying more effort).
+Gradients by forward differences in one batched rollout.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py > results/fast_preset/reward_optimum.json
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py frontal > results/paper/reward_optimum_frontal.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py sagittal [original|shorter|longer] > results/paper/reward_optimum_sagittal[_shorter|_longer].json
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from scipy.optimize import minimize
 
 from synergy_core.arm import ArmSpec, build_model
 from synergy_core.kinematics import HandKinematics
-from synergy_core.params import TaskParams
+from synergy_core.params import ArmParams, TaskParams
 from synergy_core.simulate import BatchSimulator, open_loop_returns
 from synergy_core.task import ReachingTask
 
@@ -44,15 +46,16 @@ def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int =
 def main() -> None:
     import sys
 
-    spec = ArmSpec()
+    target_set, arm = (sys.argv[1:] + ["horizontal", "original"][len(sys.argv) - 1 :])[:2]
+    spec = ArmSpec.from_params(ArmParams(name=arm))
     model = build_model(spec)
     kin = HandKinematics.from_model(model)
-    task = ReachingTask.from_params(TaskParams(target_set=sys.argv[1] if len(sys.argv) > 1 else "horizontal"), spec)
+    task = ReachingTask.from_params(TaskParams(target_set=target_set), spec)
     with BatchSimulator(model, 2) as sim:
         rows = [optimise(sim, kin, task, t) for t in task.targets]
     te = np.array([r["target_error_cm"] for r in rows])
     he = np.array([r["home_error_cm"] for r in rows])
-    print(json.dumps({"per_target": rows, "target_error_cm_mean": te.mean(), "home_error_cm_mean": he.mean()}, indent=1))
+    print(json.dumps({"target_set": target_set, "arm": arm, "per_target": rows, "target_error_cm_mean": te.mean(), "home_error_cm_mean": he.mean()}, indent=1))
 
 
 if __name__ == "__main__":
