@@ -46,7 +46,8 @@ def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int =
 def main() -> None:
     import sys
 
-    target_set, arm = (sys.argv[1:] + ["horizontal", "original"][len(sys.argv) - 1 :])[:2]
+    target_set = sys.argv[1] if len(sys.argv) > 1 else "horizontal"
+    arm = sys.argv[2] if len(sys.argv) > 2 else "original"
     spec = ArmSpec.from_params(ArmParams(name=arm))
     model = build_model(spec)
     kin = HandKinematics.from_model(model)

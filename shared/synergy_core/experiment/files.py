@@ -75,8 +75,8 @@ class MapInputs:
     def same_w(self, other: "MapInputs") -> bool:
         if self.w_signature.shape != other.w_signature.shape:
             return False
-        scale = max(float(np.linalg.norm(other.w_signature)), 1e-300)
-        return float(np.linalg.norm(self.w_signature - other.w_signature)) <= W_SIGNATURE_RTOL * scale
+        drift = np.linalg.norm(self.w_signature - other.w_signature)
+        return bool(drift <= W_SIGNATURE_RTOL * np.linalg.norm(other.w_signature))
 
 
 def save_activations(path: Path, inputs: MapInputs, activations: dict[tuple[int, int], np.ndarray]) -> Path:

@@ -92,8 +92,8 @@ def _earlier_stages(old_sidecar: Path, sidecar: dict[str, Any]) -> list[str]:
         return []
     old = json.loads(old_sidecar.read_text())
     same_run = old.get("config", {}).get("params", {}) | {"total_steps": None} == sidecar.get("config", {}).get("params", {}) | {"total_steps": None}
-    old_curve, curve = old.get("learning_curve", []), sidecar.get("learning_curve", [])
-    goes_on = len(old_curve) <= len(curve) and curve[: len(old_curve)] == old_curve
+    old_curve = old.get("learning_curve", [])
+    goes_on = sidecar.get("learning_curve", [])[: len(old_curve)] == old_curve
     if not (same_run and goes_on) or old.get("steps", 0) >= sidecar.get("steps", 0):
         return []
     return list(old.get("commands", [old["command"]]))
