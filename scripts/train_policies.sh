@@ -12,8 +12,11 @@
 # checkpoint under runs/policies/<name>/ the budget is a schedule from scratch, and its
 # sidecar records that one command only (shipped._earlier_stages).
 #   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. original_sagittal:3000000 longer_horizontal
-# The transfer arms' sagittal policies are 8 M-step schedules from scratch (session 5):
-#   sh scripts/train_policies.sh shorter_sagittal:8000000 longer_sagittal:8000000
+# Of the transfer arms' policies, shorter_horizontal is the preset's 2 M steps (its 8 M-step
+# run missed its plane by more: results/not_shipped) and the other three are 8 M-step
+# schedules from scratch (sagittal: session 5, longer_horizontal: session 6):
+#   sh scripts/train_policies.sh shorter_horizontal longer_horizontal:8000000 \
+#     shorter_sagittal:8000000 longer_sagittal:8000000
 # One at a time: two runs side by side on 2 cores each went ~5x slower (their torch and
 # physics threads contend), not half as fast.
 set -e

@@ -1,0 +1,32 @@
+#!/bin/sh
+# Longer PPO runs of session 6 that were not shipped, each the shipped run's recipe and seed
+# (fast preset) on a longer schedule from scratch, 2 cores:
+#   original_sagittal 16 M steps (shipped: 8 M), 2344 s: 1.130 cm on its plane (shipped 1.065);
+#   shorter_horizontal 8 M steps (shipped: 2 M), 1097 s: 1.006 cm (shipped 0.934).
+# Both earned a higher return G and missed by more (compare.json). train_policies.sh ships
+# what it trains, so each result is moved here and the shipped policy put back.
+set -e
+export OPENBLAS_NUM_THREADS=1
+for run in original_sagittal:16000000 shorter_horizontal:8000000; do
+  name=${run%%:*}; tag=$(( ${run#*:} / 1000000 ))m
+  sh scripts/train_policies.sh "$run"
+  cp "assets/policies/$name.zip" "results/not_shipped/policies/${name}_$tag.zip"
+  sed "s/\"policy_zip\": \"$name.zip\"/\"policy_zip\": \"${name}_$tag.zip\"/" \
+    "assets/policies/$name.json" > "results/not_shipped/policies/${name}_$tag.json"
+  git checkout "assets/policies/$name.zip" "assets/policies/$name.json"
+done
+.venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
+# The arm transfer with the 8 M-step shorter_horizontal in place of the shipped one (the
+# frontal map replayed from results/paper, the two transfer searches run; under a minute):
+# shorter arm's synergies 1.054 cm on the original arm's frontal targets (shipped: 1.398).
+mkdir -p runs/transfer_8m/maps
+cp results/paper/maps/frontal_activations.npz runs/transfer_8m/maps/
+cp results/not_shipped/policies/shorter_horizontal_8m.zip assets/policies/shorter_horizontal.zip
+cp results/not_shipped/policies/shorter_horizontal_8m.json assets/policies/shorter_horizontal.json
+rc=0  # put the shipped policy back even if the run fails
+.venv/bin/synergy experiment run --preset fast --seed 0 --out runs/transfer_8m \
+  --params '{"shipped_policies": true, "sweep_sets": ["frontal"], "arm_transfer": true}' || rc=$?
+git checkout assets/policies/shorter_horizontal.zip assets/policies/shorter_horizontal.json
+[ "$rc" -eq 0 ]
+cp runs/transfer_8m/summary.json runs/transfer_8m/r2_curves.json runs/transfer_8m/run.json \
+  results/not_shipped/transfer_shorter_horizontal_8m/
