@@ -1,17 +1,18 @@
 #!/bin/sh
-# Trains the shipped policies (issue 4) with the `fast` preset, one after another, from the
+# Trains policies to ship (issue 4) with the `fast` preset, one after another, from the
 # repository root. Each run checkpoints under runs/policies/<arm>_<set>/ and `--resume`
 # continues an interrupted one; the finished policy is shipped (slim zip + sidecar with
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
-# are the experiment plan's (2 * arm index + target-set index), so `synergy experiment run
-# --preset fast` trains the same six policies.
+# are the experiment plan's (2 * arm index + target-set index), so with the same step budget
+# `synergy experiment run --preset fast` trains the same policies. The shipped six and
+# their budgets are listed below (and in each sidecar's `commands`).
 # The original arm's two shipped policies were trained 8 M steps from scratch by
 # results/longer_training_8m/command.sh instead (their sidecars record it).
 # A name may carry a step budget, name:steps, to extend a run past the preset's 2 M steps
 # (the resumed run keeps its recipe; the learning rate follows the longer schedule). With no
 # checkpoint under runs/policies/<name>/ the budget is a schedule from scratch, and its
 # sidecar records that one command only (shipped._earlier_stages).
-#   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. original_sagittal:3000000 longer_horizontal
+#   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. shorter_horizontal longer_sagittal:8000000
 # Of the transfer arms' policies, shorter_horizontal is the preset's 2 M steps (its 8 M-step
 # run missed its plane by more: results/not_shipped) and the other three are 8 M-step
 # schedules from scratch (sagittal: session 5, longer_horizontal: session 6):

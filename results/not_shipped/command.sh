@@ -4,16 +4,23 @@
 #   original_sagittal 16 M steps (shipped: 8 M), 2344 s: 1.130 cm on its plane (shipped 1.065);
 #   shorter_horizontal 8 M steps (shipped: 2 M), 1097 s: 1.006 cm (shipped 0.934).
 # Both earned a higher return G and missed by more (compare.json). train_policies.sh ships
-# what it trains, so each result is moved here and the shipped policy put back.
+# what it trains, so each result is moved here and the shipped policy put back (also if a
+# step fails). Each run starts from scratch: a checkpoint left in runs/policies/<name>/ would
+# be resumed, so the script refuses; the finished run is moved to runs/policies/<name>_<tag>/
+# so that a later train_policies.sh <name> does not resume (and ship) it.
 set -e
 export OPENBLAS_NUM_THREADS=1
+restore() { git checkout -- "assets/policies/$1.zip" "assets/policies/$1.json"; }
 for run in original_sagittal:16000000 shorter_horizontal:8000000; do
   name=${run%%:*}; tag=$(( ${run#*:} / 1000000 ))m
+  [ ! -e "runs/policies/$name" ] || { echo "runs/policies/$name exists: move it aside first"; exit 2; }
+  trap "restore $name" EXIT
   sh scripts/train_policies.sh "$run"
   cp "assets/policies/$name.zip" "results/not_shipped/policies/${name}_$tag.zip"
   sed "s/\"policy_zip\": \"$name.zip\"/\"policy_zip\": \"${name}_$tag.zip\"/" \
     "assets/policies/$name.json" > "results/not_shipped/policies/${name}_$tag.json"
-  git checkout "assets/policies/$name.zip" "assets/policies/$name.json"
+  restore "$name"; trap - EXIT
+  mv "runs/policies/$name" "runs/policies/${name}_$tag"
 done
 .venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
 # The arm transfer with the 8 M-step shorter_horizontal in place of the shipped one (the
@@ -21,12 +28,10 @@ done
 # shorter arm's synergies 1.054 cm on the original arm's frontal targets (shipped: 1.398).
 mkdir -p runs/transfer_8m/maps
 cp results/paper/maps/frontal_activations.npz runs/transfer_8m/maps/
+trap "restore shorter_horizontal" EXIT
 cp results/not_shipped/policies/shorter_horizontal_8m.zip assets/policies/shorter_horizontal.zip
 cp results/not_shipped/policies/shorter_horizontal_8m.json assets/policies/shorter_horizontal.json
-rc=0  # put the shipped policy back even if the run fails
 .venv/bin/synergy experiment run --preset fast --seed 0 --out runs/transfer_8m \
-  --params '{"shipped_policies": true, "sweep_sets": ["frontal"], "arm_transfer": true}' || rc=$?
-git checkout assets/policies/shorter_horizontal.zip assets/policies/shorter_horizontal.json
-[ "$rc" -eq 0 ]
+  --params '{"shipped_policies": true, "sweep_sets": ["frontal"], "arm_transfer": true}'
 cp runs/transfer_8m/summary.json runs/transfer_8m/r2_curves.json runs/transfer_8m/run.json \
   results/not_shipped/transfer_shorter_horizontal_8m/

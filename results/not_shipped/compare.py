@@ -20,27 +20,32 @@ from synergy_core.task import ReachingTask, effort_cost
 from synergy_core.training import load_policy
 
 HERE = Path(__file__).parent
+SHIPPED = HERE.parents[1] / "assets" / "policies"
 # (arm, target set): the not-shipped run's file name under policies/
-RUNS = {("original", "sagittal"): "original_sagittal_16m", ("shorter", "horizontal"): "shorter_horizontal_8m"}
+RUNS = {
+    ("original", "sagittal"): "original_sagittal_16m",
+    ("shorter", "horizontal"): "shorter_horizontal_8m",
+}
 
 
 def scores(path: Path, task: TaskParams, arm: ArmParams) -> dict[str, float | int | list[float]]:
-    zip_bytes, config, _ = load_policy_file(path)
+    zip_bytes, config, sidecar = load_policy_file(path)
     actions = evaluate_policy(load_policy(zip_bytes, config), task, arm).actions
     spec = ArmSpec.from_params(arm)
     model = build_model(spec)
     kin, rtask = HandKinematics.from_model(model), ReachingTask.from_params(task, spec)
     with BatchSimulator(model, 1) as sim:
         g, target_cm, home_cm = open_loop_returns(sim, kin, actions, rtask.targets, rtask)
-    rows = {"G": g, "effort": effort_cost(actions, rtask).sum(axis=1), "target_error_cm": target_cm, "home_error_cm": home_cm}
-    out: dict[str, float | int | list[float]] = {"steps": json.loads(path.with_suffix(".json").read_text())["steps"]}
+    effort = effort_cost(actions, rtask).sum(axis=1)
+    rows = {"G": g, "effort": effort, "target_error_cm": target_cm, "home_error_cm": home_cm}
+    out: dict[str, float | int | list[float]] = {"steps": sidecar["steps"]}
     out |= {k: [round(float(x), 6) for x in v] for k, v in rows.items()}
     return out | {f"mean_{k}": round(float(v.mean()), 6) for k, v in rows.items()}
 
 
 def compare(arm: str, target_set: str, longer_run: str) -> dict[str, dict]:
     task, arm_p = TaskParams(target_set=target_set), ArmParams(name=arm)
-    return {"shipped": scores(Path(f"assets/policies/{arm}_{target_set}.zip"), task, arm_p),
+    return {"shipped": scores(SHIPPED / f"{arm}_{target_set}.zip", task, arm_p),
             "not_shipped": scores(HERE / "policies" / f"{longer_run}.zip", task, arm_p)}
 
 
