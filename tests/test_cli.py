@@ -69,6 +69,8 @@ def test_figures_and_records(smoke_run):
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     run = json.loads((smoke_run / "run.json").read_text())
     assert run["status"] == "succeeded" and run["packages"]["mujoco"]
+    assert [s["started_at"] for s in run["stretches"]] == [run["started_at"]]
+    assert run["stretches"][-1]["timings"] == run["timings"]
     assert json.loads((smoke_run / "maps" / "frontal.json").read_text())["lh_values"] == [0, 1]
 
 

@@ -94,3 +94,20 @@ def test_saved_activations_are_used_only_for_the_same_inputs(tmp_path):
 def test_shipped_names_come_from_validated_params_only(name):
     with pytest.raises(ValueError):
         TrainParams.model_validate({"arm": {"name": name}})
+
+
+def test_run_json_keeps_the_stretches_before_it(tmp_path):
+    run_json = tmp_path / "run.json"
+    assert files.earlier_stretches(run_json) == []
+    # A run.json from before stretches were kept counts as one stretch with no start time.
+    files.write_json(run_json, {"status": "succeeded", "cpu_model": "A", "command": ["x"], "params": {}, "timings": {"total_s": 5.0}})
+    legacy = files.earlier_stretches(run_json)
+    assert [(s["started_at"], s["cpu_model"], s["timings"]["total_s"]) for s in legacy] == [(None, "A", 5.0)]
+    second = files.stretch({"cpu_model": "B"}, {"total_s": 7.0}, "2026-12-12T23:00:00+00:00")
+    files.write_json(run_json, {"status": "succeeded", "stretches": legacy + [second]})
+    assert [s["timings"]["total_s"] for s in files.earlier_stretches(run_json)] == [5.0, 7.0]
+    # An interrupted stretch is left out; the ones before it stay.
+    files.write_json(run_json, {"status": "running", "stretches": legacy + [second]})
+    assert len(files.earlier_stretches(run_json)) == 2
+    files.write_json(run_json, {"status": "running"})
+    assert files.earlier_stretches(run_json) == []

@@ -152,6 +152,31 @@ def environment_record() -> dict[str, Any]:
     }
 
 
+def earlier_stretches(run_json: Path) -> list[dict[str, Any]]:
+    """The stretches of work an earlier run into the same folder recorded, oldest first.
+
+    A long reproduction is run in stretches that resume into one folder, and each rewrites
+    run.json; keeping the stretches before it lets run.json give each one's machine, command
+    and wall time, not only the last one's.
+    A stretch that did not finish is not counted (its saved cells are, in the next one's).
+    """
+    if not run_json.exists():
+        return []
+    previous = json.loads(run_json.read_text())
+    if "stretches" in previous:
+        return previous["stretches"]
+    if previous.get("status") != "succeeded":
+        return []
+    # A run.json from before stretches were kept: its own stretch, without start time.
+    return [stretch(previous, previous["timings"], started_at=None)]
+
+
+def stretch(record: dict[str, Any], timings: dict[str, float], started_at: str | None) -> dict[str, Any]:
+    """One stretch of work, as run.json's ``stretches`` lists it."""
+    return {"started_at": started_at, "cpu_model": record.get("cpu_model"), "command": record.get("command"),
+            "params": record.get("params"), "timings": timings}
+
+
 def _cpu_model() -> str | None:
     try:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
