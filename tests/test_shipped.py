@@ -103,7 +103,7 @@ def test_run_json_keeps_the_stretches_before_it(tmp_path):
     files.write_json(run_json, {"status": "succeeded", "cpu_model": "A", "command": ["x"], "params": {}, "timings": {"total_s": 5.0}})
     legacy = files.earlier_stretches(run_json)
     assert [(s["started_at"], s["cpu_model"], s["timings"]["total_s"]) for s in legacy] == [(None, "A", 5.0)]
-    second = files.stretch({"cpu_model": "B"}, {"total_s": 7.0}, "2026-12-12T23:00:00+00:00")
+    second = files.stretch({"cpu_model": "B", "started_at": "2026-12-12T23:00:00+00:00"}, {"total_s": 7.0})
     files.write_json(run_json, {"status": "succeeded", "stretches": legacy + [second]})
     assert [s["timings"]["total_s"] for s in files.earlier_stretches(run_json)] == [5.0, 7.0]
     # An interrupted stretch is left out; the ones before it stay.

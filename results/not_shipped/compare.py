@@ -10,12 +10,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from synergy_core.arm import ArmSpec, build_model
+from synergy_core.arm import ArmSpec
 from synergy_core.evaluation import evaluate_policy
 from synergy_core.experiment.files import load_policy_file
-from synergy_core.kinematics import HandKinematics
+from synergy_core.generalize import Arena
 from synergy_core.params import ArmParams, TaskParams
-from synergy_core.simulate import BatchSimulator, open_loop_returns
+from synergy_core.simulate import open_loop_returns
 from synergy_core.task import ReachingTask, effort_cost
 from synergy_core.training import load_policy
 
@@ -32,11 +32,10 @@ def scores(path: Path, task: TaskParams, arm: ArmParams) -> dict[str, float | in
     zip_bytes, config, sidecar = load_policy_file(path)
     actions = evaluate_policy(load_policy(zip_bytes, config), task, arm).actions
     spec = ArmSpec.from_params(arm)
-    model = build_model(spec)
-    kin, rtask = HandKinematics.from_model(model), ReachingTask.from_params(task, spec)
-    with BatchSimulator(model, 1) as sim:
-        g, target_cm, home_cm = open_loop_returns(sim, kin, actions, rtask.targets, rtask)
-    effort = effort_cost(actions, rtask).sum(axis=1)
+    arena = Arena.build(spec, ReachingTask.from_params(task, spec), nthread=1)
+    g, target_cm, home_cm = open_loop_returns(arena.sim, arena.kin, actions, arena.task.targets, arena.task)
+    arena.close()
+    effort = effort_cost(actions, arena.task).sum(axis=1)
     rows = {"G": g, "effort": effort, "target_error_cm": target_cm, "home_error_cm": home_cm}
     out: dict[str, float | int | list[float]] = {"steps": sidecar["steps"]}
     out |= {k: [round(float(x), 6) for x in v] for k, v in rows.items()}

@@ -168,13 +168,12 @@ def earlier_stretches(run_json: Path) -> list[dict[str, Any]]:
     if previous.get("status") != "succeeded":
         return []
     # A run.json from before stretches were kept: its own stretch, without start time.
-    return [stretch(previous, previous["timings"], started_at=None)]
+    return [stretch(previous, previous["timings"])]
 
 
-def stretch(record: dict[str, Any], timings: dict[str, float], started_at: str | None) -> dict[str, Any]:
+def stretch(record: dict[str, Any], timings: dict[str, float]) -> dict[str, Any]:
     """One stretch of work, as run.json's ``stretches`` lists it."""
-    return {"started_at": started_at, "cpu_model": record.get("cpu_model"), "command": record.get("command"),
-            "params": record.get("params"), "timings": timings}
+    return {k: record.get(k) for k in ("started_at", "cpu_model", "command", "params")} | {"timings": timings}
 
 
 def _cpu_model() -> str | None:

@@ -86,10 +86,10 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     out.mkdir(parents=True, exist_ok=True)
     plan = plan_experiment(params)
     t_start, timings = time.monotonic(), {}
-    started_at = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    record = files.environment_record() | {"params": params.model_dump(), "plan": {k: v.model_dump() for k, v in plan.train.items()}}
+    record = files.environment_record() | {"params": params.model_dump(), "plan": {k: v.model_dump() for k, v in plan.train.items()},
+                                           "started_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
     stretches = files.earlier_stretches(out / "run.json")
-    files.write_json(out / "run.json", record | {"status": "running", "started_at": started_at, "stretches": stretches})
+    files.write_json(out / "run.json", record | {"status": "running", "stretches": stretches})
 
     handles, sidecars = {}, {}
     keys = list(plan.train)
@@ -149,7 +149,7 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     reporter(STAGES["transfer"], "drawing figures")
     write_figures(out / "figures", make_figures(plan, sidecars, evaluations, directions32, extractions, sweeps, searched, rows))
     timings["total_s"] = time.monotonic() - t_start
-    stretches.append(files.stretch(record, timings, started_at))
-    files.write_json(out / "run.json", record | {"status": "succeeded", "started_at": started_at, "timings": timings, "stretches": stretches})
+    stretches.append(files.stretch(record, timings))
+    files.write_json(out / "run.json", record | {"status": "succeeded", "timings": timings, "stretches": stretches})
     reporter(1.0, "experiment done")
     return summary
