@@ -11,7 +11,7 @@ from synergy_core.experiment import files
 from synergy_core.experiment.plan import NEW_SETS, PAPER_CELLS, plan_experiment
 from synergy_core.params import ArmParams, ExperimentParams, TaskParams, TrainParams
 from synergy_core.training import load_policy
-from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, ship_policy, shipped_policy_path, slim_policy_zip
+from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, main, ship_policy, shipped_policy_path, slim_policy_zip
 
 ROOT = Path(__file__).resolve().parents[1]
 ORIGINAL_HORIZONTAL = TrainParams(arm=ArmParams(name="original"), task=TaskParams(target_set="horizontal"))
@@ -49,6 +49,18 @@ def test_slim_zip_keeps_the_weights_and_the_actions(tmp_path):
     ship_policy(fat, {"config": config3, "learning_curve": [{"step": 1}, {}, {}], "steps": 3, "wall_time_s": 3.0}, "x_y", "cmd3", tmp_path / "out")
     assert json.loads(shipped.with_suffix(".json").read_text())["commands"] == ["cmd3"]
 
+
+def test_the_command_line_ships_into_another_folder(tmp_path):
+    """results/not_shipped/command.sh keeps a run it does not ship beside the others."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "policy.zip").write_bytes((ROOT / "results" / "fast_preset" / "policy.zip").read_bytes())
+    sidecar = {"config": {}, "learning_curve": [{}], "steps": 1, "wall_time_s": 1.0}
+    (run / "policy.json").write_text(json.dumps(sidecar))
+    main([str(run), "kept_run", "cmd", str(tmp_path / "kept")])
+    record = json.loads((tmp_path / "kept" / "kept_run.json").read_text())
+    assert record["policy_zip"] == "kept_run.zip" and record["commands"] == ["cmd"]
+    assert (tmp_path / "kept" / "kept_run.zip").is_file()
 
 def test_the_shipped_horizontal_policy_reaches_its_targets():
     result = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL))

@@ -1,6 +1,6 @@
 #!/bin/sh
-# Longer PPO runs of session 6 that were not shipped, each the shipped run's recipe and seed
-# (fast preset) on a longer schedule from scratch, 2 cores:
+# PPO runs that were not shipped. Session 6's longer runs, each the shipped run's recipe and
+# seed (fast preset) on a longer schedule from scratch, 2 cores:
 #   original_sagittal 16 M steps (shipped: 8 M), 2344 s: 1.130 cm on its plane (shipped 1.065);
 #   shorter_horizontal 8 M steps (shipped: 2 M), 1097 s: 1.006 cm (shipped 0.934).
 # Both earned a higher return G and missed by more (compare.json). train_policies.sh ships
@@ -22,6 +22,14 @@ for run in original_sagittal:16000000 shorter_horizontal:8000000; do
   restore "$name"; trap - EXIT
   mv "runs/policies/$name" "runs/policies/${name}_$tag"
 done
+# Session 8: the shipped original_sagittal run's recipe and budget (fast preset, 8 M steps
+# from scratch) with seed 11 instead of the plan's 1, to see whether its 1.065 cm was the
+# seed's: 2527 s on 2 cores, 1.062 cm (compare.json's original_sagittal_seed11).
+.venv/bin/synergy train --preset fast --arm original --target-set sagittal --seed 11 \
+  --steps 8000000 --resume --out runs/seed11/original_sagittal
+.venv/bin/python -m synergy_core.training.shipped runs/seed11/original_sagittal original_sagittal_seed11 \
+  "OPENBLAS_NUM_THREADS=1 synergy train --preset fast --arm original --target-set sagittal --seed 11 --steps 8000000 --resume --out runs/seed11/original_sagittal" \
+  results/not_shipped/policies
 .venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
 # The arm transfer with the 8 M-step shorter_horizontal in place of the shipped one (the
 # frontal map replayed from results/paper, the two transfer searches run; under a minute):

@@ -1,7 +1,8 @@
-"""Longer PPO runs that were trained and not shipped (session 6), against the shipped
-policy of the same arm and plane, on its own 8 targets: deterministic error at the target
-and back home, the return G (eq. 2.15) and its effort part, per target. Each longer run
-earned a higher G and missed by more, so the shipped (shorter) run stays.
+"""PPO runs that were trained and not shipped, against the shipped policy of the same arm
+and plane, on its own 8 targets: deterministic error at the target and back home, the
+return G (eq. 2.15) and its effort part, per target. Each longer run (session 6) earned a
+higher G and missed by more, so the shipped (shorter) run stays; the original arm's
+sagittal policy from another seed (session 8, 11 instead of 1) missed by as much.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
 """
@@ -21,10 +22,11 @@ from synergy_core.training import load_policy
 
 HERE = Path(__file__).parent
 SHIPPED = HERE.parents[1] / "assets" / "policies"
-# (arm, target set): the not-shipped run's file name under policies/
+# compare.json's key: (arm, target set, the not-shipped run's file name under policies/)
 RUNS = {
-    ("original", "sagittal"): "original_sagittal_16m",
-    ("shorter", "horizontal"): "shorter_horizontal_8m",
+    "original_sagittal": ("original", "sagittal", "original_sagittal_16m"),
+    "shorter_horizontal": ("shorter", "horizontal", "shorter_horizontal_8m"),
+    "original_sagittal_seed11": ("original", "sagittal", "original_sagittal_seed11"),  # session 8
 }
 
 
@@ -49,4 +51,4 @@ def compare(arm: str, target_set: str, longer_run: str) -> dict[str, dict]:
 
 
 if __name__ == "__main__":
-    print(json.dumps({f"{arm}_{s}": compare(arm, s, run) for (arm, s), run in RUNS.items()}, indent=1))
+    print(json.dumps({key: compare(*run) for key, run in RUNS.items()}, indent=1))

@@ -15,7 +15,12 @@ from .checkpoint import save_checkpoint
 
 CANCEL_CHECK_INTERVAL_S = 0.5  # between rollouts too, so a cancel lands within ~a second
 # SB3's statistics of the previous update, copied into the row (diagnostics for tuning).
-TRAIN_STATS = {"train/std": "action_std", "train/approx_kl": "approx_kl", "train/clip_fraction": "clip_fraction"}
+TRAIN_STATS = {
+    "train/std": "action_std",
+    "train/approx_kl": "approx_kl",
+    "train/clip_fraction": "clip_fraction",
+    "train/actor_steps": "actor_steps",  # Spinning Up update only: actor steps before the KL stop
+}
 
 
 def _fmt_steps(n: float) -> str:

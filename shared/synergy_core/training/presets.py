@@ -5,6 +5,7 @@ Each preset is a flat dict of JSON-able values; ``resolve`` merges it with the f
 SB3 names are kept where they exist (``n_steps``, ``batch_size`` ...); our additions are
 ``vf_lr_scale`` (critic lr / actor lr), ``lr_final_fraction`` (linear decay end point),
 ``normalize_obs`` (fixed input scaling inside the network, policy.ObsScaler),
+``update`` (whose PPO update: "sb3" or "spinning_up", training/spinning_up.py),
 ``reward_scale`` (rewards multiplied before PPO sees them) and ``ortho_init``.
 """
 
@@ -24,12 +25,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "n_envs": 100,
         "n_steps": 100,
         "batch_size": 10_000,  # full batch: one gradient step per pass, as Spinning Up
-        # 80 policy iterations. SB3 runs actor and critic from one summed loss, so the critic
-        # also gets 80 (Spinning Up: always 80) and stops with the actor on the KL limit.
+        # Spinning Up's update (training/spinning_up.py), not SB3's: per update the actor
+        # takes up to n_epochs = 80 full-batch steps, stopping once KL(old || new), Spinning
+        # Up's mean(logp_old - logp), passes 1.5 target_kl = 0.015; then the critic always
+        # takes 80, on the discounted reward-to-go. SB3's update stops both together, and
+        # under this recipe soon after one step: a 30 M-step run stalled at 7-10 cm.
+        "update": "spinning_up",
         "n_epochs": 80,
-        # SB3 stops when approx KL > 1.5 target_kl, checked before each gradient step, as
-        # Spinning Up (0.015 = 1.5 x 0.01). SB3's estimator is mean((r - 1) - log r), Spinning
-        # Up's mean(logp_old - logp): same limit, slightly different statistic.
         "target_kl": 0.01,
         "gamma": 0.99,
         "gae_lambda": 0.97,
@@ -39,9 +41,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "learning_rate": 3e-4,
         "lr_final_fraction": 1.0,  # constant, as Spinning Up
         "vf_lr_scale": 1e-3 / 3e-4,
-        # Spinning Up regresses V on the discounted reward-to-go; SB3 on the TD(lambda)
-        # return (advantage + old value). Not configurable in SB3; a documented difference.
-        "vf_coef": 1.0,  # irrelevant to Adam on separate nets but for its epsilon
+        "vf_coef": 1.0,  # unused by the Spinning Up update: actor and critic step apart
         "ent_coef": 0.0,
         "max_grad_norm": 1e6,  # Spinning Up does not clip gradients
         "normalize_advantage": True,  # Spinning Up normalises advantages (over the batch)
@@ -61,6 +61,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "n_envs": 64,  # 6400 steps per update: more, smaller updates than the paper's 10 000
         "n_steps": 100,  # one whole episode per env per update
         "batch_size": 1600,  # 4 minibatches x 20 epochs = 80 gradient steps per update
+        "update": "sb3",  # SB3's PPO update: actor and critic from one summed loss
         "n_epochs": 20,  # the update dominates wall time, but each sample is worth 20 passes
         "target_kl": None,  # no KL stop: it cut late updates short in the paper recipe
         "gamma": 0.99,

@@ -100,12 +100,14 @@ def _earlier_stages(old_sidecar: Path, sidecar: dict[str, Any]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """python -m synergy_core.training.shipped RUN_DIR NAME COMMAND: ship RUN_DIR/policy.zip."""
+    """python -m synergy_core.training.shipped RUN_DIR NAME COMMAND [DIR]: ship
+    RUN_DIR/policy.zip as DIR/NAME.zip (DIR: assets/policies)."""
     import sys
 
-    run_dir, name, command = (argv or sys.argv[1:])[:3]
+    run_dir, name, command, *directory = (argv or sys.argv[1:])[:4]
     sidecar = json.loads((Path(run_dir) / "policy.json").read_text())
-    print(f"shipped {ship_policy(Path(run_dir) / 'policy.zip', sidecar, name, command)}")
+    out = Path(directory[0]) if directory else None
+    print(f"shipped {ship_policy(Path(run_dir) / 'policy.zip', sidecar, name, command, out)}")
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from .callbacks import TrainingCallback
 from .checkpoint import Checkpoint, load_checkpoint
 from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
 from .presets import resolve
+from .spinning_up import SpinningUpPPO
 
 
 class ScaleReward(VecEnvWrapper):
@@ -61,9 +62,14 @@ def _ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
+def algorithm(hp: dict[str, Any]) -> type[PPO]:
+    """Whose PPO update the recipe asks for; a checkpoint from before the choice is SB3's."""
+    return {"sb3": PPO, "spinning_up": SpinningUpPPO}[hp.get("update", "sb3")]
+
+
 def build_model(params: TrainParams, hp: dict[str, Any], env) -> PPO:
     schedules = sb3_custom_objects(hp)
-    return PPO(
+    return algorithm(hp)(
         ReachPolicy,
         env,
         learning_rate=schedules["learning_rate"],
@@ -174,7 +180,7 @@ def train_policy(
     wall_offset = 0.0
     try:
         if ckpt is not None:
-            model = PPO.load(ckpt.model_path, env=env, device="cpu", custom_objects=sb3_custom_objects(hp))
+            model = algorithm(hp).load(ckpt.model_path, env=env, device="cpu", custom_objects=sb3_custom_objects(hp))
             curve = list(ckpt.state["learning_curve"])
             wall_offset = float(ckpt.state["wall_s"])
             _restore_rng(base, model, ckpt.state["rng"])
