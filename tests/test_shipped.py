@@ -62,6 +62,7 @@ def test_the_command_line_ships_into_another_folder(tmp_path):
     assert record["policy_zip"] == "kept_run.zip" and record["commands"] == ["cmd"]
     assert (tmp_path / "kept" / "kept_run.zip").is_file()
 
+
 def test_the_shipped_horizontal_policy_reaches_its_targets():
     result = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL))
     summary = evaluate_policy(load_policy(result.policy_zip, result.config)).summary()

@@ -12,7 +12,7 @@ from stable_baselines3 import PPO
 from synergy_core.params import TrainParams
 from synergy_core.training import PRESETS, load_checkpoint, resolve, train_policy
 from synergy_core.training.spinning_up import SpinningUpPPO, reward_to_go
-from synergy_core.training.train import algorithm
+from synergy_core.training.train import algorithm, build_model, make_env
 
 N_ENVS, T = 10, 100  # one update = 10 episodes of the paper's 100 steps
 
@@ -64,6 +64,18 @@ def test_a_spinning_up_run_resumes_with_its_update(tmp_path):
     assert load_checkpoint(tmp_path).state["config"]["hyperparams"]["update"] == "spinning_up"
     assert adam_steps(resumed) == ({4}, {4})
 
+
+def test_the_critic_regresses_on_the_reward_to_go():
+    params = paper_params()
+    hp = resolve(params) | {"n_epochs": 1}
+    _, env = make_env(params, hp)
+    model = build_model(params, hp, env)
+    model.learn(N_ENVS * T)
+    env.close()
+    buffer = model.rollout_buffer  # get() flattened the returns env-major, not the rewards
+    expected = reward_to_go(buffer.rewards, buffer.episode_starts, model.gamma)  # (T, n_envs)
+    np.testing.assert_allclose(buffer.returns.reshape(N_ENVS, T).T, expected, rtol=1e-6)
+    assert not np.allclose(buffer.returns.ravel(), (buffer.advantages + buffer.values).ravel())  # not SB3's
 
 def test_it_refuses_rollouts_that_cut_an_episode():
     hp = resolve(paper_params()) | {"n_steps": 50, "batch_size": N_ENVS * 50}

@@ -41,7 +41,8 @@ class SpinningUpPPO(PPO):
         self._update_learning_rate(self.policy.optimizer)
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         buffer = self.rollout_buffer
-        if not buffer.episode_starts[0].all():
+        # Both ends: the first step must start episodes and the last must end them.
+        if not (buffer.episode_starts[0].all() and np.all(self._last_episode_starts)):
             raise ValueError("the Spinning Up update needs rollouts of whole episodes (n_steps a multiple of T)")
         # The value target: SB3's TD(lambda) returns give way to the reward-to-go, shuffled
         # with the rest of the batch by get().
