@@ -6,7 +6,8 @@
 # stretch's own newest is copied back there when it ends. The recipe's learning rate and
 # clip range are constant, so where a stretch stops does not change the run.
 #   sh results/paper_preset/command.sh [STEPS]   # train up to STEPS (default the full 30 M)
-# Then the figure of its learning curve beside the fast preset's:
+# Then the figure of its learning curve beside the fast preset's (and probe_scaling.py: the
+# same recipe for 2 M steps with scaled inputs and rewards):
 #   .venv/bin/python results/paper_preset/plot.py
 set -e
 export OPENBLAS_NUM_THREADS=1
