@@ -77,6 +77,7 @@ def test_the_critic_regresses_on_the_reward_to_go():
     np.testing.assert_allclose(buffer.returns.reshape(N_ENVS, T).T, expected, rtol=1e-6)
     assert not np.allclose(buffer.returns.ravel(), (buffer.advantages + buffer.values).ravel())  # not SB3's
 
+
 def test_it_refuses_rollouts_that_cut_an_episode():
     hp = resolve(paper_params()) | {"n_steps": 50, "batch_size": N_ENVS * 50}
     with pytest.raises(ValueError, match="whole episodes"):
