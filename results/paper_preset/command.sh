@@ -1,7 +1,7 @@
 #!/bin/sh
 # The paper preset's original-arm sagittal policy (the authors' Spinning Up recipe, 30 M
-# steps, seed 1 as the plan's), trained in stretches across sessions: 1.8-2.2 k steps/s on
-# 2 cores, so the 30 M steps take about 4 h. Each stretch resumes from the newest
+# steps, seed 1 as the plan's), trained in stretches across sessions: 1.8-4.5 k steps/s on
+# 2 cores, the 30 M steps 9002 s in all (NOTES.md). Each stretch resumes from the newest
 # checkpoint; on a fresh checkout that is the one committed under checkpoint/, and the
 # stretch's own newest is copied back there when it ends. The recipe's learning rate and
 # clip range are constant, so where a stretch stops does not change the run.
