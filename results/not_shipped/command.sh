@@ -43,3 +43,12 @@ cp results/not_shipped/policies/shorter_horizontal_8m.json assets/policies/short
   --params '{"shipped_policies": true, "sweep_sets": ["frontal"], "arm_transfer": true}'
 cp runs/transfer_8m/summary.json runs/transfer_8m/r2_curves.json runs/transfer_8m/run.json \
   results/not_shipped/transfer_shorter_horizontal_8m/
+# Session 9: the shipped original_sagittal run's recipe, budget and seed (fast preset, 8 M
+# steps, seed 1) with ReLU in place of tanh, the authors' command's activation: 1169 s on
+# 2 cores, 1.699 cm and a lower G (compare.json's original_sagittal_relu).
+.venv/bin/synergy train --preset fast --arm original --target-set sagittal --seed 1 \
+  --steps 8000000 --resume --out runs/relu/original_sagittal --params '{"activation": "relu"}'
+.venv/bin/python -m synergy_core.training.shipped runs/relu/original_sagittal original_sagittal_relu \
+  "OPENBLAS_NUM_THREADS=1 synergy train --preset fast --arm original --target-set sagittal --seed 1 --steps 8000000 --resume --out runs/relu/original_sagittal --params '{\"activation\": \"relu\"}'" \
+  results/not_shipped/policies
+.venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
