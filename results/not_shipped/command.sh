@@ -22,14 +22,20 @@ for run in original_sagittal:16000000 shorter_horizontal:8000000; do
   restore "$name"; trap - EXIT
   mv "runs/policies/$name" "runs/policies/${name}_$tag"
 done
-# Session 8: the shipped original_sagittal run's recipe and budget (fast preset, 8 M steps
-# from scratch) with seed 11 instead of the plan's 1, to see whether its 1.065 cm was the
-# seed's: 2527 s on 2 cores, 1.062 cm (compare.json's original_sagittal_seed11).
-.venv/bin/synergy train --preset fast --arm original --target-set sagittal --seed 11 \
-  --steps 8000000 --resume --out runs/seed11/original_sagittal
-.venv/bin/python -m synergy_core.training.shipped runs/seed11/original_sagittal original_sagittal_seed11 \
-  "OPENBLAS_NUM_THREADS=1 synergy train --preset fast --arm original --target-set sagittal --seed 11 --steps 8000000 --resume --out runs/seed11/original_sagittal" \
-  results/not_shipped/policies
+# Variants of the shipped original_sagittal run (fast preset, 8 M steps from scratch), each
+# trained into runs/<tag>/ and kept as policies/original_sagittal_<tag> with its command:
+# - session 8, seed 11 instead of the plan's 1, to see whether its 1.065 cm was the seed's:
+#   2527 s on 2 cores, 1.062 cm (compare.json's original_sagittal_seed11);
+# - session 9, ReLU in place of tanh, the authors' command's activation: 1169 s on 2 cores,
+#   1.699 cm and a lower G (compare.json's original_sagittal_relu).
+variant() {  # TAG 'EXTRA ARGS': the command is run as written and recorded as run
+  cmd="synergy train --preset fast --arm original --target-set sagittal --steps 8000000 --resume --out runs/$1/original_sagittal $2"
+  eval ".venv/bin/$cmd"
+  .venv/bin/python -m synergy_core.training.shipped "runs/$1/original_sagittal" "original_sagittal_$1" \
+    "OPENBLAS_NUM_THREADS=1 $cmd" results/not_shipped/policies
+}
+variant seed11 "--seed 11"
+variant relu "--seed 1 --params '{\"activation\": \"relu\"}'"
 .venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
 # The arm transfer with the 8 M-step shorter_horizontal in place of the shipped one (the
 # frontal map replayed from results/paper, the two transfer searches run; under a minute):
@@ -43,12 +49,3 @@ cp results/not_shipped/policies/shorter_horizontal_8m.json assets/policies/short
   --params '{"shipped_policies": true, "sweep_sets": ["frontal"], "arm_transfer": true}'
 cp runs/transfer_8m/summary.json runs/transfer_8m/r2_curves.json runs/transfer_8m/run.json \
   results/not_shipped/transfer_shorter_horizontal_8m/
-# Session 9: the shipped original_sagittal run's recipe, budget and seed (fast preset, 8 M
-# steps, seed 1) with ReLU in place of tanh, the authors' command's activation: 1169 s on
-# 2 cores, 1.699 cm and a lower G (compare.json's original_sagittal_relu).
-.venv/bin/synergy train --preset fast --arm original --target-set sagittal --seed 1 \
-  --steps 8000000 --resume --out runs/relu/original_sagittal --params '{"activation": "relu"}'
-.venv/bin/python -m synergy_core.training.shipped runs/relu/original_sagittal original_sagittal_relu \
-  "OPENBLAS_NUM_THREADS=1 synergy train --preset fast --arm original --target-set sagittal --seed 1 --steps 8000000 --resume --out runs/relu/original_sagittal --params '{\"activation\": \"relu\"}'" \
-  results/not_shipped/policies
-.venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json

@@ -4,10 +4,10 @@ SB3's ``PPO.train`` steps actor and critic together from one summed loss, so its
 stop halts the critic with the actor. Under the paper's recipe (full batch, lr 3e-4, the
 stop at 1.5 x 0.01) the actor's first step soon passes the limit: from about 2 M steps on
 the update stopped after one step, the critic got one step per 10 000 samples instead of
-80, and a 30 M-step run stalled at 7-10 cm (results/paper_preset/NOTES.md). Spinning Up trains the
-two in turn: the actor up to ``n_epochs`` full-batch steps on the clipped surrogate, each
-taken only while KL(old || new) <= 1.5 target_kl; then the critic always ``n_epochs``
-full-batch steps on (V(s_t) - R_t)^2, R_t the discounted reward-to-go.
+80, and a 30 M-step run stalled at 7-10 cm (results/paper_preset/NOTES.md). Spinning Up
+trains the two in turn: the actor up to ``n_epochs`` full-batch steps on the clipped
+surrogate, each taken only while KL(old || new) <= 1.5 target_kl; then the critic always
+``n_epochs`` full-batch steps on (V(s_t) - R_t)^2, R_t the discounted reward-to-go.
 """
 
 from __future__ import annotations
