@@ -34,12 +34,15 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=None)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--activation", default=None)
+    ap.add_argument("--params", default="{}", help="TrainParams fields as JSON, e.g. arm and task")
     ap.add_argument("--set", action="append", default=[], help="hyperparameter override key=json")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
 
     extra = {"activation": args.activation} if args.activation else {}
-    params = TrainParams(preset=args.preset, seed=args.seed, total_steps=args.steps, torch_threads=args.threads, **extra)
+    params = TrainParams.model_validate(
+        {"preset": args.preset, "seed": args.seed, "total_steps": args.steps, "torch_threads": args.threads, **extra, **json.loads(args.params)}
+    )
     hp = resolve(params)
     for item in args.set:
         key, value = item.split("=", 1)

@@ -102,3 +102,25 @@ def test_authors_hand_reading_lags_one_step():
 def test_sum_last_axis_is_numpy_sum_bit_for_bit(m):
     x = np.random.default_rng(m).uniform(-1, 1, (300, 100, m)) ** 2
     np.testing.assert_array_equal(task.sum_last_axis(x), np.sum(x, axis=-1))
+
+
+def test_raw_effort_charges_the_sampled_action_and_clamps_the_physics():
+    """effort_on="raw": the reward squares the action PPO sampled (spec §9), the arm moves
+    as with the clamped control; "clipped" charges the clamped control."""
+    from synergy_core.vecenv import ReachVecEnv
+
+    sampled = np.full((2, choices.N_JOINTS), 2.0)
+    runs = {}
+    for effort_on in ("raw", "clipped"):
+        env = ReachVecEnv(2, seed=0, effort_on=effort_on)
+        env.reset()
+        env.step_async(sampled)
+        obs, rewards, _, _ = env.step_wait()
+        runs[effort_on] = (obs, rewards, env.action_space.high[0])
+    k2_dt = choices.K2_EFFORT * choices.CONTROL_DT
+    np.testing.assert_allclose(runs["raw"][1], -k2_dt * 4.0 * choices.N_JOINTS, rtol=1e-6)
+    np.testing.assert_allclose(runs["clipped"][1], -k2_dt * 1.0 * choices.N_JOINTS, rtol=1e-6)
+    np.testing.assert_array_equal(runs["raw"][0], runs["clipped"][0])
+    assert runs["raw"][2] == choices.RAW_ACTION_BOUND and runs["clipped"][2] == 1.0
+    with pytest.raises(ValueError, match="effort_on"):
+        ReachVecEnv(2, effort_on="squared")

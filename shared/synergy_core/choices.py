@@ -21,15 +21,38 @@ ARM_LENGTHS = {  # paper table 4: (shoulder-to-elbow, elbow-to-wrist) in m
     "longer": (0.41, 0.32),
 }
 DENSITY = 1000.0  # code: inertias from geoms at water density
+# The authors' geometry, geom by geom (spec §9a). Capsules are (from, to, radius) segments
+# in their body's frame; the two link capsules stop short of the next joint by a gap, so
+# the shorter and longer arms (table 4) keep the same description.
 UPPER_ARM_RADIUS = 0.05  # code
 FOREARM_RADIUS = 0.035  # code
-# Ours: the code's capsules stop short of the joints; these gaps reproduce its masses
-# (3.2 kg upper arm, 1.05 kg forearm) from the link lengths, so other arms scale with them.
-UPPER_ARM_CAPSULE_GAP = 0.02
-FOREARM_CAPSULE_GAP = 0.044
-PALM_HALF_SIZE = (0.035, 0.025, 0.02)  # ours: a 0.14 kg box, as the code's palm weighs
-FINGER_RADIUS = 0.012  # ours: two capsules of 0.04 kg each, 0.08 kg as the code's fingers
-FINGER_LENGTH = 0.0725
+UPPER_ARM_CAPSULE_GAP = 0.015  # code: capsule (0,0,0) -> (0,0,-(U - 0.015))
+FOREARM_CAPSULE_GAP = 0.045  # code: capsule (0,0,0) -> (F - 0.045, 0, 0)
+PALM_BOX_CENTRE = (0.045, 0.0, 0.0)  # code
+PALM_HALF_SIZE = (0.045, 0.04, 0.01)  # code
+FINGER_OFFSETS_Y = (0.024, -0.008, 0.008, -0.024)  # code: four fingers across the palm
+FINGER_SEGMENTS = (  # code: three phalanges per finger, at y = each offset
+    ((0.0, 0.0), (0.03, 0.0), 0.008),
+    ((0.03, 0.0), (0.06, -0.01), 0.0075),
+    ((0.06, -0.01), (0.075, -0.018), 0.007),
+)  # ((x, z) from, (x, z) to, radius)
+THUMB_POS = (0.03, 0.04, 0.0)  # code: the thumb is a body of its own on the palm
+THUMB_SEGMENTS = (  # code
+    ((0.0, 0.0, 0.0), (0.02, 0.025, -0.01), 0.009),
+    ((0.02, 0.025, -0.01), (0.045, 0.035, -0.018), 0.009),
+    ((0.045, 0.035, -0.018), (0.058, 0.035, -0.022), 0.009),
+)
+# An earlier, simplified copy of the hand (two finger capsules, no thumb, a smaller palm):
+# 4.463 kg where the authors' arm weighs 4.529. Kept only as ArmParams(geometry=
+# "simplified") so the runs made on it can still be replayed.
+SIMPLIFIED_UPPER_ARM_CAPSULE_GAP = 0.02
+SIMPLIFIED_FOREARM_CAPSULE_GAP = 0.044
+SIMPLIFIED_PALM_HALF_SIZE = (0.035, 0.025, 0.02)
+SIMPLIFIED_FINGER_RADIUS = 0.012
+SIMPLIFIED_FINGER_LENGTH = 0.0725
+# Ours, for now: the shipped policies and results/paper were made on the simplified hand;
+# the default moves to "authors" with the policies and results recomputed on it.
+DEFAULT_ARM_GEOMETRY = "simplified"
 
 JOINT_NAMES = (
     "shoulder_abduction",
@@ -105,5 +128,8 @@ def cma_population_size(n_dims: int) -> int:
 
 # --- PPO (spec §4, §9); the presets themselves live in training/presets.py -------------
 PPO_HIDDEN = (256, 256)
+# Ours: the action space's half-width when the effort term sees the raw sampled action
+# ("effort_on": "raw"); wide enough that SB3's clip to the space never binds in practice.
+RAW_ACTION_BOUND = 10.0
 PPO_LOG_STD_INIT = -0.5  # code
 DEFAULT_ACTIVATION = "tanh"  # paper's text; the authors' command ran "relu" (option)

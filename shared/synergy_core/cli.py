@@ -195,7 +195,14 @@ def cmd_arm(a: argparse.Namespace) -> None:
     from .arm import ASSET_PATH, ArmSpec, arm_mjcf, write_asset
     from .params import ArmParams
 
-    spec = ArmSpec.from_params(ArmParams(name=a.name, upper_arm_length=a.upper, forearm_length=a.fore))
+    spec = ArmSpec.from_params(
+        ArmParams(
+            name=a.name,
+            upper_arm_length=a.upper,
+            forearm_length=a.fore,
+            **({"geometry": a.geometry} if a.geometry else {}),
+        )
+    )
     if a.write:
         print(f"wrote {write_asset(Path(a.write) if a.write != '-' else ASSET_PATH, spec)}")
     else:
@@ -279,6 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", choices=["original", "shorter", "longer"], default="original")
     p.add_argument("--upper", type=float, default=None, help="shoulder-to-elbow length (m)")
     p.add_argument("--fore", type=float, default=None, help="elbow-to-wrist length (m)")
+    p.add_argument(
+        "--geometry", choices=["authors", "simplified"], default=None, help="the hand's geoms (default: ArmParams')"
+    )
     p.add_argument("--write", nargs="?", const="-", help="write the file (default: assets/arm7dof.xml)")
 
     for name, help_ in (

@@ -35,6 +35,11 @@ class ArmParams(StrictModel):
     name: ArmName = "original"
     upper_arm_length: Annotated[float, Field(ge=0.15, le=0.6)] | None = None
     forearm_length: Annotated[float, Field(ge=0.1, le=0.5)] | None = None
+    geometry: Literal["authors", "simplified"] = Field(
+        default=choices.DEFAULT_ARM_GEOMETRY,
+        description="authors: the authors' palm, four three-phalanx fingers and thumb (4.529 kg for the "
+        "original arm); simplified: an earlier copy with two finger capsules and no thumb (4.463 kg).",
+    )
 
     def lengths(self) -> tuple[float, float]:
         upper, fore = choices.ARM_LENGTHS[self.name]

@@ -25,7 +25,8 @@ class ReachVecEnv(VecEnv):
     """``n_envs`` arms; each episode draws its target uniformly from the task's set.
 
     With ``fixed_targets`` env i always reaches target i (n_envs == number of targets),
-    as evaluation does.
+    as evaluation does. ``effort_on="raw"`` charges the effort term on the action as
+    sampled, before clamping, as the authors' PPO did (spec §9); "clipped" on the control.
     ``info`` at the end of an episode carries SB3's ``terminal_observation`` and
     ``episode`` ({r, l}) plus ``target_error_cm`` and ``home_error_cm``.
     """
@@ -38,6 +39,7 @@ class ReachVecEnv(VecEnv):
         seed: int = 0,
         nthread: int | None = None,
         fixed_targets: bool = False,
+        effort_on: str = "clipped",
     ):
         self.arm = ArmSpec.from_params(arm)
         self.model = build_model(self.arm)
@@ -48,13 +50,20 @@ class ReachVecEnv(VecEnv):
         if fixed_targets and n_envs != len(self.task.targets):
             raise ValueError(f"fixed_targets needs n_envs == {len(self.task.targets)} targets, got {n_envs}")
         self._fixed = fixed_targets
+        if effort_on not in ("clipped", "raw"):
+            raise ValueError(f"effort_on must be 'clipped' or 'raw', got {effort_on!r}")
+        self._raw_effort = effort_on == "raw"
+        # "raw": SB3 clips to the action space, so a wide one lets the sampled action
+        # through to the reward; the physics still clamps the control to [-1, 1].
+        bound = choices.RAW_ACTION_BOUND if self._raw_effort else 1.0
         super().__init__(
             n_envs,
             spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32),
-            spaces.Box(-1.0, 1.0, (choices.N_JOINTS,), np.float32),
+            spaces.Box(-bound, bound, (choices.N_JOINTS,), np.float32),
         )
         self._rng = np.random.default_rng(seed)
         self._actions = np.zeros((n_envs, choices.N_JOINTS))
+        self._sampled = self._actions
         self._state_out = np.empty((n_envs, 1, self.sim.nstate))
         self._start_episodes()
 
@@ -83,7 +92,9 @@ class ReachVecEnv(VecEnv):
         return self._obs()
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1), -1.0, 1.0)
+        sampled = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        self._actions = np.clip(sampled, -1.0, 1.0)
+        self._sampled = sampled if self._raw_effort else self._actions
 
     def step_wait(self):
         before = self._state
@@ -97,7 +108,7 @@ class ReachVecEnv(VecEnv):
             hand, vel = hand_and_velocity(self.kin, read[:, self.sim.qpos_slice], read[:, self.sim.qvel_slice], self.task)
             if self._step == self.task.t_target:
                 self._target_error = 100 * np.linalg.norm(goal - hand, axis=-1)
-        rewards = reward(self._actions, self.task, goal, hand, vel)
+        rewards = reward(self._sampled, self.task, goal, hand, vel)
         self._returns += rewards
         obs = self._obs()
         if self._step < self.task.t_finish:

@@ -6,7 +6,8 @@ SB3 names are kept where they exist (``n_steps``, ``batch_size`` ...); our addit
 ``vf_lr_scale`` (critic lr / actor lr), ``lr_final_fraction`` (linear decay end point),
 ``normalize_obs`` (fixed input scaling inside the network, policy.ObsScaler),
 ``update`` (whose PPO update: "sb3" or "spinning_up", training/spinning_up.py),
-``reward_scale`` (rewards multiplied before PPO sees them) and ``ortho_init``.
+``reward_scale`` (rewards multiplied before PPO sees them), ``ortho_init`` and
+``effort_on`` (the effort term on the "clipped" control or the "raw" sampled action).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ortho_init": False,  # Spinning Up keeps PyTorch's default init
         "normalize_obs": False,  # the code scales neither observations nor rewards
         "reward_scale": 1.0,
+        "effort_on": "clipped",
         "eval_every": 10,  # ours: deterministic errors in the learning curve every N updates
     },
     # Our tuned recipe: sub-cm at the 8 horizontal targets in the least wall time on 2 cores.
@@ -81,6 +83,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         # raw returns are ~0.05), which suits Adam's step sizes.
         "normalize_obs": True,
         "reward_scale": 20.0,
+        "effort_on": "clipped",
         "eval_every": 10,
     },
 }

@@ -50,7 +50,9 @@ class ScaleReward(VecEnvWrapper):
 
 def make_env(params: TrainParams, hp: dict[str, Any]) -> tuple[ReachVecEnv, Any]:
     """The vector env (targets drawn uniformly per episode) and what PPO steps."""
-    base = ReachVecEnv(hp["n_envs"], task=params.task, arm=params.arm, seed=params.seed)
+    base = ReachVecEnv(
+        hp["n_envs"], task=params.task, arm=params.arm, seed=params.seed, effort_on=hp.get("effort_on", "clipped")
+    )
     env = ScaleReward(base, hp["reward_scale"]) if hp["reward_scale"] != 1.0 else base
     return base, env
 
