@@ -71,10 +71,10 @@ def test_custom_lengths_validated():
         ArmParams(upper_arm_length=5.0)
 
 
-# --- the authors' geometry (spec §9a), checked against formulas written out here ------
+# --- the authors' geometry (their published model), checked against formulas written out here ------
 
 RHO = 1000.0
-AUTHORS_MASSES = {  # spec §9a (kg)
+AUTHORS_MASSES = {  # the authors' published model (kg)
     "original": {"upper_arm": 3.23322, "forearm": 1.04550, "total": 4.52937},
     "shorter": {"upper_arm": 2.84052, "forearm": 0.85307, "total": 3.94424},
     "longer": {"upper_arm": 3.62592, "forearm": 1.23792, "total": 5.11449},
@@ -112,7 +112,7 @@ def combine(parts):
 
 
 def spec_bodies(upper, fore):
-    """Each body's geoms as spec §9a writes them, in the body's own frame."""
+    """Each body's geoms as the authors' model has them, in the body's own frame."""
     y_fingers = (0.024, -0.008, 0.008, -0.024)
     phalanges = (((0, 0), (0.03, 0), 0.008), ((0.03, 0), (0.06, -0.01), 0.0075), ((0.06, -0.01), (0.075, -0.018), 0.007))
     return {
@@ -152,7 +152,7 @@ def test_authors_geometry_masses(name):
 
 @pytest.mark.parametrize("name", ["original", "shorter", "longer"])
 def test_authors_geometry_inertias_and_centres(name):
-    """Every geom of spec §9a, summed here from the capsule and box formulas: a geom
+    """Every geom of the authors' model, summed here from the capsule and box formulas: a geom
     missing, moved or resized changes some body's mass, centre or inertia."""
     upper, fore = choices.ARM_LENGTHS[name]
     model = arm.build_model(arm.ArmSpec.from_params(ArmParams(name=name, geometry="authors")))

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from synergy_core import arm, kinematics, simulate, task, vecenv
-from synergy_core.params import TaskParams
+from synergy_core import arm, choices, kinematics, simulate, task, vecenv
+from synergy_core.params import ArmParams, TaskParams
 
 
 @pytest.fixture(scope="module")
@@ -122,3 +122,36 @@ def test_no_arm_within_the_bounds_blows_up_under_the_hardest_torques(upper, fore
     with simulate.BatchSimulator(arm.build_model(arm.ArmSpec(upper=upper, fore=fore)), 1) as sim:
         states = sim.run(sim.home_states(len(controls)), controls)  # raises PhysicsError on a reset
     assert np.abs(states[..., sim.qvel_slice]).max() < 100.0
+
+
+@pytest.mark.parametrize("geometry", ["authors", "simplified"])
+def test_authors_hand_reading_is_mujoco_py_reading_xpos_straight_after_mj_step(geometry):
+    """hand_reading="authors" scores what the authors' mujoco-py loop saw: site_xpos read
+    right after mj_step, which still holds the pose from before that step's integration."""
+    spec = arm.ArmSpec.from_params(ArmParams(geometry=geometry))
+    model = arm.build_model(spec)
+    controls = np.random.default_rng(3).uniform(-0.6, 0.6, (2, choices.EPISODE_STEPS, model.nu))
+    stale = []
+    for u_seq in controls:
+        data = mujoco.MjData(model)
+        site = arm.hand_site_id(model)
+        seen = {}
+        for step, u in enumerate(u_seq, start=1):
+            data.ctrl[:] = u
+            mujoco.mj_step(model, data)
+            seen[step] = data.site_xpos[site].copy()  # no mj_kinematics: as mujoco-py read it
+        stale.append((seen[50], seen[100]))
+    authors = task.ReachingTask.from_params(TaskParams(hand_reading="authors"), spec)
+    kin = kinematics.HandKinematics.from_model(model)
+    with simulate.BatchSimulator(model, 1) as sim:
+        hand = simulate.simulate_controls(sim, kin, controls).hand
+        targets = authors.targets[:2]
+        at_target, at_home = simulate.reach_errors_cm(hand, targets, authors)
+        _, open_target, open_home = simulate.open_loop_returns(sim, kin, controls, targets, authors)
+    expected_target = [100 * np.linalg.norm(t - s[0]) for t, s in zip(targets, stale)]
+    expected_home = [100 * np.linalg.norm(authors.home - s[1]) for s in stale]
+    np.testing.assert_allclose(at_target, expected_target, atol=1e-9)
+    np.testing.assert_allclose(at_home, expected_home, atol=1e-9)
+    np.testing.assert_allclose(open_target, expected_target, atol=1e-9)
+    np.testing.assert_allclose(open_home, expected_home, atol=1e-9)
+

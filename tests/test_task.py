@@ -105,7 +105,7 @@ def test_sum_last_axis_is_numpy_sum_bit_for_bit(m):
 
 
 def test_raw_effort_charges_the_sampled_action_and_clamps_the_physics():
-    """effort_on="raw": the reward squares the action PPO sampled (spec §9), the arm moves
+    """effort_on="raw": the reward squares the action PPO sampled (as the authors' PPO), the arm moves
     as with the clamped control; "clipped" charges the clamped control."""
     from synergy_core.vecenv import ReachVecEnv
 

@@ -9,6 +9,7 @@ Gradients by forward differences in one batched rollout.
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py > results/fast_preset/reward_optimum.json
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py frontal > results/paper/reward_optimum_frontal.json
     OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py sagittal [original|shorter|longer] > results/paper/reward_optimum_sagittal[_shorter|_longer].json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py sagittal original authors > results/recipe_search/reward_optimum_sagittal.json
 """
 
 from __future__ import annotations
@@ -48,7 +49,8 @@ def main() -> None:
 
     target_set = sys.argv[1] if len(sys.argv) > 1 else "horizontal"
     arm = sys.argv[2] if len(sys.argv) > 2 else "original"
-    spec = ArmSpec.from_params(ArmParams(name=arm))
+    geometry = sys.argv[3] if len(sys.argv) > 3 else ArmParams().geometry
+    spec = ArmSpec.from_params(ArmParams(name=arm, geometry=geometry))
     model = build_model(spec)
     kin = HandKinematics.from_model(model)
     task = ReachingTask.from_params(TaskParams(target_set=target_set), spec)
@@ -56,7 +58,7 @@ def main() -> None:
         rows = [optimise(sim, kin, task, t) for t in task.targets]
     te = np.array([r["target_error_cm"] for r in rows])
     he = np.array([r["home_error_cm"] for r in rows])
-    print(json.dumps({"target_set": target_set, "arm": arm, "per_target": rows, "target_error_cm_mean": te.mean(), "home_error_cm_mean": he.mean()}, indent=1))
+    print(json.dumps({"target_set": target_set, "arm": arm, "geometry": geometry, "per_target": rows, "target_error_cm_mean": te.mean(), "home_error_cm_mean": he.mean()}, indent=1))
 
 
 if __name__ == "__main__":

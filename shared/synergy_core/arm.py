@@ -24,7 +24,7 @@ class ArmSpec:
     """Link lengths (m): shoulder-to-elbow ``upper`` and elbow-to-wrist ``fore``.
 
     ``geometry`` picks the hand: the authors' palm, four three-phalanx fingers and thumb
-    (spec §9a), or the simplified copy earlier runs were made on.
+    of their published model, or the simplified copy the first runs were made on.
     """
 
     upper: float = choices.UPPER_ARM_LENGTH
@@ -61,7 +61,7 @@ def _capsule(name: str, a, b, radius: float) -> str:
 
 
 def _authors_hand() -> tuple[str, str, str]:
-    """(palm geoms, finger geoms, thumb body) of spec §9a."""
+    """(palm geoms, finger geoms, thumb body) of the authors' published model."""
     palm = (
         f'<geom name="palm" type="box" pos="{_vec(choices.PALM_BOX_CENTRE)}" '
         f'size="{_vec(choices.PALM_HALF_SIZE)}"/>'

@@ -21,7 +21,7 @@ ARM_LENGTHS = {  # paper table 4: (shoulder-to-elbow, elbow-to-wrist) in m
     "longer": (0.41, 0.32),
 }
 DENSITY = 1000.0  # code: inertias from geoms at water density
-# The authors' geometry, geom by geom (spec §9a). Capsules are (from, to, radius) segments
+# The authors' geometry, geom by geom, as their published model has it. Capsules are (from, to, radius) segments
 # in their body's frame; the two link capsules stop short of the next joint by a gap, so
 # the shorter and longer arms (table 4) keep the same description.
 UPPER_ARM_RADIUS = 0.05  # code

@@ -26,7 +26,7 @@ class ReachVecEnv(VecEnv):
 
     With ``fixed_targets`` env i always reaches target i (n_envs == number of targets),
     as evaluation does. ``effort_on="raw"`` charges the effort term on the action as
-    sampled, before clamping, as the authors' PPO did (spec §9); "clipped" on the control.
+    sampled, before clamping, as the authors' PPO did (their Spinning Up PPO passes the raw Gaussian sample on); "clipped" on the control.
     ``info`` at the end of an episode carries SB3's ``terminal_observation`` and
     ``episode`` ({r, l}) plus ``target_error_cm`` and ``home_error_cm``.
     """
