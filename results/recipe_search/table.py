@@ -1,0 +1,90 @@
+"""The recipe search's table and learning-curve figure, from the runs' own files.
+
+    .venv/bin/python results/recipe_search/table.py   # writes table.md and learning_curves.png here
+
+One row per line of candidates.txt that has finished (summary.json present): the change
+from the fast preset, seed, steps, wall time, and the deterministic policy's mean error
+at the target and back home over the 8 targets (evaluation.json).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+PAPER_CM = {"horizontal": 0.781, "sagittal": 0.863}  # the paper's own policies (table 3)
+
+
+def candidates() -> list[dict[str, str]]:
+    rows = []
+    for line in (HERE / "candidates.txt").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            tag, target_set, seed, steps, flags = (p.strip() for p in line.split("|"))
+            rows.append({"tag": tag, "target_set": target_set, "seed": seed, "steps": steps, "flags": flags})
+    return rows
+
+
+def finished(rows: list[dict[str, str]]) -> list[tuple[dict[str, str], dict, list[dict]]]:
+    out = []
+    for row in rows:
+        folder = HERE / row["tag"]
+        if (folder / "summary.json").exists():
+            summary = json.loads((folder / "summary.json").read_text())
+            curve = json.loads((folder / "learning_curve.json").read_text())
+            out.append((row, summary, curve))
+    return out
+
+
+def markdown(runs) -> str:
+    lines = [
+        "| run | plane | seed | steps | change from `fast` | wall (s) | at the target (cm) | back home (cm) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row, s, _ in runs:
+        te, he = s["target_error_cm"], s["initial_error_cm"]
+        change = row["flags"].replace("|", "\\|") or "none"
+        lines.append(
+            f"| {row['tag']} | {row['target_set']} | {row['seed']} | {s['steps'] / 1e6:.1f} M | `{change}` | "
+            f"{s['wall_time_s']:.0f} | {te['mean']:.3f} ± {te['std']:.3f} | {he['mean']:.3f} ± {he['std']:.3f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def figure(runs, path: Path) -> None:
+    sets = sorted({row["target_set"] for row, _, _ in runs})
+    fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 4.2), squeeze=False)
+    for ax, target_set in zip(axes[0], sets):
+        for row, _, curve in runs:
+            if row["target_set"] != target_set:
+                continue
+            pts = [(c["steps"] / 1e6, c["eval_target_error_cm"]) for c in curve if "eval_target_error_cm" in c]
+            ax.plot(*zip(*pts), label=row["tag"], lw=1.2)
+        ax.axhline(PAPER_CM[target_set], color="k", ls="--", lw=1, label=f"paper {PAPER_CM[target_set]} cm")
+        optimum = HERE / f"reward_optimum_{target_set}.json"
+        if optimum.exists():
+            floor = json.loads(optimum.read_text())["target_error_cm_mean"]
+            ax.axhline(floor, color="k", ls=":", lw=1, label=f"the reward's optimum {floor:.3f} cm")
+        ax.set(yscale="log", xlabel="environment steps (M)", ylabel="deterministic error at the target (cm)", title=target_set)
+        ax.set_ylim(0.5, 30)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main() -> None:
+    runs = finished(candidates())
+    table = markdown(runs)
+    (HERE / "table.md").write_text(table)
+    figure(runs, HERE / "learning_curves.png")
+    print(table)
+
+
+if __name__ == "__main__":
+    main()
