@@ -2,8 +2,9 @@
 
 Science subcommands build the same parameter models the HTTP API validates (flags for the
 common fields, ``--params JSON`` for any other), show a progress bar and write their
-outputs to files. ``serve``, ``worker``, ``db`` and ``keys`` belong to the services and
-are imported only when asked for, so science commands start without web or queue code.
+outputs to files. ``serve``, ``worker``, ``db`` and ``keys`` belong to the services, and
+``jobs`` to the Python client (``synergy_client``); each is imported only when asked for,
+so science commands start without web, queue or client code.
 """
 
 from __future__ import annotations
@@ -296,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
         ("worker", "Start a Celery worker."),
         ("db", "Database commands (upgrade)."),
         ("keys", "Create, list and revoke API keys."),
+        ("jobs", "List, submit, follow, cancel and download jobs of a running service (SYNERGY_URL)."),
     ):
         s = sub.add_parser(name, help=help_, add_help=False)
         s.set_defaults(fn=None)
@@ -308,6 +310,10 @@ def main(argv: list[str] | None = None) -> int:
         from synergy_api.commands import main as service_main  # lazily: science commands never load it
 
         return int(service_main(argv) or 0)
+    if argv and argv[0] == "jobs":
+        from synergy_client.cli import main as client_main  # lazily, like the service commands
+
+        return client_main(argv, prog="synergy")
     args = build_parser().parse_args(argv)
     try:
         args.fn(args)

@@ -287,18 +287,16 @@ def test_cors_origins_are_applied(tmp_path: Path) -> None:
         dispose_all()
 
 
-def test_python_client_sends_its_key(secured: TestClient, auth_settings: Settings) -> None:
-    from synergy_api.client import Client
+def test_python_client_sends_its_key(secured: TestClient, auth_settings: Settings, monkeypatch: pytest.MonkeyPatch) -> None:
+    from synergy_client import Client, Unauthorized
 
     key = new_key(auth_settings, "read", "submit")
-    c = Client("http://testserver", api_key=key)
-    c.http = TestClient(secured.app, headers=dict(c.http.headers))
-    assert c.submit("experiment", {"preset": "smoke"})["status"] == "queued"
-    bare = Client("http://testserver", api_key="")
-    assert "authorization" not in bare.http.headers
-    bare.http = TestClient(secured.app)
-    with pytest.raises(RuntimeError, match="401"):
-        bare.submit("experiment", {"preset": "smoke"})
+    app = secured._transport  # the test client's in-process transport
+    assert Client("http://testserver", api_key=key, transport=app).submit("experiment", {"preset": "smoke"}).status == "queued"
+    monkeypatch.setenv("SYNERGY_API_KEY", key)
+    assert Client("http://testserver", transport=app).submit("experiment", {"preset": "smoke"}).status == "queued"
+    with pytest.raises(Unauthorized, match="401"):
+        Client("http://testserver", api_key="", transport=app).submit("experiment", {"preset": "smoke"})
 
 
 def test_the_fast_job_read_answers_as_the_route_does(secured: TestClient, auth_settings: Settings, monkeypatch: pytest.MonkeyPatch) -> None:

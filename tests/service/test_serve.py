@@ -14,7 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from synergy_api.client import Client
+from synergy_client import Client
 from synergy_store.db import dispose_all, session_scope
 from synergy_store.settings import Settings
 
@@ -54,9 +54,9 @@ def test_serve_embedded_runs_jobs_across_processes(tmp_path: Path) -> None:
         body = {"kind": "generalize", "params": {"repertories": [{"source": src, "n_synergies": 2}], "cma": {"generations": 2}}}
         client = Client(base)
         seen: list[str] = []
-        job = client.wait(client.submit("generalize", body["params"])["id"], timeout=90, on_change=lambda j: seen.append(j["status"]))
-        assert job["status"] == "succeeded", (job, log.read_text()[-3000:])
-        assert seen[-1] == "succeeded" and client.get(job["outputs"][0]["url"])["n_synergies"] == [2]
+        job = client.wait(client.submit("generalize", body["params"]).id, timeout=90, on_change=lambda j: seen.append(j.status))
+        assert job.status == "succeeded", (job, log.read_text()[-3000:])
+        assert seen[-1] == "succeeded" and client.generalization(job).n_synergies == [2]
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)

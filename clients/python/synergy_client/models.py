@@ -1,0 +1,97 @@
+"""The service's job schemas, mirrored (a test compares them with the OpenAPI)."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+FINISHED: tuple[JobStatus, ...] = ("succeeded", "failed", "cancelled")
+
+
+class Model(BaseModel):
+    # Fields the client does not know yet are ignored, so an older client keeps working.
+    model_config = ConfigDict(extra="ignore", frozen=True)
+
+
+class Link(Model):
+    id: uuid.UUID
+    url: str
+
+
+class OutputLink(Link):
+    type: str
+
+
+class ChildJob(Link):
+    kind: str
+    role: str | None
+    status: JobStatus
+    progress: float
+
+
+class JobSummary(Model):
+    id: uuid.UUID
+    url: str
+    kind: str
+    status: JobStatus
+    progress: float = Field(ge=0.0, le=1.0)
+    message: str
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    parent_id: uuid.UUID | None
+
+    @property
+    def finished(self) -> bool:
+        return self.status in FINISHED
+
+
+class Job(JobSummary):
+    params: dict[str, Any]
+    role: str | None
+    metrics: dict[str, Any] | None
+    error: str | None
+    updated_at: datetime
+    attempts: int
+    cancel_requested: bool
+    parent: Link | None
+    children: list[ChildJob]
+    outputs: list[OutputLink]
+
+    def output(self, type: str) -> OutputLink:
+        """The job's output of this type (``policy``, ``synergy_set``, ``experiment``, ...)."""
+        for o in self.outputs:
+            if o.type == type:
+                return o
+        raise LookupError(f"job {self.id} ({self.kind}, {self.status}) has no {type} output; it has {[o.type for o in self.outputs]}")
+
+
+class JobPage(Model):
+    items: list[JobSummary]
+    next_cursor: str | None
+
+
+class SeriesItem(Model):
+    """One point of a job's live series; the fields besides ``seq`` depend on the kind
+    (a PPO update, a CMA-ES generation, a sweep cell, an experiment stage)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    seq: int
+
+
+class SeriesPage(Model):
+    items: list[SeriesItem]
+    next: int
+
+
+class Health(Model):
+    status: str
+
+
+class Readiness(Model):
+    status: str
+    checks: dict[str, str]
