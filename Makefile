@@ -8,10 +8,12 @@ STAMP := $(VENV)/.installed
 .PHONY: venv demo test test-core test-service bench clean
 
 # torch first and pinned: left to the resolver it would pull a multi-GB CUDA build.
-$(STAMP): pyproject.toml
+# The Python client is its own distribution (clients/python), installed beside the service.
+$(STAMP): pyproject.toml clients/python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet torch==2.13.0
 	$(PIP) install --quiet -e ".[test]"
+	$(PIP) install --quiet -e clients/python
 	touch $(STAMP)
 
 venv: $(STAMP)

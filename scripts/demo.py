@@ -2,7 +2,8 @@
 
 Starts `synergy serve` (API + worker, SQLite store, SQLite-backed broker) on a free local
 port, submits an experiment over HTTP, follows its progress, prints the table-3 rows read
-back from the API and saves the figures it serves. Stops the server at the end. The default
+back from the API and saves the figures it serves, all through the Python client
+(``synergy_client``). Stops the server at the end. The default
 preset, demo, starts from the policies shipped in assets/policies and searches the paper's
 cells of the two new planes (500 CMA-ES generations, one repeat); smoke trains tiny
 policies from scratch instead.
@@ -24,6 +25,7 @@ from pathlib import Path
 import httpx
 from tqdm import tqdm
 
+from synergy_client import Client, Job, JobError, ServerError
 from synergy_core.cli import print_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,31 +45,32 @@ def start_server(port: int, data_dir: Path, log) -> subprocess.Popen:
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def wait_ready(client: httpx.Client, server: subprocess.Popen, timeout: float = 120) -> None:
+def wait_ready(client: Client, server: subprocess.Popen, timeout: float = 120) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if server.poll() is not None:
             raise SystemExit(f"synergy serve exited with {server.returncode}; see the log")
         try:
-            if client.get("/readyz").status_code == 200:
+            if client.ready().status == "ready":
                 return
-        except httpx.TransportError:
+        except (httpx.TransportError, ServerError):
             pass
         time.sleep(0.5)
     raise SystemExit("synergy serve did not become ready in time")
 
 
-def follow(client: httpx.Client, job_id: str) -> dict:
+def follow(client: Client, job_id: str) -> Job:
     shown = None
     with tqdm(total=1000, desc="experiment", bar_format="{l_bar}{bar}| {elapsed} {postfix}") as bar:
-        while True:
-            job = client.get(f"/jobs/{job_id}", params={"wait": 5}).raise_for_status().json()
-            if (job["progress"], job["message"]) != shown:  # redraw only on news
-                shown = (job["progress"], job["message"])
-                bar.n = int(1000 * job["progress"])
-                bar.set_postfix_str(job["message"][:60])
-            if job["status"] in ("succeeded", "failed", "cancelled"):
-                return job
+
+        def show(job: Job) -> None:
+            nonlocal shown
+            if (job.progress, job.message) != shown:  # redraw only on news
+                shown = (job.progress, job.message)
+                bar.n = int(1000 * job.progress)
+                bar.set_postfix_str(job.message[:60])
+
+        return client.wait(job_id, timeout=24 * 3600, on_change=show)
 
 
 def main() -> int:
@@ -84,25 +87,24 @@ def main() -> int:
     base = f"http://127.0.0.1:{port}"
     print(f"synergy serve on {base} (log: {log_path}, store and broker under {args.data_dir})")
     try:
-        with httpx.Client(base_url=base, timeout=30) as client:
+        with Client(base) as client:
             wait_ready(client, server)
             t0 = time.monotonic()
-            resp = client.post("/jobs", json={"kind": "experiment", "params": {"preset": args.preset}}).raise_for_status()
-            job = resp.json()
-            print(f"POST /jobs -> {resp.status_code}, Location: {resp.headers['location']}")
-            job = follow(client, job["id"])
-            if job["status"] != "succeeded":
-                print(f"experiment {job['status']}: {job.get('error')}", file=sys.stderr)
+            job = client.submit("experiment", {"preset": args.preset})
+            print(f"POST /jobs -> 202, Location: {job.url}")
+            try:
+                job = follow(client, str(job.id))
+            except JobError as e:
+                print(f"experiment {e.job.status}: {e.job.error}", file=sys.stderr)
                 return 1
-            exp = next(o for o in job["outputs"] if o["type"] == "experiment")
-            result = client.get(exp["url"]).raise_for_status().json()
-            print(f"\nTable 3 from GET {exp['url']} ({time.monotonic() - t0:.0f} s):\n")
-            print_table(result["rows"])
-            figures_dir = args.data_dir / "figures" / str(exp["id"])
-            figures_dir.mkdir(parents=True, exist_ok=True)
-            for fig in result.get("figures", []):
-                (figures_dir / f"{fig['name']}.png").write_bytes(client.get(fig["url"]).raise_for_status().content)
-            print(f"\nfigures: {figures_dir} ({len(result.get('figures', []))} PNG), also at {base}{exp['url']}/figures")
+            exp = job.output("experiment")
+            result = client.experiment(exp)
+            print(f"\nTable 3 from GET {exp.url} ({time.monotonic() - t0:.0f} s):\n")
+            print_table([row.model_dump() for row in result.rows])
+            figures_dir = args.data_dir / "figures" / str(exp.id)
+            for fig in result.figures:
+                client.figure(fig.url, figures_dir / f"{fig.name}.png")
+            print(f"\nfigures: {figures_dir} ({len(result.figures)} PNG), also at {base}{exp.url}/figures")
             print(f"API docs: {base}/docs")
         if args.keep_serving:
             print("serving until Ctrl-C")
