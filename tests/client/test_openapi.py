@@ -139,6 +139,8 @@ def compare(server: dict, sdefs: dict, client: dict, cdefs: dict, where: str, ou
     s_kinds, c_kinds = {kind(v) for v in s_vars}, {kind(v) for v in c_vars}
     if ("any",) in s_kinds or ("any",) in c_kinds:
         return
+    if s_kinds == {("map",)} and c_kinds == {("object",)} and all(untyped_map(v) for v in s_vars):
+        return  # the server promises any object; the client may type what it reads (parsed for real elsewhere)
     if s_kinds != c_kinds:
         out.append(f"{where}: server {sorted(map(str, s_kinds))}, client {sorted(map(str, c_kinds))}")
         return
@@ -158,6 +160,11 @@ def compare(server: dict, sdefs: dict, client: dict, cdefs: dict, where: str, ou
             compare(s["items"], sdefs, c["items"], cdefs, f"{where}[]", out)
         elif kind(s) == ("map",) and isinstance(s.get("additionalProperties"), dict) and isinstance(c.get("additionalProperties"), dict):
             compare(s["additionalProperties"], sdefs, c["additionalProperties"], cdefs, f"{where}{{}}", out)
+
+
+def untyped_map(schema: dict[str, Any]) -> bool:
+    extra = schema.get("additionalProperties", True)
+    return extra is True or extra == {}
 
 
 def typed(schema: dict[str, Any], defs: dict[str, Any]) -> bool:

@@ -80,7 +80,7 @@ class Evaluation(Resource):
 
 class SynergyMatrices(_Arrays):
     n_synergies: int
-    r2: float
+    r2: float | None
     W: Array
     H: Array
 
@@ -91,7 +91,7 @@ class SynergySet(Resource):
     policy_id: uuid.UUID | None
     evaluation_id: uuid.UUID | None
     max_synergies: int
-    r2_curve: list[float]
+    r2_curve: list[float | None]
     X_shape: list[int] | None
     synergies: dict[str, SynergyMatrices]
 
