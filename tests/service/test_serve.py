@@ -93,7 +93,7 @@ def test_serve_with_several_api_processes_serves_the_store_and_stops_them_all(tm
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and "Started server process" not in log.read_text():
             time.sleep(0.3)
-        jid = Client(f"http://127.0.0.1:{port}").submit("experiment", {"preset": "smoke"})["id"]  # auth off: embedded, localhost
+        jid = str(Client(f"http://127.0.0.1:{port}").submit("experiment", {"preset": "smoke"}).id)  # auth off: embedded, localhost
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as c:
             for _ in range(20):
                 r = c.get(f"/jobs/{jid}", headers={"Connection": "close"})
