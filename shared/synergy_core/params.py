@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from . import choices
 
@@ -51,19 +51,12 @@ class TaskParams(StrictModel):
 
     target_set: TargetSetName = "horizontal"
     n_directions: Literal[8, 32] = 8
-    targets: Annotated[list[tuple[Coordinate, Coordinate, Coordinate]], Field(max_length=MAX_TARGETS)] | None = Field(
+    targets: Annotated[list[tuple[Coordinate, Coordinate, Coordinate]], Field(min_length=1, max_length=MAX_TARGETS)] | None = Field(
         default=None, description="User-given targets (m, world frame); overrides target_set."
     )
     velocity_term: Literal["joint", "hand"] = choices.DEFAULT_VELOCITY_TERM
     direction_convention: Literal["code", "paper"] = choices.DEFAULT_DIRECTION_CONVENTION
     hand_reading: Literal["after_step", "authors"] = choices.DEFAULT_HAND_READING
-
-    @field_validator("targets")
-    @classmethod
-    def _at_least_one(cls, v):
-        if v is not None and len(v) == 0:
-            raise ValueError("targets must hold at least one [x, y, z] point")
-        return v
 
 
 class TrainParams(StrictModel):
@@ -138,7 +131,11 @@ class RepertoryRef(StrictModel):
 class GeneralizeParams(StrictModel):
     """Combine repertories W' = [W_1 ... W_k] and tune activations per target."""
 
-    repertories: Annotated[list[RepertoryRef], Field(min_length=1, max_length=4)]
+    # "contains" states _some_synergies in the JSON schema: n_synergies are >= 0, so they
+    # add up to at least 1 exactly when one of them is at least 1.
+    repertories: Annotated[list[RepertoryRef], Field(min_length=1, max_length=4, json_schema_extra={
+        "contains": {"type": "object", "properties": {"n_synergies": {"type": "integer", "minimum": 1}}, "required": ["n_synergies"]},
+    })]
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams(target_set="frontal")
     cma: CMAParams = CMAParams()

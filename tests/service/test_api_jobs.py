@@ -95,7 +95,7 @@ def test_oversized_body_is_413(client: TestClient) -> None:
     assert r.status_code == 413
 
 
-def test_unknown_references_are_422_naming_the_field(client: TestClient) -> None:
+def test_unknown_references_are_404_naming_the_field(client: TestClient) -> None:
     for body, field in [
         ({"kind": "evaluate", "params": {"policy": "nope"}}, "policy"),
         ({"kind": "extract", "params": {"policy": str(uuid.uuid4())}}, "policy"),
@@ -104,7 +104,7 @@ def test_unknown_references_are_422_naming_the_field(client: TestClient) -> None
         ({"kind": "experiment", "params": {"horizontal_policy": "x"}}, "horizontal_policy"),
     ]:
         r = client.post("/jobs", json=body)
-        assert r.status_code == 422 and field in r.json()["message"], r.text
+        assert r.status_code == 404 and field in r.json()["message"], r.text
 
 
 def test_list_filters_newest_first_and_cursor(client: TestClient) -> None:

@@ -5,15 +5,50 @@ Anything unexpected becomes a JSON 500 without a traceback (and is logged)."""
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import compile_path
 
 log = logging.getLogger("synergy.api")
+
+
+class ErrorBody(BaseModel):
+    """Every error answer's body."""
+
+    detail: Any = Field(description="A string, or FastAPI's list of `{loc, msg, type}` for invalid input.")
+    message: str = Field(description="One line a person can act on, naming the field and the bound.")
+
+
+ERROR_DESCRIPTIONS: dict[int, str] = {
+    400: "The body is not JSON (it could not be parsed)",
+    401: "No API key, or an unknown, malformed or revoked one",
+    403: "The API key lacks the scope this operation needs (read for GET, submit otherwise)",
+    404: "No such id",
+    409: "Conflict with the current state",
+    413: "Request body over SYNERGY_MAX_REQUEST_BYTES (by its declared Content-Length)",
+    422: "Invalid input; `message` names the field and the bound",
+}
+_CHALLENGE = {"WWW-Authenticate": {"description": "`Bearer`, with `error=` for a refused key", "schema": {"type": "string"}}}
+
+
+def error_responses(*codes: int, descriptions: Mapping[int, str] | None = None) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` for error answers, each with the JSON error body: the one
+    place every route and router takes them from. ``descriptions`` replace the usual
+    wording by code."""
+    out: dict[int | str, dict[str, Any]] = {}
+    for code in codes:
+        entry: dict[str, Any] = {"description": (descriptions or {}).get(code, ERROR_DESCRIPTIONS[code]), "model": ErrorBody}
+        if code in (401, 403):
+            entry["headers"] = _CHALLENGE
+        out[code] = entry
+    return out
 
 
 class ApiError(Exception):
@@ -31,12 +66,29 @@ def invalid(loc: list[str | int], message: str) -> ApiError:
     return ApiError(422, f"{'.'.join(map(str, loc))}: {message}", [{"loc": loc, "msg": message, "type": "value_error"}])
 
 
+def missing(loc: list[str | int], message: str) -> ApiError:
+    """A 404 in the same shape, for an id in a body or query that names nothing."""
+    return ApiError(404, f"{'.'.join(map(str, loc))}: {message}", [{"loc": loc, "msg": message, "type": "not_found"}])
+
+
 def _describe(err: dict[str, Any]) -> str:
     loc = ".".join(str(p) for p in err.get("loc", ()))
     msg = err.get("msg", "invalid")
     ctx = err.get("ctx") or {}
     bounds = ", ".join(f"{k}={v}" for k, v in ctx.items() if k in ("ge", "gt", "le", "lt", "min_length", "max_length"))
     return f"{loc}: {msg}" + (f" ({bounds})" if bounds and str(next(iter(ctx.values()), "")) not in msg else "")
+
+
+def allowed_methods(request: Request) -> list[str]:
+    """The methods the OpenAPI documents at this path. Starlette's own 405 names only the
+    first route that matched the path (``/jobs`` is two routes, GET and POST)."""
+    path = request.scope["path"]
+    return sorted(
+        method.upper()
+        for template, operations in request.app.openapi()["paths"].items()
+        if compile_path(template)[0].fullmatch(path)
+        for method in operations
+    )
 
 
 def install(app: FastAPI) -> None:
@@ -52,9 +104,12 @@ def install(app: FastAPI) -> None:
         return JSONResponse({"detail": detail, "message": message}, status_code=422)
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         msg = exc.detail if isinstance(exc.detail, str) else "error"
-        return JSONResponse({"detail": exc.detail, "message": msg}, status_code=exc.status_code, headers=exc.headers)
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:
+            headers["Allow"] = ", ".join(allowed_methods(request))
+        return JSONResponse({"detail": exc.detail, "message": msg}, status_code=exc.status_code, headers=headers)
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, Field
 from sqlalchemy import text
 
 from synergy_store.broker import broker_reachable
@@ -16,12 +17,17 @@ from .deps import CeleryDep, ReadSession
 router = APIRouter(tags=["health"])
 
 
+class Readiness(BaseModel):
+    status: Literal["ready", "not ready"]
+    checks: dict[str, str] = Field(description="`ok`, or why not, for `database` and `broker`.")
+
+
 @router.get("/healthz")
 def healthz() -> dict[str, str]:
     return {"status": "ok"}
 
 
-@router.get("/readyz", responses={503: {"description": "Database or broker unreachable"}})
+@router.get("/readyz", response_model=Readiness, responses={503: {"model": Readiness, "description": "Database or broker unreachable"}})
 async def readyz(session: ReadSession, celery: CeleryDep) -> JSONResponse:
     checks: dict[str, Any] = {}
     try:

@@ -16,6 +16,7 @@ from synergy_store.settings import Settings, get_settings
 
 from . import errors, health
 from .auth import authorize
+from .errors import error_responses
 from .jobs.endpoints import router as jobs_router
 from .jobs.reads import FastJobRead
 from .results.endpoints import router as results_router
@@ -64,9 +65,12 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
 
     app.add_middleware(CapBody, limit=settings.max_request_bytes)
     app.include_router(health.router)
-    # Health stays open (probes carry no key); everything else needs a key when auth is on.
-    app.include_router(jobs_router, dependencies=[Depends(authorize)])
-    app.include_router(results_router, dependencies=[Depends(authorize)])
+    # Health stays open (probes carry no key); everything else needs a key when auth is on,
+    # and only then declares bearer security and its 401/403, so the OpenAPI matches the mode.
+    guard = [Depends(authorize)] if settings.auth_required else []
+    refusals = error_responses(401, 403) if settings.auth_required else {}
+    app.include_router(jobs_router, dependencies=guard, responses=refusals)
+    app.include_router(results_router, dependencies=guard, responses=refusals)
     return app
 
 

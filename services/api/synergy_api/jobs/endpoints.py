@@ -5,29 +5,58 @@ from __future__ import annotations
 import asyncio
 import time
 import uuid
-from typing import Annotated
+from typing import Annotated, Any
 
 from anyio import to_thread
-from fastapi import APIRouter, Body, Header, Query, Request, Response
+from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
+from fastapi.exceptions import RequestValidationError
+from pydantic import TypeAdapter, ValidationError
 
-from synergy_store import jobs as store
 from synergy_store.models import FINISHED
 
 from .. import auth
 from ..deps import CeleryDep, ReadSession, WriteSessions
-from ..errors import invalid
+from ..errors import error_responses
+from ..links import link, output_links
 from . import reads, service
-from .schemas import SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
+from .schemas import SUBMIT_DESCRIPTION, SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 MAX_WAIT_S = 30.0
 POLL_S = 0.25
 
-ERRORS = {404: {"description": "No such job"}, 422: {"description": "Invalid input; `message` names the field and the bound"}}
+SUBMIT_ERRORS = error_responses(400, 404, 409, 413, 422, descriptions={
+    404: "An id in `params` names no output, nor a finished job that made one; `message` names the field",
+    409: "Idempotency-Key already used with another body",
+})
+LOCATION = {"Location": {"description": "`/jobs/{id}` of the job", "schema": {"type": "string"}}}
+JOB_LINKS = {"job": link("/jobs/{job_id}", "Watch the job", job_id="$response.body#/id")}
+ETAG = {"ETag": {"description": "The job's current version; send it back in If-None-Match", "schema": {"type": "string"}}}
 
 
-@router.post("", status_code=202, response_model=JobOut, responses={409: {"description": "Idempotency-Key reused with another body"}, 422: ERRORS[422]})
+_STRICT_BODY: TypeAdapter[Any] = TypeAdapter(JobCreate)
+
+
+async def strict_json_types(request: Request) -> None:
+    """The body's JSON types as the schema states them: pydantic's lax mode, which validates
+    the route's body, would also take 0 for false or "5" for 5. JSON Schema counts 10.0 as
+    an integer, so strict mode's refusal of it is not kept."""
+    try:
+        _STRICT_BODY.validate_json(await request.body(), strict=True)
+    except ValidationError as e:
+        refused = [err for err in e.errors() if not _integral_float(err)]
+        if refused:
+            raise RequestValidationError([{**err, "loc": ("body", *err["loc"])} for err in refused]) from None
+
+
+def _integral_float(err: Any) -> bool:
+    value = err.get("input")
+    return err["type"] == "int_type" and isinstance(value, float) and value.is_integer()
+
+
+@router.post("", status_code=202, response_model=JobOut, description=SUBMIT_DESCRIPTION, dependencies=[Depends(strict_json_types)],
+             responses={202: {"description": "The job, as GET /jobs/{id} shows it", "headers": LOCATION, "links": JOB_LINKS}, **SUBMIT_ERRORS})
 def submit_job(
     body: Annotated[JobCreate, Body(openapi_examples=SUBMIT_EXAMPLES)],
     session: ReadSession,
@@ -45,28 +74,31 @@ def submit_job(
     return service.detail(session, job.id)
 
 
-@router.get("", response_model=JobPage, responses={422: ERRORS[422]})
+@router.get("", response_model=JobPage, responses={
+    200: {"description": "A page of jobs", "links": {"newest": link("/jobs/{job_id}", "The newest job on the page", job_id="$response.body#/items/0/id")}},
+    **error_responses(404, 422, descriptions={404: "The cursor names no job"}),
+})
 def list_jobs(
     session: ReadSession,
     status: JobStatus | None = None,
     kind: JobKind | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
-    cursor: Annotated[str | None, Query(max_length=200)] = None,
+    cursor: Annotated[uuid.UUID | None, Query(description="`next_cursor` of the previous page: the id of the last job on it.")] = None,
 ) -> JobPage:
-    try:
-        rows, nxt = store.list_jobs(session, status=status, kind=kind, limit=limit, cursor=cursor)
-    except ValueError as e:
-        raise invalid(["query", "cursor"], str(e)) from None
-    return JobPage(items=[service.summary(j) for j in rows], next_cursor=nxt)
+    return service.page(session, status, kind, limit, cursor)
 
 
-@router.get("/{job_id}", response_model=JobOut, responses={304: {"description": "Not modified (If-None-Match)"}, **ERRORS})
+@router.get("/{job_id}", response_model=JobOut, responses={
+    200: {"description": "The job", "headers": ETAG, "links": output_links("/outputs/0/id")},
+    304: {"description": "Not modified: the job still has an ETag given in If-None-Match", "headers": ETAG},
+    **error_responses(404, 422, descriptions={404: "No such job"}),
+})
 @auth.checks_key_itself
 async def get_job(
     job_id: uuid.UUID,
     request: Request,
-    wait: Annotated[float, Query(ge=0.0, le=MAX_WAIT_S, description="Long-poll: answer as soon as the job changes, or after this many seconds.")] = 0.0,
-    if_none_match: Annotated[str | None, Header(max_length=200)] = None,
+    wait: Annotated[float, Query(ge=0.0, le=MAX_WAIT_S, description="Long-poll: answer as soon as the job changes, or after this many seconds (at most SYNERGY_MAX_WAIT_SECONDS).")] = 0.0,
+    if_none_match: Annotated[str | None, Header(max_length=reads.MAX_HEADER, description="ETags from earlier answers, comma-separated; any text up to the bound.")] = None,
 ) -> Response:
     engine = request.app.state.read_engine
     bound = min(wait, request.app.state.settings.max_wait_seconds)
@@ -82,7 +114,8 @@ async def get_job(
     return reads.respond(status, body, tag, if_none_match)
 
 
-@router.post("/{job_id}/cancel", status_code=202, response_model=JobOut, responses={409: {"description": "The job already finished"}, **ERRORS})
+@router.post("/{job_id}/cancel", status_code=202, response_model=JobOut,
+             responses=error_responses(404, 409, 413, 422, descriptions={404: "No such job", 409: "The job already finished"}))
 def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions) -> JobOut:
     service.cancel(writer, job_id)
     return service.detail(session, job_id)

@@ -61,25 +61,27 @@ JobCreate = Annotated[
     TrainJob | EvaluateJob | ExtractJob | GeneralizeJob | SweepJob | ExperimentJob, Field(discriminator="kind")
 ]
 
+# Every example is a request the server accepts on an empty store; requests that name
+# earlier outputs are in the description instead, since their ids exist only once made.
 SUBMIT_EXAMPLES: dict[str, dict[str, Any]] = {
     "experiment": {"summary": "The paper end to end, smoke budget", "value": {"kind": "experiment", "params": {"preset": "smoke"}}},
     "train": {
         "summary": "Train a small horizontal policy",
         "value": {"kind": "train", "params": {"preset": "smoke", "total_steps": 2000, "task": {"target_set": "horizontal"}}},
     },
-    "extract": {"summary": "Synergies of a policy (id from a train job)", "value": {"kind": "extract", "params": {"policy": "<policy or train-job id>"}}},
-    "generalize": {
-        "summary": "Combine 5 horizontal and 4 sagittal synergies on the frontal targets",
-        "value": {
-            "kind": "generalize",
-            "params": {
-                "repertories": [{"source": "<synergy-set id>", "n_synergies": 5}, {"source": "<synergy-set id>", "n_synergies": 4}],
-                "task": {"target_set": "frontal"},
-                "cma": {"generations": 3},
-            },
-        },
-    },
+    "shipped": {"summary": "The shipped horizontal policy (no training)", "value": {"kind": "train", "params": {"shipped": True}}},
 }
+
+SUBMIT_DESCRIPTION = """Validate, record and enqueue a job; answers 202 with it and `Location: /jobs/{id}`.
+`params` may be left out for `train` and `experiment` (every field then takes its default).
+
+Kinds that read earlier outputs name them by id: the output's own id, or the id of the job
+that made it (an id that names neither is a 404 naming the field). With real ids:
+
+* `{"kind": "extract", "params": {"policy": "<policy or train-job id>"}}`
+* `{"kind": "generalize", "params": {"repertories": [{"source": "<synergy-set or extract-job id>", "n_synergies": 5},
+  {"source": "<another>", "n_synergies": 4}], "task": {"target_set": "frontal"}, "cma": {"generations": 3}}}`
+"""
 
 
 class Link(BaseModel):
@@ -126,4 +128,4 @@ class JobOut(JobSummary):
 
 class JobPage(BaseModel):
     items: list[JobSummary]
-    next_cursor: str | None = Field(description="Pass as ?cursor= for the next (older) page; null on the last page.")
+    next_cursor: uuid.UUID | None = Field(description="Pass as ?cursor= for the next (older) page (the id of this page's last job); null on the last page.")

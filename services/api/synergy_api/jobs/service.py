@@ -17,8 +17,8 @@ from synergy_store.broker import send_run
 from synergy_store.models import FINISHED, ApiKey, Job, Policy, SynergySetRow
 from synergy_store.outputs import resolve
 
-from ..errors import ApiError, invalid, not_found
-from .schemas import ChildJob, JobOut, JobSummary, Link, OutputLink
+from ..errors import ApiError, invalid, missing, not_found
+from .schemas import ChildJob, JobOut, JobPage, JobSummary, Link, OutputLink
 
 if TYPE_CHECKING:
     from celery import Celery
@@ -36,14 +36,15 @@ OUTPUT_URLS = {
 
 
 def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
-    """Every id a request names must exist now, so a typo is a 422 and not a failed job."""
+    """Every id a request names must exist now, so a typo is a 404 naming the field and not
+    a failed job. (Any text is a well-formed reference, so naming nothing is not a 422.)"""
 
     def need(table: type, ref: str | None, loc: list[str | int], what: str) -> Any:
         if ref is None:
             return None
         row = resolve(s, table, ref)
         if row is None:
-            raise invalid(["body", kind, "params", *loc], f"no {what} with id {ref!r} (give its id or the id of the job that made it)")
+            raise missing(["body", kind, "params", *loc], f"no {what} with id {ref!r} (give its id or the id of the job that made it)")
         return row
 
     if kind in ("evaluate", "extract"):
@@ -96,6 +97,18 @@ def _replay(old: Job, digest: str) -> Job:
     if old.request_hash != digest:
         raise ApiError(409, f"Idempotency-Key already used for another request (job {old.id}); use a new key for a new request")
     return old
+
+
+def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: uuid.UUID | None) -> JobPage:
+    """One page, newest first, after the job ``cursor`` names (the last of the page before)."""
+    after = None
+    if cursor is not None:
+        last = store.get_job(s, cursor)
+        if last is None:
+            raise missing(["query", "cursor"], f"no job with id {cursor}")
+        after = store.encode_cursor(last)
+    rows, more = store.list_jobs(s, status=status, kind=kind, limit=limit, cursor=after)
+    return JobPage(items=[summary(j) for j in rows], next_cursor=rows[-1].id if more else None)
 
 
 def summary(job: Any) -> JobSummary:

@@ -1,0 +1,109 @@
+"""Response bodies of the results routes. Arrays are nested JSON lists of numbers, ``null``
+where the value is not a number (e.g. the cells of a sweep with L' = 0); each field says
+its shape (N targets, T steps, R repeats, G generations, S snapshots, L' synergies)."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+Number = float | None
+Vector = list[Number]
+Matrix = list[Vector]
+Tensor3 = list[Matrix]
+Tensor4 = list[Tensor3]
+
+
+class FigureLink(BaseModel):
+    name: str = Field(description="The figure's name; GET its url for the PNG.")
+    url: str
+
+
+class ResultOut(BaseModel):
+    """What every result has: where it is, the job that made it, its figures."""
+
+    id: uuid.UUID
+    url: str
+    job_id: uuid.UUID
+    job_url: str
+    created_at: datetime
+    figures: list[FigureLink]
+
+
+class PolicyOut(ResultOut):
+    download_url: str = Field(description="The stable-baselines3 zip.")
+    size_bytes: int = Field(ge=0)
+    config: dict[str, Any] = Field(description="The resolved training parameters.")
+    arm: dict[str, Any]
+    target_set: str
+    steps: int = Field(ge=0)
+    wall_time_s: float
+    learning_curve: list[dict[str, Any]] = Field(description="One entry per PPO update: steps, return, losses.")
+
+
+class EvaluationOut(ResultOut):
+    policy_id: uuid.UUID | None
+    arm: dict[str, Any]
+    task: dict[str, Any]
+    summary: dict[str, Any] = Field(description="Mean and s.d. of the target and initial-posture errors (cm).")
+    targets: Matrix = Field(description="(N, 3) target positions (m).")
+    actions: Tensor3 = Field(description="(N, T, 7) joint torques.")
+    hand: Tensor3 = Field(description="(N, T+1, 3) hand positions (m).")
+    target_error_cm: Vector = Field(description="(N,)")
+    home_error_cm: Vector = Field(description="(N,) at the initial posture after t_finish.")
+
+
+class SynergiesOfL(BaseModel):
+    n_synergies: int = Field(ge=1)
+    r2: Number
+    W: Matrix = Field(description="(1400, L) spatiotemporal synergies.")
+    H: Matrix = Field(description="(L, N) activations.")
+
+
+class SynergySetOut(ResultOut):
+    policy_id: uuid.UUID | None
+    evaluation_id: uuid.UUID | None
+    max_synergies: int = Field(ge=1)
+    r2_curve: list[Number] = Field(description="R^2 of X ~ W H for L = 1..max_synergies.")
+    X_shape: list[int] | None = Field(description="Shape of X (1400, N); download it with ?format=npy&matrix=X.")
+    synergies: dict[str, SynergiesOfL] = Field(description="By L (as a string): every L, or only ?n=.")
+
+
+class GeneralizationOut(ResultOut):
+    n_synergies: list[int] = Field(description="L of each repertory combined.")
+    generations: int
+    summary: dict[str, Any] = Field(description="Mean and s.d. of the target and initial-posture errors (cm).")
+    targets: Matrix = Field(description="(N, 3)")
+    h: Tensor3 = Field(description="(R, N, L') activations found.")
+    torques: Tensor4 = Field(description="(R, N, T, 7) decoded torques.")
+    hand: Tensor4 = Field(description="(R, N, T+1, 3)")
+    target_error_cm: Matrix = Field(description="(R, N)")
+    home_error_cm: Matrix = Field(description="(R, N)")
+    fitness_history: Tensor3 = Field(description="(R, G, N) the best sample's return per generation.")
+    error_history_cm: Tensor3 = Field(description="(R, G, N) its target error.")
+    mean_snapshots: Tensor4 = Field(description="(R, N, S, L') h of the search's mean at a few generations.")
+
+
+class Cell(BaseModel):
+    L_h: int
+    L_s: int
+
+
+class SweepOut(ResultOut):
+    lh_values: list[int]
+    ls_values: list[int]
+    best_cell: Cell | None = Field(description="Lowest mean target error; null when every cell is empty.")
+    target_error_mean: Matrix = Field(description="(len lh_values, len ls_values), cm; null where L' = 0.")
+    target_error_std: Matrix
+    home_error_mean: Matrix
+    home_error_std: Matrix
+    cell_errors_cm: Tensor4 = Field(description="(len lh, len ls, R, N) target errors.")
+    cell_home_errors_cm: Tensor4 = Field(description="(len lh, len ls, R, N) initial-posture errors.")
+
+
+class ExperimentOut(ResultOut):
+    rows: list[dict[str, Any]] = Field(description="Table 3, in the shape of the command line's summary.json.")
+    meta: dict[str, Any] = Field(description="Ids of the policies, synergy sets and sweeps it used, and its budgets.")
