@@ -23,7 +23,13 @@ Not covered, by design:
 - pycma's second alleviation, at condition(C) > 1e12, moves C into a linear genotype-
   phenotype map. The engine does not; it warns once and carries on with plain CMA-ES
   (from there on that search's numbers leave pycma's). Searches here never get near it.
-- Injections, bounds, integer variables, stopping criteria, ``es.best``/logging: unused.
+- Injections, bounds, integer variables, ``es.best``/logging: unused. Of pycma's stopping
+  criteria only ``tolfun``, ``tolfunhist`` and ``tolx`` exist here (:class:`Tolerances`,
+  :meth:`BatchedCMA.converged`), with pycma's semantics; the others never stop a search.
+
+Searches may start from their own mean and step size, join a batch late (``extend``) and
+leave it early (``keep``): every number of a search depends on its own state only, so a
+search gives the same numbers whatever runs beside it.
 """
 
 from __future__ import annotations
@@ -69,6 +75,35 @@ class StrategyParameters:
     C0: np.ndarray  # (N, N) initial covariance (pycma perturbs the diagonal by exp(1e-4 i/N))
     B0: np.ndarray
     D0: np.ndarray
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """pycma's ``tolfun``, ``tolfunhist`` and ``tolx`` (``cma.CMAOptions``), checked after
+    each tell as ``CMAEvolutionStrategy.stop()`` checks them:
+
+    - tolfun: the current population's f-range and the range of the best-of-generation
+      history (the last ``10 + 30 N / lambda`` generations) are both below ``tolfun``;
+    - tolfunhist: more than 9 generations in that history and its range below ``tolfunhist``;
+    - tolx: ``sigma * sigma_vec * sqrt(diag C)`` and ``sigma * sigma_vec * pc`` below ``tolx``
+      in every coordinate.
+
+    A criterion set to 0 never fires (pycma compares with ``<``).
+    """
+
+    tolfun: float = 1e-11  # pycma's defaults
+    tolfunhist: float = 1e-12
+    tolx: float = 1e-11
+
+    def options(self) -> dict[str, float]:
+        return {"tolfun": self.tolfun, "tolfunhist": self.tolfunhist, "tolx": self.tolx}
+
+
+def history_length(dim: int, popsize: int) -> int:
+    """How many best-of-generation values pycma's ``fit.hist`` keeps: it inserts, then pops
+    while the length exceeds ``10 + 30 N / popsize``."""
+    limit = 10 + 30 * dim / popsize
+    return math.floor(limit)
 
 
 def reference_options(popsize: int, rng: np.random.Generator) -> dict:
@@ -149,7 +184,7 @@ def _sequential_sum(a: np.ndarray) -> np.ndarray:
     return total
 
 
-def _pow(x: np.ndarray, exponent: float) -> np.ndarray:
+def _pow(x: np.ndarray, exponent: float | np.ndarray) -> np.ndarray:
     """libm ``pow`` elementwise, as ``**`` on pycma's numpy/Python *scalars* computes.
 
     ``array ** 2`` and ``array ** 0.5`` become square and sqrt, and ``np.power`` has its
@@ -178,14 +213,22 @@ class BatchedCMA:
     per ask), so with the same Generators it gives pycma's numbers.
     """
 
-    def __init__(self, n_searches: int, dim: int, popsize: int, sigma0: float, rngs: Sequence[np.random.Generator]):
+    def __init__(
+        self,
+        n_searches: int,
+        dim: int,
+        popsize: int,
+        sigma0: float | np.ndarray,
+        rngs: Sequence[np.random.Generator],
+        mean0: np.ndarray | None = None,
+    ):
         if len(rngs) != n_searches:
             raise ValueError(f"{len(rngs)} generators for {n_searches} searches")
         self.p = p = strategy_parameters(dim, popsize)
         S, N = n_searches, dim
         self.rngs = list(rngs)
-        self.mean = np.zeros((S, N))
-        self.sigma = np.full(S, float(sigma0))
+        self.mean = np.zeros((S, N)) if mean0 is None else np.array(mean0, dtype=float).reshape(S, N)
+        self.sigma = np.broadcast_to(np.asarray(sigma0, dtype=float), (S,)).copy()
         self.pc = np.zeros((S, N))
         self.ps = np.zeros((S, N))
         self.C = np.repeat(p.C0[None], S, axis=0)
@@ -195,13 +238,50 @@ class BatchedCMA:
         self.D = np.repeat(p.D0[None], S, axis=0)
         # pycma's sigma_vec: 1 until a coordinate-conditioning alleviation sets it.
         self.scaling = np.ones((S, N))
-        self.countiter = 0
-        self.count_tell = 0
+        # Per search, as searches may join a batch late: pycma's countiter and sm.count_tell.
+        self.countiter = np.zeros(S, dtype=int)
+        self.count_tell = np.zeros(S, dtype=int)
         self.last_update = np.zeros(S, dtype=int)  # per search: an alleviation decomposes early
+        # pycma's fit.hist (newest first, NaN where not yet filled) and the last f-range.
+        self.fit_hist = np.full((S, history_length(dim, popsize)), np.nan)
+        self.fit_range = np.full(S, np.inf)
         self._asked: np.ndarray | None = None
         self._warned_condition = False
         # Indices of the sampler weights (pc first, then the sorted population) below zero.
         self._negative = np.nonzero(np.concatenate([[0.0], p.weights]) < 0)[0]
+
+    _PER_SEARCH = ("mean", "sigma", "pc", "ps", "C", "_Bt", "D", "scaling", "countiter", "count_tell", "last_update", "fit_hist", "fit_range")
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the searches ``rows`` (in that order): finished searches leave."""
+        rows = np.asarray(rows, dtype=int)
+        for name in self._PER_SEARCH:
+            setattr(self, name, getattr(self, name)[rows])
+        self.rngs = [self.rngs[i] for i in rows]
+        self._asked = None
+
+    def extend(self, other: "BatchedCMA") -> None:
+        """Append the searches of ``other`` (same dimension and popsize) to this batch."""
+        if (other.p.dim, other.p.popsize) != (self.p.dim, self.p.popsize):
+            raise ValueError("extend: searches of another dimension or population size")
+        for name in self._PER_SEARCH:
+            setattr(self, name, np.concatenate([getattr(self, name), getattr(other, name)]))
+        self.rngs += other.rngs
+        self._asked = None
+
+    def converged(self, tol: Tolerances) -> np.ndarray:
+        """(S,) bool: searches that pycma's ``stop()`` would end on tolfun, tolfunhist or tolx."""
+        filled = np.sum(~np.isnan(self.fit_hist), axis=1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # no history before the first tell
+            hist_range = np.nanmax(self.fit_hist, axis=1) - np.nanmin(self.fit_hist, axis=1)
+        told = self.countiter > 0
+        tolfun = (self.fit_range < tol.tolfun) & (hist_range < tol.tolfun)
+        tolfunhist = (filled > 9) & (hist_range < tol.tolfunhist)
+        sigma_scaling = self.sigma[:, None] * self.scaling
+        tolx = np.all(sigma_scaling * np.sqrt(np.diagonal(self.C, axis1=1, axis2=2)) < tol.tolx, axis=1)
+        tolx &= np.all(sigma_scaling * self.pc < tol.tolx, axis=1)
+        return told & (tolfun | tolfunhist | tolx)
 
     @property
     def B(self) -> np.ndarray:
@@ -233,7 +313,7 @@ class BatchedCMA:
         if due.any():
             idx = np.nonzero(due)[0]
             self._decompose(idx)
-            self.last_update[idx] = self.count_tell
+            self.last_update[idx] = self.count_tell[idx]
 
     def _decompose(self, idx: np.ndarray) -> None:
         """GaussFullSampler._decompose_C for the searches ``idx``: symmetrise, eigh, sort."""
@@ -288,9 +368,9 @@ class BatchedCMA:
         self.pc[i] /= factors
 
     def _update_now_one(self, i: int) -> None:
-        if self.count_tell - self.last_update[i] != 0:  # update_now(0)
+        if self.count_tell[i] - self.last_update[i] != 0:  # update_now(0)
             self._decompose(np.array([i]))
-            self.last_update[i] = self.count_tell
+            self.last_update[i] = self.count_tell[i]
 
     # --- tell ------------------------------------------------------------------------
     def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None:
@@ -304,6 +384,7 @@ class BatchedCMA:
         _median_for_nan(f)
         self.countiter += 1
         order = np.argsort(f, axis=1)  # pycma: np.argsort(0 + f), same algorithm per row
+        self._record_fitness(np.take_along_axis(f, order, axis=1))
         pop = np.take_along_axis(X, order[:, :, None], axis=1)
         mold = self.mean
         # pycma: np.dot(positive_weights, pop[:mu]), a vector-matrix product per search.
@@ -320,6 +401,12 @@ class BatchedCMA:
         self._update_C(pop, mold, c1a)
         self.sigma = self.sigma * self._sigma_factor()
 
+    def _record_fitness(self, sorted_f: np.ndarray) -> None:
+        """pycma's fit.hist.insert(0, best) (dropping the oldest) and the population's range."""
+        self.fit_hist[:, 1:] = self.fit_hist[:, :-1]
+        self.fit_hist[:, 0] = sorted_f[:, 0]
+        self.fit_range = sorted_f[:, -1] - sorted_f[:, 0]
+
     def _update_ps(self, dm: np.ndarray) -> np.ndarray:
         """CSA path with the isotropic mean shift (B, D before the C update); hsig as 0/1."""
         p = self.p
@@ -328,7 +415,8 @@ class BatchedCMA:
         z *= (p.mueff**0.5 / self.sigma / p.cmean)[:, None]
         self.ps *= 1 - p.cs
         self.ps += np.sqrt(p.cs * (2 - p.cs)) * z
-        squared_sum = np.sum(self.ps**2, axis=1) / (1 - (1 - p.cs) ** (2 * self.countiter))
+        # pycma raises a Python float to an int power: libm pow, as np.float_power does.
+        squared_sum = np.sum(self.ps**2, axis=1) / (1 - _pow(np.full(len(self.countiter), 1 - p.cs), 2.0 * self.countiter))
         return (squared_sum / p.dim - 1 < 1 + 4.0 / (p.dim + 1)).astype(float)
 
     def _update_C(self, pop: np.ndarray, mold: np.ndarray, c1a: np.ndarray) -> None:

@@ -10,34 +10,39 @@ core its searches advance one generation together, their candidates in one nativ
 
 from __future__ import annotations
 
+import math
 import threading
+from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
-import cma
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from . import choices, cma_batch
 from .arm import ArmSpec, build_model
 from .kinematics import HandKinematics
 from .params import CMAParams, GeneralizeParams
 from .progress import Reporter
 from .results import GeneralizationResult
-from .simulate import BatchSimulator, reach_errors_cm, score_open_loop, simulate_controls
+from .search_pool import Job, Ledger, Population, WarmStart, activations, make_strategy, population_size, search_seed
+from .simulate import BatchSimulator, reach_errors_cm, simulate_controls
 from .synergies import decode
 from .task import ReachingTask
+
+__all__ = ["Arena", "SearchGroup", "WarmStart", "activations", "combine", "decode", "generalize", "make_strategy",
+           "population_size", "replay_searches", "run_searches", "search_seed"]
 
 SNAPSHOT_GENERATIONS = (1, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
 
 @dataclass
 class SearchGroup:
-    """Searches sharing one W': R repeats x N targets."""
+    """Searches sharing one W': R repeats x N targets, from 0 or from ``start``."""
 
     W: np.ndarray
     targets: np.ndarray
     repeats: int
+    start: WarmStart | None = None
 
     @property
     def n_synergies(self) -> int:
@@ -73,235 +78,120 @@ class Arena:
             sim.close()
 
 
-def search_seed(seed: int, repeat: int, target: int) -> np.random.Generator:
-    """One independent stream per (seed, repeat, target), whatever else runs beside it."""
-    return np.random.default_rng(np.random.SeedSequence([seed, repeat, target]))
-
-
-def make_strategy(n_synergies: int, rng: np.random.Generator, params: CMAParams) -> cma.CMAEvolutionStrategy:
-    """Mean 0, sigma0, popsize 4 + floor(3 ln L'); L' = 1 searches in 2-D (choices)."""
-    dim = max(n_synergies, choices.CMA_MIN_DIMENSION)
-    opts = cma_batch.reference_options(population_size(n_synergies, params), rng)
-    return cma.CMAEvolutionStrategy(np.zeros(dim), params.sigma0, opts)
-
-
-def population_size(n_synergies: int, params: CMAParams) -> int:
-    return params.popsize or choices.cma_population_size(n_synergies)
-
-
-def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
-    """h = |x| on the first L' coordinates (the extra one of a 1-D search is unused)."""
-    return np.abs(np.asarray(x)[..., :n_synergies])
-
-
-class _PycmaSearches:
-    """The reference: one pycma object per search, behind BatchedCMA's interface."""
-
-    def __init__(self, strategies: list[cma.CMAEvolutionStrategy]):
-        self.strategies = strategies
-
-    def ask(self) -> np.ndarray:
-        return np.array([es.ask() for es in self.strategies])
-
-    def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None:
-        for es, xs, f in zip(self.strategies, candidates, fitness):
-            es.tell(list(xs), list(f))
-
-    @property
-    def mean(self) -> np.ndarray:
-        return np.array([es.mean for es in self.strategies])
-
-
-Engine = cma_batch.BatchedCMA | _PycmaSearches
-
-
-def _engine(n_synergies: int, seeds: list[tuple[int, int]], params: CMAParams) -> Engine:
-    """Searches sharing (dimension, popsize); ``seeds`` holds each one's (repeat, target)."""
-    rngs = [search_seed(params.seed, r, n) for r, n in seeds]
-    dim, lam = max(n_synergies, choices.CMA_MIN_DIMENSION), population_size(n_synergies, params)
-    if params.engine == "batched" and cma_batch.supports(lam):
-        return cma_batch.BatchedCMA(len(rngs), dim, lam, params.sigma0, rngs)
-    return _PycmaSearches([make_strategy(n_synergies, rng, params) for rng in rngs])
-
-
-@dataclass
-class _Run:
-    """A run of consecutive searches of one group, rows ``rows`` of one engine."""
-
-    group: int
-    targets: np.ndarray  # (S,) target index of each search
-    engine: int
-    rows: slice
-    positions: slice  # where its searches sit in the population
-
-
-class _Population:
-    """Searches (group, repeat, target) that ask, decode and tell one generation at a time.
-
-    Searches of equal (dimension, popsize) share one engine, so the bookkeeping of a
-    generation is a few stacked array operations whatever the number of searches.
-    """
-
-    def __init__(self, searches: list[tuple[int, int, int]], groups: list[SearchGroup], params: CMAParams, n_gen: int, snapshots: list[int]):
-        self.groups, self.snapshots = groups, snapshots
-        keys: dict[tuple[int, int], list[tuple[int, int]]] = {}
-        members: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
-        for k, r, n in searches:
-            g = groups[k]
-            key = (max(g.n_synergies, choices.CMA_MIN_DIMENSION), population_size(g.n_synergies, params))
-            keys.setdefault(key, []).append((r, n))
-            members.setdefault(key, []).append((k, r, n))
-        order = list(keys)
-        self.engines: list[Engine] = [_engine(groups[members[key][0][0]].n_synergies, keys[key], params) for key in order]
-        row_of = {s: (order.index(key), i) for key in order for i, s in enumerate(members[key])}
-        self.runs: list[_Run] = []
-        i = 0
-        while i < len(searches):  # maximal runs of one group (one engine, consecutive rows)
-            k, e, row = searches[i][0], *row_of[searches[i]]
-            j = i + 1
-            while j < len(searches) and searches[j][0] == k and row_of[searches[j]] == (e, row + j - i):
-                j += 1
-            targets = np.array([n for _, _, n in searches[i:j]])
-            self.runs.append(_Run(k, targets, e, slice(row, row + j - i), slice(i, j)))
-            i = j
-        P = len(searches)
-        self.fitness, self.errors = np.zeros((P, n_gen)), np.zeros((P, n_gen))
-        self.best_g = np.full(P, -np.inf)
-        self.best_x = [np.zeros((run.rows.stop - run.rows.start, self._dim(run))) for run in self.runs]
-        self.means = [np.zeros((run.rows.stop - run.rows.start, len(snapshots), groups[run.group].n_synergies)) for run in self.runs]
-        self._asked: list[np.ndarray] = []
-
-    def _dim(self, run: _Run) -> int:
-        return max(self.groups[run.group].n_synergies, choices.CMA_MIN_DIMENSION)
-
-    def ask(self) -> tuple[np.ndarray, np.ndarray]:
-        """Candidates of every search, decoded: controls (C,T,7) and each one's target (C,3)."""
-        self._asked = [e.ask() for e in self.engines]
-        controls, goals = [], []
-        for run in self.runs:
-            g = self.groups[run.group]
-            X = self._asked[run.engine][run.rows]
-            controls.append(decode(g.W, activations(X.reshape(-1, X.shape[-1]), g.n_synergies)))
-            goals.append(np.repeat(g.targets[run.targets], X.shape[1], axis=0))
-        return np.concatenate(controls), np.concatenate(goals)
-
-    def tell(self, scored: tuple[np.ndarray, np.ndarray, np.ndarray], gen: int) -> None:
-        G, err, _ = scored
-        fitness = [np.zeros(X.shape[:2]) for X in self._asked]
-        offset = 0
-        for i, run in enumerate(self.runs):
-            X = self._asked[run.engine][run.rows]
-            n = X.shape[0] * X.shape[1]
-            g, e = G[offset : offset + n].reshape(X.shape[:2]), err[offset : offset + n].reshape(X.shape[:2])
-            offset += n
-            fitness[run.engine][run.rows] = -g  # the engines minimise; we maximise G
-            j = np.argmax(g, axis=1)
-            rows = np.arange(len(j))
-            self.fitness[run.positions, gen], self.errors[run.positions, gen] = g[rows, j], e[rows, j]
-            better = g[rows, j] > self.best_g[run.positions]
-            self.best_g[run.positions] = np.where(better, g[rows, j], self.best_g[run.positions])
-            self.best_x[i][better] = X[rows[better], j[better]]
-        for engine, X, f in zip(self.engines, self._asked, fitness):
-            engine.tell(X, f)
-        if gen + 1 in self.snapshots:
-            s = self.snapshots.index(gen + 1)
-            means = [e.mean for e in self.engines]
-            for i, run in enumerate(self.runs):
-                self.means[i][:, s] = activations(means[run.engine][run.rows], self.groups[run.group].n_synergies)
-
-    def answers(self, answer: str) -> list[np.ndarray]:
-        """Per search: the final mean ("mean") or the best sample seen ("best")."""
-        if answer == "best":
-            return [x for xs in self.best_x for x in xs]
-        means = [e.mean for e in self.engines]
-        return [x for run in self.runs for x in means[run.engine][run.rows]]
-
-    def mean_snapshots(self) -> list[np.ndarray]:
-        return [m for ms in self.means for m in ms]
-
-
 def run_searches(
-    groups: list[SearchGroup], arena: Arena, params: CMAParams, reporter: Reporter | None = None, keep_history: bool = True
+    groups: list[SearchGroup],
+    arena: Arena,
+    params: CMAParams,
+    reporter: Reporter | None = None,
+    keep_history: bool = True,
+    capacity: int | None = None,
+    on_result: Callable[[int, GeneralizationResult], None] | None = None,
 ) -> list[GeneralizationResult]:
-    """Run every search of every group for ``params.generations`` generations, in lock step.
+    """Run every search of every group until its rule ends it (``params.stop``).
 
     Searches sharing (dimension, popsize) advance as one stacked CMA-ES
     (``cma_batch.BatchedCMA``, pycma's numbers to the bit) unless ``params.engine`` is
     "pycma" or the population is below 6 (pycma then mirrors): those run pycma itself.
-    Each search draws from its own stream (seed, repeat, target), so a search gives the
-    same numbers whatever runs beside it, and the searches are split into one population
-    per core (``_search_in_lanes``).
+    Each search draws from its own stream (seed, repeat, target) and starts at 0 or at its
+    group's ``start`` (``search_pool.WarmStart``), so a search gives the same numbers
+    whatever runs beside it; the lanes hold at most ``capacity`` searches each (default:
+    an equal share of all) and take ready ones as theirs end (``_search_in_lanes``).
+    ``on_result(k, result)`` receives each group's result as soon as its searches ended.
     """
     reporter = reporter or Reporter()
     n_gen = params.generations
     snapshots = [s for s in SNAPSHOT_GENERATIONS if s <= n_gen] or [n_gen]
-    searches = [(k, r, n) for k, g in enumerate(groups) for r in range(g.repeats) for n in range(len(g.targets))]
-    k = min(len(arena.lanes), len(searches))
-    bounds = [len(searches) * i // k for i in range(k + 1)]
-    parts = [_Population(searches[a:b], groups, params, n_gen, snapshots) for a, b in zip(bounds, bounds[1:])]
-    _search_in_lanes(parts, arena, n_gen, reporter)
-    answers = [x for p in parts for x in p.answers(params.answer)]
-    means = [m for p in parts for m in p.mean_snapshots()]
-    fitness, errors = (np.concatenate([getattr(p, a) for p in parts]) for a in ("fitness", "errors"))
-    results, start = [], 0
-    for g in groups:
-        sl = slice(start, start + g.n_searches)
-        start += g.n_searches
-        xs, snaps = np.array(answers[sl]), np.array(means[sl])
-        h = activations(xs, g.n_synergies)
-        results.append(_final_result(g, h, arena, fitness[sl], errors[sl], snaps, snapshots, keep_history))
-    return results
+    jobs = [Job(g.W, g.targets, g.repeats, g.start) for g in groups]
+    n_searches = sum(g.n_searches for g in groups)
+    n_lanes = max(1, min(len(arena.lanes), n_searches))
+    capacity = capacity or math.ceil(n_searches / n_lanes)
+    ledger = Ledger(jobs, params, keep_history, snapshots, n_lanes, capacity)
+    results: dict[int, GeneralizationResult] = {}
+
+    def finalize(k: int) -> None:
+        results[k] = _group_result(groups[k], ledger, k, arena, keep_history)
+        if on_result is not None:
+            on_result(k, results[k])
+
+    _search_in_lanes(ledger, arena, reporter, finalize)
+    for k in range(len(groups)):
+        if k not in results:
+            finalize(k)
+    return [results[k] for k in range(len(groups))]
 
 
-def _search_in_lanes(parts: list[_Population], arena: Arena, n_gen: int, reporter: Reporter) -> None:
-    """Advance each population on its own core for ``n_gen`` generations.
+def _group_result(g: SearchGroup, ledger: Ledger, k: int, arena: Arena, keep_history: bool) -> GeneralizationResult:
+    sl = ledger.group_slice(k)
+    h = np.array(ledger.answers[sl])
+    n_gen = ledger.n_gen
+    fitness = ledger.fitness[sl] if ledger.fitness is not None else np.zeros((g.n_searches, n_gen))
+    errors = ledger.errors[sl] if ledger.errors is not None else np.zeros((g.n_searches, n_gen))
+    means = np.array(ledger.means[sl]) if ledger.means is not None else None
+    return _final_result(g, h, arena, fitness, errors, means, ledger.snapshots, keep_history, ledger.gens[sl])
 
-    Population i lives in thread i, which asks, rolls out on lane i (a single-thread
-    rollout, without the GIL), scores and tells, generation after generation; this thread
-    only reports progress and passes on a cancel. The populations are independent, so
-    running them side by side changes no number. Compared with one population split over
-    MuJoCo's pool, no core waits for another's bookkeeping, for the slowest chunk of a
-    call or for the pool's hand-off (docs/performance.md).
+
+def _search_in_lanes(ledger: Ledger, arena: Arena, reporter: Reporter, finalize: Callable[[int], None]) -> None:
+    """Advance one population per core until every search has ended.
+
+    Lane i's thread takes its share of the ready searches, then asks, rolls out on lane i
+    (a single-thread rollout, without the GIL), scores and tells, generation after
+    generation, dropping searches as they end and taking ready ones in their place; this
+    thread reports progress, finalizes the groups whose searches have all ended and passes
+    on a cancel. Searches are independent, so which lane runs one changes no number.
+    Compared with one population split over MuJoCo's pool, no core waits for another's
+    bookkeeping, for the slowest chunk of a call or for the pool's hand-off
+    (docs/performance.md).
     """
-    done = [0] * len(parts)
+    n_lanes, n_gen = ledger.n_lanes, ledger.n_gen
+    steps = [0] * n_lanes
     stop = threading.Event()
 
     def advance(i: int) -> None:
-        population, lane = parts[i], arena.lanes[i]
-        states: np.ndarray | None = None
-        for gen in range(n_gen):
-            if stop.is_set():
+        population, lane = Population(ledger), arena.lanes[i]
+        while not stop.is_set():
+            taken = ledger.take(i, block=population.live == 0, stop=stop)
+            if taken is None:
                 return
-            controls, goals = population.ask()
-            controls = np.clip(controls, -1.0, 1.0)
-            if states is None or states.shape[:2] != controls.shape[:2]:
-                states = np.empty((*controls.shape[:2], lane.nstate))
-            lane.run(lane.home_states(len(controls)), controls, states)
-            population.tell(score_open_loop(lane, arena.kin, controls, states, goals, arena.task), gen)
-            done[i] = gen + 1
+            population.admit(taken)
+            if population.live:
+                ended, answers = population.step(lane, arena)
+                ledger.finish(i, ended, answers)
+                steps[i] += 1
 
     # Idle BLAS threads would spin on the cores the rollouts need.
-    with threadpool_limits(1), ThreadPoolExecutor(len(parts), thread_name_prefix="lane") as workers:
-        running = [workers.submit(advance, i) for i in range(len(parts))]
+    with threadpool_limits(1), ThreadPoolExecutor(n_lanes, thread_name_prefix="lane") as workers:
+        running = [workers.submit(advance, i) for i in range(n_lanes)]
         reported = 0
         try:
-            while reported < n_gen:
+            while True:
                 wait(running, timeout=0.05, return_when=FIRST_EXCEPTION)
                 for future in running:
                     if future.done():
                         future.result()  # a lane's error (e.g. PhysicsError) ends the search
                 reporter.check()
-                while reported < min(done):
-                    gen, reported = reported, reported + 1
-                    if gen % 5 == 0 or gen == n_gen - 1:
-                        e = np.concatenate([p.errors[:, gen] for p in parts])
-                        reporter(
-                            (gen + 1) / n_gen,
-                            f"CMA-ES generation {gen + 1}/{n_gen}, best-sample error {e.mean():.2f} cm",
-                            {"generation": gen + 1, "mean_best_error_cm": float(e.mean())},
-                        )
+                while ledger.completed:
+                    finalize(ledger.completed.popleft())
+                finished = all(f.done() for f in running)
+                generation = max(steps) if finished else min(steps)
+                if generation > reported and (finished or (generation - 1) % 5 == 0 or generation >= n_gen):
+                    reported = generation
+                    _report(reporter, ledger, generation)
+                if finished:
+                    break
         finally:
             stop.set()
+
+
+def _report(reporter: Reporter, ledger: Ledger, generation: int) -> None:
+    """The work done so far: generations run over the most a call can run."""
+    done = ledger.n_ended
+    error = float(np.nanmean(ledger.latest_error))
+    reporter(
+        float(np.sum(ledger.gens)) / (ledger.n_searches * ledger.n_gen) if done < ledger.n_searches else 1.0,
+        f"CMA-ES generation {min(generation, ledger.n_gen)}/{ledger.n_gen}, best-sample error {error:.2f} cm"
+        + (f", {done}/{ledger.n_searches} searches ended" if ledger.params.stop == "converged" else ""),
+        {"generation": min(generation, ledger.n_gen), "mean_best_error_cm": error, "searches_ended": done},
+    )
 
 
 def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
@@ -309,8 +199,9 @@ def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
     return a.reshape(repeats, -1, *a.shape[1:])
 
 
-def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history) -> GeneralizationResult:
-    """Decode the answers, simulate them once more and package them per repeat."""
+def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history, gens) -> GeneralizationResult:
+    """Decode the answers, simulate them once more and package them per repeat; ``gens``
+    holds each search's generation count (NaN where not known)."""
     r, n = g.repeats, len(g.targets)
     torques = np.clip(decode(g.W, h), -1.0, 1.0)
     traj = simulate_controls(arena.sim, arena.kin, torques)
@@ -334,14 +225,18 @@ def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history) 
         snapshot_generations=snapshots,
         n_synergies=[g.n_synergies],
         generations=fitness.shape[1],
+        search_generations=_per_repeat(np.asarray(gens, dtype=float), r),
     )
 
 
-def replay_searches(group: SearchGroup, h: np.ndarray, arena: Arena, generations: int) -> GeneralizationResult:
+def replay_searches(group: SearchGroup, h: np.ndarray, arena: Arena, params: CMAParams) -> GeneralizationResult:
     """Answers found before, h (R*N, L'), decoded and simulated again (no search history):
-    how an interrupted sweep resumes, exactly, from the activations it saved."""
-    nothing = np.zeros((group.n_searches, generations))
-    return _final_result(group, np.asarray(h, dtype=float), arena, nothing, nothing, None, [], keep_history=False)
+    how an interrupted sweep resumes, exactly, from the activations it saved. Under the
+    paper rule every search ran ``params.generations``; under another the count is not
+    saved with h, so it is NaN."""
+    nothing = np.zeros((group.n_searches, params.generations))
+    gens = np.full(group.n_searches, params.generations if params.stop == "paper" else np.nan)
+    return _final_result(group, np.asarray(h, dtype=float), arena, nothing, nothing, None, [], False, gens)
 
 
 def combine(repertories: list[np.ndarray]) -> np.ndarray:

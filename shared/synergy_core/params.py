@@ -23,6 +23,12 @@ MAX_TRAIN_STEPS = 50_000_000
 MAX_TARGETS = 64
 MAX_GENERATIONS = 5000
 MAX_REPEATS = 10
+# The "converged" stopping rule and the neighbour warm start (bench/map_rules.py measures
+# them against the paper's 500 generations on all four maps; docs/performance.md).
+CONVERGED_TOLFUN = 1e-6
+CONVERGED_TOLFUNHIST = 1e-6
+CONVERGED_TOLX = 1e-5
+NEIGHBOUR_SIGMA0 = 1e-3
 
 
 class StrictModel(BaseModel):
@@ -126,6 +132,53 @@ class CMAParams(StrictModel):
         description="batched: many searches as stacked arrays, reproducing pycma's default CMA-ES to "
         "floating-point precision (bit for bit in our tests); pycma: one pycma object per search, the reference.",
     )
+    stop: Literal["paper", "converged"] = Field(
+        default="paper",
+        description="paper: every search runs `generations` generations; converged: a search also ends "
+        "as soon as pycma's tolfun, tolfunhist or tolx (below) would stop it, `generations` being the most.",
+    )
+    tolfun: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        default=CONVERGED_TOLFUN,
+        description="converged rule: stop when the population's range of -G and that of the best -G over the "
+        "last 10 + 30 N / popsize generations are both below this (pycma's tolfun).",
+    )
+    tolfunhist: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        default=CONVERGED_TOLFUNHIST,
+        description="converged rule: stop when the best -G of the last 10 + 30 N / popsize generations (more "
+        "than 9 of them) range below this (pycma's tolfunhist).",
+    )
+    tolx: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        default=CONVERGED_TOLX,
+        description="converged rule: stop when sigma * sqrt(diag C) and sigma * p_c are below this in every "
+        "coordinate (pycma's tolx).",
+    )
+    init: Literal["zero", "neighbour"] = Field(
+        default="zero",
+        description="zero: every search starts at mean 0 with sigma0; neighbour (error maps): a cell's "
+        "searches start from the answers of an already finished neighbouring cell, (L_h - 1, L_s) or else "
+        "(L_h, L_s - 1), zeros for the new synergy, with step size neighbour_sigma0.",
+    )
+    neighbour_sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
+        default=NEIGHBOUR_SIGMA0, description="Initial step size of a warm-started search (init=neighbour)."
+    )
+
+    def tolerances(self):
+        """The converged rule's tolerances as the engine reads them (cma_batch.Tolerances)."""
+        from .cma_batch import Tolerances  # pycma stays out of the API's imports
+
+        return Tolerances(tolfun=self.tolfun, tolfunhist=self.tolfunhist, tolx=self.tolx)
+
+    def unused_fields(self) -> set[str]:
+        """The fields that change no number of these params' searches: the tolerances under
+        the paper rule, the warm start's step size with zero starts (and the rule and the
+        start themselves at the paper's values, so such params read as they did before
+        either existed)."""
+        unused = set()
+        if self.stop == "paper":
+            unused |= {"stop", "tolfun", "tolfunhist", "tolx"}
+        if self.init == "zero":
+            unused |= {"init", "neighbour_sigma0"}
+        return unused
 
 
 class RepertoryRef(StrictModel):
@@ -169,7 +222,8 @@ class ExperimentParams(StrictModel):
     preset: Literal["smoke", "demo", "fast", "paper"] = Field(
         default="smoke",
         description="smoke: minutes, tiny budgets; demo: the shipped policies, the paper's cells only; "
-        "fast: the paper's budgets with the fast PPO preset; paper: the paper's PPO budget too.",
+        "fast: the paper's budgets with the fast PPO preset, maps under the converged rule (map_rule); "
+        "paper: the paper's PPO budget too, and the paper's 500 generations everywhere.",
     )
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
     shipped_policies: bool | None = Field(
@@ -190,6 +244,12 @@ class ExperimentParams(StrictModel):
         default=False,
         description="Sweep only the map cells an earlier run into the same folder saved (replayed "
         "exactly), leaving the others blank: a report of a long run part-way (CLI only).",
+    )
+    map_rule: Literal["paper", "converged"] | None = Field(
+        default=None,
+        description="paper: every CMA-ES search runs the generations from 0; converged: searches end once "
+        "converged (CMAParams.stop) and map cells start from their neighbours (CMAParams.init). "
+        "Default: the preset's (converged for fast, paper for the others).",
     )
     sweep_sets: Annotated[list[TargetSetName], Field(min_length=1, max_length=4)] | None = Field(
         default=None,

@@ -105,7 +105,9 @@ class ExtractionResult(_Arrays):
 class GeneralizationResult(_Arrays):
     """CMA-ES per target over R repeats: h (R,N,L'), torques (R,N,T,7), hand (R,N,T+1,3),
     errors (R,N) in cm, and the search's progress: the best sample's return G and target
-    error per generation (R,G,N), and h of the mean at ``snapshot_generations`` (R,N,S,L')."""
+    error per generation (R,G,N; NaN after a search stopped), h of the mean at
+    ``snapshot_generations`` (R,N,S,L'; a stopped search keeps its last mean) and the
+    generations each search ran (R,N; NaN where not known: a replayed converged search)."""
 
     targets: np.ndarray
     h: np.ndarray
@@ -119,6 +121,7 @@ class GeneralizationResult(_Arrays):
     snapshot_generations: list[int]
     n_synergies: list[int]
     generations: int
+    search_generations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def summary(self) -> dict[str, dict[str, float]]:
         return {"target_error_cm": mean_std(self.target_error_cm), "initial_error_cm": mean_std(self.home_error_cm)}
@@ -136,6 +139,8 @@ class SweepResult(_Arrays):
     home_error_std: np.ndarray
     cell_errors_cm: np.ndarray  # (len lh, len ls, R, N) target errors; NaN where L' = 0
     cell_home_errors_cm: np.ndarray  # the same at q_initial after t_finish
+    # (len lh, len ls, R, N) generations each search ran; NaN where L' = 0 or not known
+    cell_generations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0, 0)))
 
     def best_cell(self) -> tuple[int, int]:
         i, j = np.unravel_index(np.nanargmin(self.target_error_mean), self.target_error_mean.shape)

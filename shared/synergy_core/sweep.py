@@ -1,10 +1,13 @@
 """Error maps over (L_h, L_s) grids (paper figures 4b, 4e, 5a, 6a).
 
 Each cell combines the first L_h synergies of one extraction with the first L_s of the
-other and runs CMA-ES for every target and repeat. Cells run together, a chunk at a time,
-so each generation's candidates of many cells share one batched rollout. Seeds depend only
-on (seed, repeat, target), so a cell gives the same numbers alone (``sweep_cell``, as the
-service fans cells out) as inside a whole sweep.
+other and runs CMA-ES for every target and repeat. The searches of all cells share the
+cores, each generation's candidates of many cells in one batched rollout, a lane taking
+new searches as its own end. Seeds depend only on (seed, repeat, target), so with searches
+from 0 a cell gives the same numbers alone (``sweep_cell``, as the service fans cells out)
+as inside a whole sweep. With ``init="neighbour"`` a cell's searches start from the
+answers of its neighbour (``neighbour``), one synergy fewer: cells then run in order of
+L' and a cell alone needs its neighbour's answers.
 """
 
 from __future__ import annotations
@@ -15,25 +18,51 @@ from typing import Callable
 import numpy as np
 
 from .arm import ArmSpec
-from .generalize import Arena, SearchGroup, combine, replay_searches, run_searches
+from .generalize import Arena, SearchGroup, WarmStart, combine, replay_searches, run_searches
 from .params import SweepParams
 from .progress import Reporter
 from .results import ExtractionResult, GeneralizationResult, SweepResult
 from .task import ReachingTask
 
-# Searches per chunk of cells: big enough to fill the rollout threads, small enough that
-# progress and cancel checks come every few seconds and memory stays in tens of MB.
+# Searches running at once, all lanes together: big enough to fill the rollout threads,
+# small enough that progress and cancel checks come every few seconds and memory stays in
+# tens of MB. Results are handed to ``on_chunk`` every chunk of that many searches' cells.
 SEARCHES_PER_CHUNK = 256
 
 
-def cells(params: SweepParams) -> list[tuple[int, int]]:
-    """The grid's (L_h, L_s) pairs with at least one synergy (L' = 0 has nothing to tune)."""
-    return [(lh, ls) for lh in params.lh_values for ls in params.ls_values if lh + ls > 0]
+Cell = tuple[int, int]
 
 
-def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.ndarray, repeats: int) -> SearchGroup:
+def cells(params: SweepParams) -> list[Cell]:
+    """The grid's (L_h, L_s) pairs with at least one synergy (L' = 0 has nothing to tune);
+    with neighbour starts in order of L' (then L_h), so every neighbour comes first."""
+    grid = [(lh, ls) for lh in params.lh_values for ls in params.ls_values if lh + ls > 0]
+    return sorted(grid, key=lambda c: (c[0] + c[1], c[0])) if params.cma.init == "neighbour" else grid
+
+
+def neighbour(lh: int, ls: int, params: SweepParams) -> Cell | None:
+    """The cell a warm-started (lh, ls) starts from: the next smaller L_h of the grid with
+    this L_s, else the next smaller L_s with this L_h (at least one synergy); None for the
+    cells that start from 0."""
+    smaller_h = [v for v in params.lh_values if v < lh and v + ls > 0]
+    if smaller_h:
+        return max(smaller_h), ls
+    smaller_s = [v for v in params.ls_values if v < ls and lh + v > 0]
+    return (lh, max(smaller_s)) if smaller_s else None
+
+
+def warm_start(lh: int, ls: int, parent: Cell, h: np.ndarray | None = None, group: int | None = None) -> WarmStart:
+    """Zeros for the synergies (lh, ls) has beyond ``parent``: after the L_h block when the
+    parent has fewer L_h, at the end when it has fewer L_s."""
+    plh, pls = parent
+    if plh < lh:
+        return WarmStart(insert_at=plh, n_new=lh - plh, h=h, group=group)
+    return WarmStart(insert_at=lh + pls, n_new=ls - pls, h=h, group=group)
+
+
+def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.ndarray, repeats: int, start: WarmStart | None = None) -> SearchGroup:
     W = combine([sources[0].repertory(lh), sources[1].repertory(ls)])
-    return SearchGroup(W=W, targets=targets, repeats=repeats)
+    return SearchGroup(W=W, targets=targets, repeats=repeats, start=start)
 
 
 def _arena(params: SweepParams) -> Arena:
@@ -42,12 +71,25 @@ def _arena(params: SweepParams) -> Arena:
 
 
 def sweep_cell(
-    sources: list[ExtractionResult], lh: int, ls: int, params: SweepParams, reporter: Reporter | None = None
+    sources: list[ExtractionResult],
+    lh: int,
+    ls: int,
+    params: SweepParams,
+    reporter: Reporter | None = None,
+    neighbour_h: np.ndarray | None = None,
 ) -> GeneralizationResult:
-    """One cell of the map on its own."""
+    """One cell of the map on its own; with ``init="neighbour"`` it needs the answers h
+    (R, N, L') of its ``neighbour`` cell, unless it has none."""
+    parent = neighbour(lh, ls, params) if params.cma.init == "neighbour" else None
+    if parent is not None and neighbour_h is None:
+        raise ValueError(
+            f"cma.init='neighbour': cell ({lh}, {ls}) starts from cell {parent}'s answers; "
+            "sweep the map as a whole or pass that cell's h"
+        )
+    start = warm_start(lh, ls, parent, h=np.reshape(neighbour_h, (-1, sum(parent)))) if parent is not None else None
     arena = _arena(params)
     try:
-        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats)
+        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats, start)
         result = run_searches([group], arena, params.cma, reporter, keep_history=False)[0]
     finally:
         arena.close()
@@ -61,9 +103,12 @@ def assemble(params: SweepParams, results: dict[tuple[int, int], GeneralizationR
     n_targets = next(iter(results.values())).targets.shape[0] if results else 0
     cell_errors = np.full((*shape, params.cma.repeats, n_targets), np.nan)
     home_errors = np.full_like(cell_errors, np.nan)
+    generations = np.full_like(cell_errors, np.nan)
     for (lh, ls), r in results.items():
         i, j = params.lh_values.index(lh), params.ls_values.index(ls)
         cell_errors[i, j], home_errors[i, j] = r.target_error_cm, r.home_error_cm
+        if r.search_generations.size:
+            generations[i, j] = r.search_generations
     flat = lambda a: a.reshape(*shape, -1)  # noqa: E731
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the all-NaN cell L' = 0
@@ -76,10 +121,8 @@ def assemble(params: SweepParams, results: dict[tuple[int, int], GeneralizationR
             home_error_std=np.nanstd(flat(home_errors), -1),
             cell_errors_cm=cell_errors,
             cell_home_errors_cm=home_errors,
+            cell_generations=generations,
         )
-
-
-Cell = tuple[int, int]
 
 
 def sweep(
@@ -99,25 +142,37 @@ def sweep(
     """
     reporter = reporter or Reporter()
     arena = _arena(params)
-    n_targets = len(arena.task.targets)
-    per_chunk = max(1, SEARCHES_PER_CHUNK // (n_targets * params.cma.repeats))
+    targets, repeats = arena.task.targets, params.cma.repeats
+    per_chunk = max(1, SEARCHES_PER_CHUNK // (len(targets) * repeats))
     results: dict[Cell, GeneralizationResult] = {}
     for (lh, ls), h in (done or {}).items():
-        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats)
-        results[(lh, ls)] = replay_searches(group, np.reshape(h, (-1, lh + ls)), arena, params.cma.generations)
+        results[(lh, ls)] = replay_searches(cell_group(sources, lh, ls, targets, repeats), np.reshape(h, (-1, lh + ls)), arena, params.cma)
         results[(lh, ls)].n_synergies = [lh, ls]
     grid = [c for c in cells(params) if c not in results] if search else []
+    index = {c: k for k, c in enumerate(grid)}
+    groups = []
+    for lh, ls in grid:
+        parent = neighbour(lh, ls, params) if params.cma.init == "neighbour" else None
+        start = None
+        if parent in results:
+            start = warm_start(lh, ls, parent, h=np.reshape(results[parent].h, (-1, sum(parent))))
+        elif parent is not None:
+            start = warm_start(lh, ls, parent, group=index[parent])
+        groups.append(cell_group(sources, lh, ls, targets, repeats, start))
+    unsaved: list[Cell] = []
+
+    def cell_done(k: int, r: GeneralizationResult) -> None:
+        r.n_synergies = list(grid[k])
+        results[grid[k]] = r
+        unsaved.append(grid[k])
+        if on_chunk is not None and (len(unsaved) >= per_chunk or all(c in results for c in grid)):
+            on_chunk(results)
+            unsaved.clear()
+
     try:
-        for start in range(0, len(grid), per_chunk):
-            chunk = grid[start : start + per_chunk]
-            groups = [cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats) for lh, ls in chunk]
-            part = reporter.sub(start / len(grid), (start + len(chunk)) / len(grid))
-            for (lh, ls), r in zip(chunk, run_searches(groups, arena, params.cma, part, keep_history=False)):
-                r.n_synergies = [lh, ls]
-                results[(lh, ls)] = r
-            if on_chunk is not None:
-                on_chunk(results)
-            reporter((start + len(chunk)) / len(grid), f"sweep: {len(results)}/{len(results) + len(grid) - start - len(chunk)} cells done")
+        if groups:
+            capacity = max(1, SEARCHES_PER_CHUNK // max(1, len(arena.lanes)))
+            run_searches(groups, arena, params.cma, reporter, keep_history=False, capacity=capacity, on_result=cell_done)
     finally:
         arena.close()
     return assemble(params, results), results

@@ -20,15 +20,18 @@ NEW_SETS = ("frontal", "upper")
 # (500 generations, one repeat): the paper's headline in minutes.
 # ``cells``: "grid" sweeps every set over 0..grid_max; "paper" sweeps the new sets over the
 # L_h and L_s values of the paper's cells (and 0) only.
+# ``map_rule``: "paper" runs every search 500 generations from 0; "converged" (fast) ends a
+# search once it has converged and starts a map's cells from their neighbours' answers
+# (CMAParams.stop / init; docs/performance.md measures it on all four maps).
 _FULL = {"generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2,
-         "shipped": False, "cells": "grid"}
+         "shipped": False, "cells": "grid", "map_rule": "paper"}
 PRESETS: dict[str, dict] = {
     # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
     # torques make coordinate descent crawl); the others keep the code's 10 000.
     "smoke": _FULL | {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
     # demo never trains: it runs the arm transfer only when those arms' policies are shipped.
     "demo": _FULL | {"train_preset": "fast", "repeats": 1, "shipped": True, "cells": "paper", "arm_transfer": "if shipped"},
-    "fast": _FULL | {"train_preset": "fast"},
+    "fast": _FULL | {"train_preset": "fast", "map_rule": "converged"},
     "paper": _FULL | {"train_preset": "paper"},
 }
 
@@ -55,6 +58,7 @@ class ExperimentPlan:
     nmf_max_iter_r2: int
     cells_mode: str = "grid"
     shipped: dict[str, Path] = field(default_factory=dict)
+    map_rule: str = "paper"
 
     @property
     def sweep_sets(self) -> tuple[str, ...]:
@@ -69,7 +73,13 @@ class ExperimentPlan:
 
     @property
     def cma(self) -> CMAParams:
-        return CMAParams(generations=self.generations, repeats=self.repeats, seed=self.params.seed)
+        stop = "converged" if self.map_rule == "converged" else "paper"
+        return CMAParams(generations=self.generations, repeats=self.repeats, seed=self.params.seed, stop=stop)
+
+    @property
+    def map_cma(self) -> CMAParams:
+        """The maps' CMA-ES: under the converged rule, cells also start from their neighbours."""
+        return self.cma.model_copy(update={"init": "neighbour"}) if self.map_rule == "converged" else self.cma
 
     def sweep_params(self, target_set: str) -> SweepParams:
         if self.cells_mode == "grid":
@@ -82,7 +92,7 @@ class ExperimentPlan:
             task=TaskParams(target_set=target_set),
             lh_values=lh_values,
             ls_values=ls_values,
-            cma=self.cma,
+            cma=self.map_cma,
         )
 
     def transfer_params(self, arm: str) -> GeneralizeParams:
@@ -139,5 +149,6 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
         arm_transfer=transfer,
         nmf_max_iter_r2=preset["nmf_max_iter_r2"],
         cells_mode=preset["cells"],
+        map_rule=params.map_rule or preset["map_rule"],
         shipped={k: path for k, tp in train.items() if tp.shipped and (path := shipped_policy_path(tp))},
     )

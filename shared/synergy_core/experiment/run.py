@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -47,14 +48,17 @@ def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter)
 def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> files.MapInputs:
     """What a saved cell's numbers depend on: the sweep's params and both sources' W.
 
-    Neither the CMA-ES engine (both give bit-identical numbers, tests/test_cma_engine.py)
-    nor the grid: a cell's numbers do not depend on the cells beside it
+    Neither the CMA-ES engine (both give bit-identical numbers, tests/test_cma_engine.py),
+    nor the CMA-ES fields that change no number (``CMAParams.unused_fields``), nor, for
+    searches from 0, the grid: such a cell's numbers do not depend on the cells beside it
     (tests/test_generalize.py::test_sweep_cells_match_alone), so any grid may reuse it.
+    A warm-started cell (``init="neighbour"``) depends on its neighbours, hence on the grid.
     W enters as a fixed random projection, compared with a tolerance
     (``files.W_SIGNATURE_RTOL``): one policy's W agrees to ~1e-14 on one machine and to
     ~1e-6 across CPUs, other policies differ at O(1).
     """
-    inputs = params.model_dump(mode="json", exclude={"cma": {"engine"}, "lh_values": True, "ls_values": True})
+    grid = {"lh_values": True, "ls_values": True} if params.cma.init == "zero" else {}
+    inputs = params.model_dump(mode="json", exclude={"cma": {"engine", *params.cma.unused_fields()}} | grid)
     w = np.concatenate([ex.synergies[n].W.ravel() for ex in sources for n in sorted(ex.synergies)])
     projection = np.random.default_rng(0).standard_normal((16, w.size)) / np.sqrt(w.size)
     return files.MapInputs(json.dumps(inputs, sort_keys=True), projection @ w)
@@ -72,6 +76,13 @@ def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: 
         reporter(0.0, f"resuming the {params.task.target_set} map: {len(done)} cells saved")
     save = lambda results: files.save_activations(path, inputs, kept | {c: r.h for c, r in results.items()})  # noqa: E731
     return sweep(sources, params, reporter, done=done, on_chunk=save, search=search)
+
+
+def _mean_per_cell(a: np.ndarray) -> np.ndarray:
+    """Mean over a cell's searches (NaN where none is known)."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(a.reshape(*a.shape[:2], -1), axis=-1)
 
 
 def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
@@ -122,7 +133,8 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
         sweeps[target_set] = (result, by_cell)
         files.write_json(out / "maps" / f"{target_set}.json", result.meta() | {
             k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")
-        } | {"repeats": plan.repeats, "generations": plan.generations})
+        } | {"repeats": plan.repeats, "generations": plan.generations, "map_rule": plan.map_rule,
+             "search_generations_mean": _mean_per_cell(result.cell_generations)})
     timings["sweep_s"] = time.monotonic() - t_start - timings["train_s"] - timings["evaluate_s"]
 
     transfers = {}

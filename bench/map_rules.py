@@ -1,0 +1,190 @@
+"""Error maps under the paper's rule (500 generations from 0) and under converged + neighbour.
+
+    .venv/bin/python bench/map_rules.py paper-cells frontal:5,4 sagittal:8,7 ...
+    .venv/bin/python bench/map_rules.py maps frontal upper horizontal sagittal
+    .venv/bin/python bench/map_rules.py report
+
+Every map uses the synergies results/paper's maps were searched with
+(results/paper/synergies/*.npz), the default (simplified) arm, 3 repeats x 8 targets and
+seed 0, so the paper side is results/paper/maps itself. ``paper-cells`` searches a few cells
+again under the paper rule: their answers must equal results/paper's saved activations bit
+for bit, and their wall time, taken in the same run as the maps, prices the paper rule per
+cell. ``maps`` sweeps whole maps under ``stop="converged"``, ``init="neighbour"`` (one
+after another, each into bench/results/map_rules/<set>.json). ``report`` compares them cell
+by cell with results/paper and checks the issue's bounds (map_rules/report.json, the figure
+docs/figures/map_rules.png). Control steps are exact: each search runs generations x
+popsize rollouts of T = 100 steps, and its answer one more.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from synergy_core import choices
+from synergy_core.experiment.files import environment_record, read_npz
+from synergy_core.params import CMAParams, SweepParams, TaskParams
+from synergy_core.results import ExtractionResult
+from synergy_core.sweep import cells, sweep, sweep_cell
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "results" / "paper"
+OUT = Path(__file__).resolve().parent / "results" / "map_rules"
+SETS = ("frontal", "upper", "horizontal", "sagittal")
+FAST = CMAParams(repeats=choices.CMA_REPEATS, stop="converged", init="neighbour")
+# results/paper's maps: searched on two machines (docs/reproduction.md, "A full map ..."):
+# frontal + upper 2772 s together, horizontal ~26 min, sagittal 9 min for 40 cells + ~15 min
+# for the other 40 with the arm transfer and report; the same-run cell timing below is the
+# measured comparison.
+
+
+def sources() -> list[ExtractionResult]:
+    return [ExtractionResult.from_arrays(read_npz(PAPER / "synergies" / f"{s}.npz")) for s in ("horizontal", "sagittal")]
+
+
+def sweep_params(target_set: str, cma: CMAParams) -> SweepParams:
+    return SweepParams(sources=["horizontal", "sagittal"], task=TaskParams(target_set=target_set), cma=cma)
+
+
+def control_steps(lh: int, ls: int, generations: np.ndarray) -> int:
+    """Steps simulated by a cell's searches: generations x popsize rollouts, plus the answer."""
+    lam = choices.cma_population_size(lh + ls)
+    return int(np.sum(generations) * lam * choices.EPISODE_STEPS + generations.size * choices.EPISODE_STEPS)
+
+
+def paper_cells(specs: list[str]) -> dict:
+    """Cells searched again under the paper rule: bit-equal to results/paper? how long?"""
+    src, out = sources(), {}
+    for spec in specs:
+        target_set, cell = spec.split(":")
+        lh, ls = (int(v) for v in cell.split(","))
+        saved = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")[f"h__Lh{lh}_Ls{ls}"]
+        t0 = time.monotonic()
+        r = sweep_cell(src, lh, ls, sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)))
+        wall = time.monotonic() - t0
+        out[spec] = {"wall_s": wall, "equal_to_results_paper": bool(np.array_equal(r.h, saved)),
+                     "max_abs_diff_h": float(np.max(np.abs(r.h - saved))), "target_error_mean_cm": float(r.target_error_cm.mean()),
+                     "control_steps": control_steps(lh, ls, r.search_generations)}
+        print(spec, json.dumps(out[spec]), flush=True)
+    return out
+
+
+def one_map(target_set: str) -> dict:
+    params = sweep_params(target_set, FAST)
+    t0 = time.monotonic()
+    result, by_cell = sweep(sources(), params)
+    wall = time.monotonic() - t0
+    gens = {f"{lh},{ls}": r.search_generations.ravel().tolist() for (lh, ls), r in by_cell.items()}
+    steps = sum(control_steps(lh, ls, r.search_generations) for (lh, ls), r in by_cell.items())
+    return {"set": target_set, "cma": FAST.model_dump(), "wall_s": wall, "control_steps": steps,
+            "target_error_mean": result.target_error_mean.tolist(), "search_generations": gens,
+            "h": {f"{lh},{ls}": r.h.tolist() for (lh, ls), r in by_cell.items()}}
+
+
+def run_maps(sets: list[str]) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    for target_set in sets:
+        record = one_map(target_set) | {"machine": environment_record()}
+        (OUT / f"{target_set}.json").write_text(json.dumps(record))
+        print(target_set, f"wall {record['wall_s']:.0f} s, {record['control_steps']:.3e} steps", flush=True)
+
+
+def paper_side(target_set: str) -> tuple[np.ndarray, int]:
+    """results/paper's map and its exact control steps (every search 500 generations)."""
+    saved = json.loads((PAPER / "maps" / f"{target_set}.json").read_text())
+    params = sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS))
+    n = choices.CMA_REPEATS * 8
+    steps = sum(control_steps(lh, ls, np.full(n, choices.CMA_GENERATIONS)) for lh, ls in cells(params))
+    return np.array(saved["target_error_mean"], dtype=float), steps
+
+
+def report() -> dict:
+    timing = json.loads((OUT / "paper_cells.json").read_text())
+    rows, total = {}, {"paper_steps": 0, "fast_steps": 0, "fast_wall_s": 0.0}
+    for target_set in SETS:
+        fast = json.loads((OUT / f"{target_set}.json").read_text())
+        paper, paper_steps = paper_side(target_set)
+        ours = np.array(fast["target_error_mean"], dtype=float)
+        bound = np.maximum(0.05, 0.05 * paper)
+        diff = ours - paper
+        best_p = np.unravel_index(np.nanargmin(paper), paper.shape)
+        best_f = np.unravel_index(np.nanargmin(ours), ours.shape)
+        gens = np.concatenate([np.array(v) for v in fast["search_generations"].values()])
+        rows[target_set] = {
+            "cells_within_bound": int(np.sum(np.abs(diff) <= bound)), "cells": int(np.sum(np.isfinite(paper))),
+            "cells_outside": {f"{i},{j}": [round(float(paper[i, j]), 4), round(float(ours[i, j]), 4)]
+                              for i, j in zip(*np.nonzero(np.abs(diff) > bound))},
+            "largest_abs_diff_cm": float(np.nanmax(np.abs(diff))), "mean_diff_cm": float(np.nanmean(diff)),
+            "best_cell_paper": [int(best_p[0]), int(best_p[1]), float(paper[best_p])],
+            "best_cell_fast": [int(best_f[0]), int(best_f[1]), float(ours[best_f])],
+            "best_same_or_within_0.05": bool(best_p == best_f or abs(float(ours[best_f]) - float(paper[best_p])) <= 0.05),
+            "paper_steps": paper_steps, "fast_steps": fast["control_steps"], "steps_ratio": fast["control_steps"] / paper_steps,
+            "mean_generations": float(gens.mean()), "fast_wall_s": fast["wall_s"],
+            "per_cell": {"paper": paper.tolist(), "fast": ours.tolist()},
+        }
+        total["paper_steps"] += paper_steps
+        total["fast_steps"] += fast["control_steps"]
+        total["fast_wall_s"] += fast["wall_s"]
+    # The paper rule's wall time in this run: its cells' seconds per control step.
+    cell_steps = sum(v["control_steps"] for v in timing.values())
+    cell_wall = sum(v["wall_s"] for v in timing.values())
+    total["paper_wall_s_from_cells"] = cell_wall / cell_steps * total["paper_steps"]
+    total["steps_ratio"] = total["fast_steps"] / total["paper_steps"]
+    total["wall_ratio"] = total["fast_wall_s"] / total["paper_wall_s_from_cells"]
+    total["paper_cells_bit_equal"] = all(v["equal_to_results_paper"] for v in timing.values())
+    out = {"sets": rows, "total": total, "paper_cells": timing}
+    (OUT / "report.json").write_text(json.dumps(out, indent=1))
+    figure(rows)
+    return out
+
+
+def figure(rows: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(rows), 3, figsize=(11, 3.3 * len(rows)), constrained_layout=True)
+    for row, (target_set, r) in zip(axes, rows.items()):
+        paper, fast = (np.array(r["per_cell"][k], dtype=float) for k in ("paper", "fast"))
+        vmax = np.nanmax([paper, fast])
+        for ax, data, title in ((row[0], paper, "paper rule (500 gen.)"), (row[1], fast, "converged + neighbour")):
+            im = ax.imshow(data, origin="lower", cmap="viridis", vmin=0, vmax=vmax)
+            ax.set_title(f"{target_set}: {title}", fontsize=9)
+            fig.colorbar(im, ax=ax, label="target error (cm)")
+        d = fast - paper
+        lim = max(0.05, float(np.nanmax(np.abs(d))))
+        im = row[2].imshow(d, origin="lower", cmap="RdBu_r", vmin=-lim, vmax=lim)
+        row[2].set_title(f"{target_set}: difference (cm), {r['steps_ratio']:.2f} of the steps", fontsize=9)
+        fig.colorbar(im, ax=row[2], label="converged - paper (cm)")
+        for ax in row:
+            ax.set_xlabel("L_s (sagittal synergies)")
+            ax.set_ylabel("L_h (horizontal synergies)")
+    path = ROOT / "docs" / "figures" / "map_rules.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("what", choices=["paper-cells", "maps", "report"])
+    parser.add_argument("args", nargs="*")
+    a = parser.parse_args()
+    if a.what == "paper-cells":
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / "paper_cells.json").write_text(json.dumps(paper_cells(a.args) | {}, indent=1))
+    elif a.what == "maps":
+        run_maps(a.args or list(SETS))
+    else:
+        out = report()
+        json.dump({"total": out["total"], "sets": {k: {q: v for q, v in r.items() if q != "per_cell"} for k, r in out["sets"].items()}},
+                  sys.stdout, indent=1)
+
+
+if __name__ == "__main__":
+    main()

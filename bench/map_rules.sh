@@ -1,0 +1,10 @@
+#!/bin/sh
+# The measurement of docs/performance.md, "Error maps in a fraction of the evaluations",
+# from the repository root: a few paper-rule cells (bit equality with results/paper, and
+# their wall time in this run), the four maps under converged + neighbour, the report.
+set -e
+export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+PY=${PY:-.venv/bin/python}
+nice -n 19 $PY bench/map_rules.py paper-cells frontal:5,4 upper:5,5 sagittal:8,7
+nice -n 19 $PY bench/map_rules.py maps frontal upper horizontal sagittal
+$PY bench/map_rules.py report
