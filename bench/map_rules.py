@@ -10,7 +10,8 @@ seed 0, so the paper side is results/paper/maps itself. ``paper-cells`` searches
 again under the paper rule: their answers must equal results/paper's saved activations bit
 for bit, and their wall time, taken in the same run as the maps, prices the paper rule per
 cell. ``maps`` sweeps whole maps under ``stop="converged"``, ``init="neighbour"`` (one
-after another, each into bench/results/map_rules/<set>.json). ``report`` compares them cell
+after another, each into bench/results/map_rules/<set>.json; a map cut short resumes from
+its ``<set>_partial.json``, its seconds summed over the stretches). ``report`` compares them cell
 by cell with results/paper and checks the issue's bounds (map_rules/report.json, the figure
 docs/figures/map_rules.png). Control steps are exact: each search runs generations x
 popsize rollouts of T = 100 steps, and its answer one more.
@@ -75,20 +76,41 @@ def paper_cells(specs: list[str]) -> dict:
 
 
 def one_map(target_set: str) -> dict:
+    """One converged + neighbour map, resuming from ``<set>_partial.json`` (every cell's h
+    and generation counts, and the seconds spent, saved after each chunk of cells)."""
     params = sweep_params(target_set, FAST)
-    t0 = time.monotonic()
-    result, by_cell = sweep(sources(), params)
-    wall = time.monotonic() - t0
-    gens = {f"{lh},{ls}": r.search_generations.ravel().tolist() for (lh, ls), r in by_cell.items()}
-    steps = sum(control_steps(lh, ls, r.search_generations) for (lh, ls), r in by_cell.items())
+    partial_path = OUT / f"{target_set}_partial.json"
+    partial = json.loads(partial_path.read_text()) if partial_path.is_file() else {"wall_s": 0.0, "cells": {}}
+    done = {_cell(k): np.array(v["h"]) for k, v in partial["cells"].items()}
+    gens = {k: v["generations"] for k, v in partial["cells"].items()}
+    t0, spent = time.monotonic(), partial["wall_s"]
+
+    def save(results) -> None:
+        for (lh, ls), r in results.items():
+            if f"{lh},{ls}" not in gens:
+                gens[f"{lh},{ls}"] = r.search_generations.ravel().tolist()
+        cells_saved = {f"{lh},{ls}": {"h": r.h.tolist(), "generations": gens[f"{lh},{ls}"]} for (lh, ls), r in results.items()}
+        partial_path.write_text(json.dumps({"wall_s": spent + time.monotonic() - t0, "cells": cells_saved}))
+
+    result, by_cell = sweep(sources(), params, done=done, on_chunk=save)
+    save(by_cell)
+    wall = spent + time.monotonic() - t0
+    steps = sum(control_steps(lh, ls, np.array(gens[f"{lh},{ls}"])) for lh, ls in by_cell)
     return {"set": target_set, "cma": FAST.model_dump(), "wall_s": wall, "control_steps": steps,
             "target_error_mean": result.target_error_mean.tolist(), "search_generations": gens,
             "h": {f"{lh},{ls}": r.h.tolist() for (lh, ls), r in by_cell.items()}}
 
 
+def _cell(key: str) -> tuple[int, int]:
+    lh, ls = key.split(",")
+    return int(lh), int(ls)
+
+
 def run_maps(sets: list[str]) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     for target_set in sets:
+        if (OUT / f"{target_set}.json").is_file():
+            continue
         record = one_map(target_set) | {"machine": environment_record()}
         (OUT / f"{target_set}.json").write_text(json.dumps(record))
         print(target_set, f"wall {record['wall_s']:.0f} s, {record['control_steps']:.3e} steps", flush=True)

@@ -5,6 +5,7 @@
 set -e
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}
-nice -n 19 $PY bench/map_rules.py paper-cells frontal:5,4 upper:5,5 sagittal:8,7
+# Stretches resume: the paper cells are measured once, each map goes on from its partial file.
+[ -f bench/results/map_rules/paper_cells.json ] || nice -n 19 $PY bench/map_rules.py paper-cells frontal:5,4 upper:5,5 sagittal:8,7
 nice -n 19 $PY bench/map_rules.py maps frontal upper horizontal sagittal
 $PY bench/map_rules.py report
