@@ -125,19 +125,44 @@ def paper_side(target_set: str) -> tuple[np.ndarray, int]:
     return np.array(saved["target_error_mean"], dtype=float), steps
 
 
+def converged_side(target_set: str) -> dict | None:
+    """A finished map's record, or a map part-way: its saved cells replayed (h decoded and
+    simulated again, exactly as the sweep would report them), the others NaN."""
+    path, partial_path = OUT / f"{target_set}.json", OUT / f"{target_set}_partial.json"
+    if path.is_file():
+        return json.loads(path.read_text()) | {"complete": True}
+    if not partial_path.is_file():
+        return None
+    partial = json.loads(partial_path.read_text())
+    done = {_cell(k): np.array(v["h"]) for k, v in partial["cells"].items()}
+    result, _ = sweep(sources(), sweep_params(target_set, FAST), done=done, search=False)
+    gens = {k: v["generations"] for k, v in partial["cells"].items()}
+    steps = sum(control_steps(*_cell(k), np.array(g)) for k, g in gens.items())
+    return {"wall_s": partial["wall_s"], "control_steps": steps, "target_error_mean": result.target_error_mean.tolist(),
+            "search_generations": gens, "complete": False}
+
+
 def report() -> dict:
     timing = json.loads((OUT / "paper_cells.json").read_text())
     rows, total = {}, {"paper_steps": 0, "fast_steps": 0, "fast_wall_s": 0.0}
     for target_set in SETS:
-        fast = json.loads((OUT / f"{target_set}.json").read_text())
+        fast = converged_side(target_set)
+        if fast is None:
+            continue
         paper, paper_steps = paper_side(target_set)
         ours = np.array(fast["target_error_mean"], dtype=float)
+        searched = np.isfinite(ours)
+        n = choices.CMA_REPEATS * 8
+        paper_steps = sum(control_steps(*_cell(k), np.full(n, choices.CMA_GENERATIONS)) for k in fast["search_generations"])
         bound = np.maximum(0.05, 0.05 * paper)
         diff = ours - paper
         best_p = np.unravel_index(np.nanargmin(paper), paper.shape)
         best_f = np.unravel_index(np.nanargmin(ours), ours.shape)
         gens = np.concatenate([np.array(v) for v in fast["search_generations"].values()])
+        if not fast["complete"]:  # best cells only among the cells searched so far
+            best_p = np.unravel_index(np.nanargmin(np.where(searched, paper, np.nan)), paper.shape)
         rows[target_set] = {
+            "complete": fast["complete"], "cells_searched": int(np.sum(searched)),
             "cells_within_bound": int(np.sum(np.abs(diff) <= bound)), "cells": int(np.sum(np.isfinite(paper))),
             "cells_outside": {f"{i},{j}": [round(float(paper[i, j]), 4), round(float(ours[i, j]), 4)]
                               for i, j in zip(*np.nonzero(np.abs(diff) > bound))},
@@ -158,7 +183,7 @@ def report() -> dict:
     total["paper_wall_s_from_cells"] = cell_wall / cell_steps * total["paper_steps"]
     total["steps_ratio"] = total["fast_steps"] / total["paper_steps"]
     total["wall_ratio"] = total["fast_wall_s"] / total["paper_wall_s_from_cells"]
-    total["paper_cells_bit_equal"] = all(v["equal_to_results_paper"] for v in timing.values())
+    total["paper_cells_bit_equal"] = {k: v["equal_to_results_paper"] for k, v in timing.items()}
     out = {"sets": rows, "total": total, "paper_cells": timing}
     (OUT / "report.json").write_text(json.dumps(out, indent=1))
     figure(rows)
@@ -171,7 +196,7 @@ def figure(rows: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(rows), 3, figsize=(11, 3.3 * len(rows)), constrained_layout=True)
+    fig, axes = plt.subplots(len(rows), 3, figsize=(11, 3.3 * len(rows)), constrained_layout=True, squeeze=False)
     for row, (target_set, r) in zip(axes, rows.items()):
         paper, fast = (np.array(r["per_cell"][k], dtype=float) for k in ("paper", "fast"))
         vmax = np.nanmax([paper, fast])

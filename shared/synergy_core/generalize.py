@@ -6,6 +6,9 @@ searches at once as stacked arrays by ``cma_batch.BatchedCMA`` (pycma's numbers 
 pycma itself with ``engine="pycma"`` and for populations below 6). The searches of a call
 (all targets, repeats and, for sweeps, all cells) are shared out over the cores; on each
 core its searches advance one generation together, their candidates in one native rollout.
+A search runs ``generations`` generations (``stop="paper"``) or ends once converged
+(``stop="converged"``, pycma's tolfun/tolfunhist/tolx), from mean 0 or from a warm start
+(``search_pool.WarmStart``); ``search_pool`` schedules them.
 """
 
 from __future__ import annotations

@@ -137,7 +137,8 @@ def sweep(
 
     ``done`` holds the activations h (R, N, L') of cells searched before with these same
     params and sources: they are replayed, not searched again. ``on_chunk`` receives every
-    result so far after each chunk, so a caller can save them and resume after a crash.
+    result so far each time another ``SEARCHES_PER_CHUNK`` searches' worth of cells has
+    ended, and at the end, so a caller can save them and resume after a crash.
     ``search=False`` replays ``done`` only and leaves the other cells NaN.
     """
     reporter = reporter or Reporter()
