@@ -228,13 +228,14 @@ def test_presets_pick_the_map_rule():
 
 
 def test_paper_rule_params_still_fingerprint_as_results_paper():
-    """A paper-rule map's CMA-ES fingerprint is the one results/paper's saved maps carry:
-    the new fields at the paper's values add nothing to it."""
+    """A paper-rule map's fingerprint is the one results/paper's saved maps carry, whole:
+    the new CMA-ES fields at the paper's values and the arm's default geometry (the hand
+    those maps were made on) add nothing to it, so its command still resumes them."""
     sources = [ExtractionResult.from_arrays(files.read_npz(PAPER / "synergies" / f"{s}.npz")) for s in ("horizontal", "sagittal")]
     plan = plan_experiment(ExperimentParams(preset="fast", map_rule="paper"))
     for target_set in ("frontal", "sagittal"):
         saved = json.loads(str(files.read_npz(PAPER / "maps" / f"{target_set}_activations.npz")["params"]))
         ours = json.loads(sweep_fingerprint(sources, plan.sweep_params(target_set)).params)
-        assert ours["cma"] == saved["cma"] and "lh_values" not in ours
+        assert ours == saved
     fast = json.loads(sweep_fingerprint(sources, plan_experiment(ExperimentParams(preset="fast")).sweep_params("frontal")).params)
     assert fast["cma"]["stop"] == "converged" and fast["cma"]["init"] == "neighbour" and "lh_values" in fast

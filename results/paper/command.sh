@@ -7,7 +7,9 @@
 #    results/longer_training_8m/command.sh, whose frontal and upper maps this run replays
 #    (copy that run's maps/*_activations.npz here on a fresh start).
 #
-# 2. The experiment from the shipped policies. Every map saves each finished chunk's
+# 2. The experiment from the shipped policies, every search under the paper's rule (500
+#    generations from 0: "map_rule": "paper"; the fast preset alone would stop converged
+#    searches early and warm-start the maps' cells from their neighbours). Every map saves each finished chunk's
 #    activations to results/paper/maps/<set>_activations.npz; running the same command
 #    again replays the saved cells exactly (same params, same synergies) and searches only
 #    the rest, so the long sweeps can span several stretches of work. Each stretch rewrites
@@ -27,5 +29,5 @@ export OPENBLAS_NUM_THREADS=1
 SETS=${SWEEP_SETS:-'["frontal", "upper", "horizontal", "sagittal"]'}
 TRANSFER=${ARM_TRANSFER:-true}
 .venv/bin/synergy experiment run --preset "${PRESET:-fast}" --seed 0 --out results/paper \
-  --params "{${EXTRA:-}\"shipped_policies\": true, \"sweep_sets\": $SETS, \"arm_transfer\": $TRANSFER}"
+  --params "{${EXTRA:-}\"shipped_policies\": true, \"map_rule\": \"paper\", \"sweep_sets\": $SETS, \"arm_transfer\": $TRANSFER}"
 .venv/bin/python scripts/verify_reproduction.py results/paper

@@ -73,6 +73,12 @@ def sweep_start(ctx: JobContext) -> Step:
     from synergy_core.sweep import cells
 
     p = SweepParams.model_validate(ctx.params)
+    if p.cma.init == "neighbour":
+        raise ValueError(
+            "cma.init='neighbour' starts each cell from its neighbour's answers, so its cells cannot run as "
+            "independent child jobs; use cma.init='zero' here (cma.stop='converged' still ends searches early), "
+            "or run the map with `synergy sweep`"
+        )
     with ctx.reads() as s:  # pin the sources to synergy-set ids once, for every cell
         sources = [str(load_synergy_row(s, ref).id) for ref in p.sources]
     p = p.model_copy(update={"sources": sources})
@@ -184,7 +190,10 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     children = []
     for ts in plan.sweep_sets:
         sp = plan.sweep_params(ts)
-        sp = sp.model_copy(update={"sources": [syn[k] for k in sp.sources]})
+        # The cells fan out as independent jobs, so a preset's neighbour warm start (fast)
+        # becomes searches from 0 here, under the same stopping rule.
+        cma = sp.cma.model_copy(update={"init": "zero"})
+        sp = sp.model_copy(update={"sources": [syn[k] for k in sp.sources], "cma": cma})
         children.append(Child(f"sweep:{ts}", "sweep", sp.model_dump(mode="json")))
     if plan.arm_transfer:
         for arm in TRANSFER_ARMS:

@@ -53,12 +53,17 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> f
     searches from 0, the grid: such a cell's numbers do not depend on the cells beside it
     (tests/test_generalize.py::test_sweep_cells_match_alone), so any grid may reuse it.
     A warm-started cell (``init="neighbour"``) depends on its neighbours, hence on the grid.
+    The arm's ``geometry`` enters only when it is not the simplified hand: the maps saved
+    before the field existed were all made on that hand and keep their fingerprints.
     W enters as a fixed random projection, compared with a tolerance
     (``files.W_SIGNATURE_RTOL``): one policy's W agrees to ~1e-14 on one machine and to
     ~1e-6 across CPUs, other policies differ at O(1).
     """
     grid = {"lh_values": True, "ls_values": True} if params.cma.init == "zero" else {}
-    inputs = params.model_dump(mode="json", exclude={"cma": {"engine", *params.cma.unused_fields()}} | grid)
+    exclude: dict[str, Any] = {"cma": {"engine", *params.cma.unused_fields()}} | grid
+    if params.arm.geometry == "simplified":
+        exclude["arm"] = {"geometry"}
+    inputs = params.model_dump(mode="json", exclude=exclude)
     w = np.concatenate([ex.synergies[n].W.ravel() for ex in sources for n in sorted(ex.synergies)])
     projection = np.random.default_rng(0).standard_normal((16, w.size)) / np.sqrt(w.size)
     return files.MapInputs(json.dumps(inputs, sort_keys=True), projection @ w)
