@@ -15,6 +15,10 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
+HOUR = 3600.0
+DAY = 24 * HOUR
+
+
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="SYNERGY_", extra="ignore")
 
@@ -32,10 +36,32 @@ class Settings(BaseSettings):
     api_workers: int = Field(default=1, ge=1, le=64, description="API processes `synergy serve` starts (uvicorn workers).")
     lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
     heartbeat_seconds: float = Field(default=1.0, gt=0.0, description="Progress writes, lease renewals and cancel checks.")
+    max_attempts: int = Field(
+        default=3, ge=1, le=100,
+        description="Runs a job gets: once the worker of its last one stops renewing the lease (killed, OOM), it ends failed.",
+    )
+    # Per kind: a running job older than this ends failed (a hung step, a lost orchestration).
+    job_deadline_train: float = Field(default=3 * DAY, gt=0, description="Seconds a train job may run.")
+    job_deadline_evaluate: float = Field(default=HOUR, gt=0, description="Seconds an evaluate job may run.")
+    job_deadline_extract: float = Field(default=2 * HOUR, gt=0, description="Seconds an extract job may run.")
+    job_deadline_generalize: float = Field(default=DAY, gt=0, description="Seconds a generalize job may run.")
+    job_deadline_sweep_cell: float = Field(default=DAY, gt=0, description="Seconds one cell of a sweep may run.")
+    job_deadline_sweep: float = Field(default=7 * DAY, gt=0, description="Seconds a sweep, all its cells, may run.")
+    job_deadline_experiment: float = Field(default=14 * DAY, gt=0, description="Seconds an experiment, all its steps, may run.")
     visibility_timeout: int = Field(default=7 * 24 * 3600, description="Redis redelivery delay; longer than any task.")
     max_wait_seconds: float = Field(default=30.0, ge=0.0, le=300.0, description="Bound on GET /jobs/{id}?wait=.")
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
+    max_job_cost: int = Field(
+        default=10_000_000_000, ge=1,
+        description="Simulated control steps one job may cost, its children included (the paper preset: 3.8e9).",
+    )
+    max_active_jobs_per_key: int = Field(default=20, ge=1, description="Queued and running jobs one API key may have; past it: 429.")
     cors_origins: list[str] = Field(default_factory=list, description="Origins allowed for browser dashboards (CORS).")
+    allowed_hosts: list[str] = Field(
+        default_factory=list,
+        description="Host names the API answers to besides the loopback ones (`Host` header; against DNS rebinding). "
+        "Checked whenever the API runs open, and whenever this is set.",
+    )
     auth: Literal["auto", "required", "off"] = Field(
         default="auto",
         description="API keys: required, off (localhost only), or auto (off on the embedded default bound to localhost).",
@@ -90,6 +116,18 @@ class Settings(BaseSettings):
             return "auth: off (SYNERGY_AUTH=off, bound to localhost only)"
         return "auth: off (embedded default, bound to localhost only)"
 
+    def job_deadlines(self) -> dict[str, float]:
+        """Kind -> seconds a running job of that kind may run (``SYNERGY_JOB_DEADLINE_<KIND>``)."""
+        prefix = "job_deadline_"
+        return {name.removeprefix(prefix): float(getattr(self, name)) for name in type(self).model_fields if name.startswith(prefix)}
+
+    def trusted_hosts(self) -> list[str] | None:
+        """The ``Host`` names to accept, or None for any: an API that needs keys is safe
+        from a rebound page (it has no key), so the list applies there only when set."""
+        if self.auth_required and not self.allowed_hosts:
+            return None
+        return [*LOOPBACK_NAMES, *self.allowed_hosts]
+
     @property
     def runs_embedded_worker(self) -> bool:
         return self.embedded_broker if self.embedded_worker is None else self.embedded_worker
@@ -106,6 +144,9 @@ class Settings(BaseSettings):
 @lru_cache(maxsize=1)
 def get_settings() -> Settings:
     return Settings()
+
+
+LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1", "[::1]", "localhost.localdomain")
 
 
 def is_loopback(host: str) -> bool:

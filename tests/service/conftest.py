@@ -19,6 +19,7 @@ from synergy_store.settings import Settings
 
 
 FINISHED = ("succeeded", "failed", "cancelled")
+LOCAL = "http://127.0.0.1"
 
 
 def make_settings(tmp: Path, **kw: Any) -> Settings:
@@ -66,7 +67,8 @@ def celery_worker(celery_app: Any, celery_worker_parameters: dict[str, Any]) -> 
 def client(settings: Settings, celery_app: Any) -> Iterator[TestClient]:
     from synergy_api.main import create_app
 
-    with TestClient(create_app(settings, celery=celery_app)) as c:
+    # A loopback Host: the open API answers no other (DNS rebinding).
+    with TestClient(create_app(settings, celery=celery_app), base_url=LOCAL) as c:
         yield c
 
 

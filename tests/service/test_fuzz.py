@@ -22,7 +22,8 @@ pytestmark = pytest.mark.slow
 def _app(auth: str = "auto"):  # type: ignore[no-untyped-def]
     from synergy_api.main import create_app
 
-    s = Settings(data_dir=Path(tempfile.mkdtemp(prefix="synergy-fuzz-")), broker_url="memory://", auth=auth)
+    # The ASGI client's Host is "testserver": listed, since an open API answers loopback names only.
+    s = Settings(data_dir=Path(tempfile.mkdtemp(prefix="synergy-fuzz-")), broker_url="memory://", auth=auth, allowed_hosts=["testserver"])
     migrate.upgrade(s.database_url)
     return create_app(s), s
 

@@ -43,6 +43,8 @@ def needed_scope(method: str) -> str:
 async def authorize(request: Request, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> None:
     if not request.app.state.settings.auth_required:
         return
+    if getattr(request.state, "api_key", None) is not None:
+        return  # checked by middleware.RequestGate before the body was read
     if creds is None or not creds.credentials:
         raise ApiError(401, MISSING, headers=CHALLENGE)
     if request.scope.get("endpoint") in _CHECKS_ITSELF:

@@ -8,7 +8,7 @@ from typing import Any
 
 from fastapi import Depends, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from synergy_store.broker import make_celery
 from synergy_store.db import get_engine, session_factory
@@ -18,6 +18,7 @@ from . import errors, health
 from .auth import authorize
 from .jobs.endpoints import router as jobs_router
 from .jobs.reads import FastJobRead
+from .middleware import OpenOnLoopbackOnly, RequestGate
 from .results.endpoints import router as results_router
 
 DESCRIPTION = """Submit, run, watch and query the motor-synergy pipeline of Kutsuzawa & Hayashibe
@@ -26,24 +27,6 @@ combined repertories, sweep (L_h, L_s), or run the whole paper as one `experimen
 
 `POST /jobs` answers 202 with the job; poll `GET /jobs/{id}` (with `?wait=` to long-poll),
 then follow its `outputs` links."""
-
-
-class CapBody:
-    """Refuse big bodies by their declared length before anything reads them. Plain ASGI:
-    ``@app.middleware("http")`` would wrap every request in a task group and streams, a
-    large share of a GET /jobs/{id}."""
-
-    def __init__(self, app: Any, limit: int):
-        self.app, self.limit = app, limit
-
-    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
-        if scope["type"] == "http":
-            for name, value in scope["headers"]:
-                if name == b"content-length" and (not value.isdigit() or int(value) > self.limit):
-                    body = {"detail": "request body too large", "message": f"request body over {self.limit} bytes"}
-                    await JSONResponse(body, status_code=413)(scope, receive, send)
-                    return
-        await self.app(scope, receive, send)
 
 
 def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
@@ -57,12 +40,14 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     app.state.write_sessions = session_factory(settings.database_url, write=True)
     app.state.celery = celery if celery is not None else make_celery(settings)
     errors.install(app)
-    # Innermost first: CORS and the body cap apply to the fast job read too.
+    # Innermost first (see .middleware): everything applies to the fast job read too.
     app.add_middleware(FastJobRead, settings=settings, engine=app.state.read_engine)
+    app.add_middleware(RequestGate, settings=settings, engine=app.state.engine)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"], expose_headers=["ETag", "Location"])
-
-    app.add_middleware(CapBody, limit=settings.max_request_bytes)
+    app.add_middleware(OpenOnLoopbackOnly, settings=settings)
+    if (hosts := settings.trusted_hosts()) is not None:
+        app.add_middleware(TrustedHostMiddleware, allowed_hosts=hosts, www_redirect=False)
     app.include_router(health.router)
     # Health stays open (probes carry no key); everything else needs a key when auth is on.
     app.include_router(jobs_router, dependencies=[Depends(authorize)])
