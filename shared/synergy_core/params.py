@@ -162,6 +162,14 @@ class SweepParams(StrictModel):
     ls_values: Annotated[list[Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]], Field(min_length=1, max_length=9)] = list(range(9))
     cma: CMAParams = CMAParams(repeats=choices.CMA_REPEATS)
 
+    @field_validator("lh_values", "ls_values")
+    @classmethod
+    def _unique(cls, v: list[int]) -> list[int]:
+        # A repeated value would search (and pay for) the same cells twice.
+        if len(set(v)) != len(v):
+            raise ValueError(f"values must be unique (got {v})")
+        return v
+
 
 class ExperimentParams(StrictModel):
     """The paper end to end: two policies, synergies, sweeps, table 3, figures."""

@@ -5,38 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import choices
+from .. import budgets, choices
 from ..params import ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TaskParams, TrainParams
 from ..training.shipped import shipped_policy_path
 
-TRAINED_SETS = ("horizontal", "sagittal")
-ALL_SETS = ("horizontal", "sagittal", "frontal", "upper")
-NEW_SETS = ("frontal", "upper")
-
-# Per experiment preset: the training preset and the CMA-ES / sweep budgets. "smoke" is
-# sized to finish in minutes on 2 cores; "fast" and "paper" run the paper's full budgets
-# (500 generations, 3 repeats, L_h, L_s = 0..8) and differ in how the policies are trained.
-# "demo" loads the shipped policies and searches only the paper's cells of the new planes
-# (500 generations, one repeat): the paper's headline in minutes.
-# ``cells``: "grid" sweeps every set over 0..grid_max; "paper" sweeps the new sets over the
-# L_h and L_s values of the paper's cells (and 0) only.
-_FULL = {"generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2,
-         "shipped": False, "cells": "grid"}
-PRESETS: dict[str, dict] = {
-    # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
-    # torques make coordinate descent crawl); the others keep the code's 10 000.
-    "smoke": _FULL | {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
-    # demo never trains: it runs the arm transfer only when those arms' policies are shipped.
-    "demo": _FULL | {"train_preset": "fast", "repeats": 1, "shipped": True, "cells": "paper", "arm_transfer": "if shipped"},
-    "fast": _FULL | {"train_preset": "fast"},
-    "paper": _FULL | {"train_preset": "paper"},
-}
-
-# Table 3's synergy rows: the paper's (L_h, L_s) cells on each new target set.
-PAPER_CELLS = {"frontal": [(5, 4), (5, 0), (0, 8)], "upper": [(5, 5), (8, 0), (0, 6)]}
-# Figure 7: synergies of the shorter and longer arms on the original arm, frontal targets.
-TRANSFER_CELL = (4, 4)
-TRANSFER_ARMS = ("shorter", "longer")
+# The presets and the paper's cells live in ..budgets (no imports, for the job service's
+# admission cost); re-exported here, where the rest of the experiment reads them.
+TRAINED_SETS, ALL_SETS, NEW_SETS = budgets.TRAINED_SETS, budgets.ALL_SETS, budgets.NEW_SETS
+PRESETS, PAPER_CELLS = budgets.PRESETS, budgets.PAPER_CELLS
+TRANSFER_CELL, TRANSFER_ARMS = budgets.TRANSFER_CELL, budgets.TRANSFER_ARMS
 
 
 def policy_key(arm: str, target_set: str) -> str:
@@ -72,11 +49,7 @@ class ExperimentPlan:
         return CMAParams(generations=self.generations, repeats=self.repeats, seed=self.params.seed)
 
     def sweep_params(self, target_set: str) -> SweepParams:
-        if self.cells_mode == "grid":
-            lh_values = ls_values = list(range(self.grid_max + 1))
-        else:
-            cells = self.reported_cells(target_set)
-            lh_values, ls_values = (sorted({0} | {c[i] for c in cells}) for i in (0, 1))
+        lh_values, ls_values = budgets.sweep_values(target_set, self.grid_max, self.cells_mode)
         return SweepParams(
             sources=[policy_key("original", s) for s in TRAINED_SETS],
             task=TaskParams(target_set=target_set),
@@ -105,7 +78,7 @@ class ExperimentPlan:
 
     def reported_cells(self, target_set: str) -> list[tuple[int, int]]:
         """The paper's cells on this set, clipped to the grid (small presets sweep less)."""
-        return [(min(lh, self.grid_max), min(ls, self.grid_max)) for lh, ls in PAPER_CELLS.get(target_set, [])]
+        return budgets.reported_cells(target_set, self.grid_max)
 
 
 def plan_experiment(params: ExperimentParams) -> ExperimentPlan:

@@ -14,9 +14,9 @@ from synergy_store import jobs as store
 from synergy_store.models import FINISHED
 
 from .. import auth
-from ..deps import CeleryDep, ReadSession, WriteSessions
+from ..deps import CeleryDep, ReadSession, SettingsDep, WriteSessions
 from ..errors import invalid
-from . import reads, service
+from . import admission, reads, service
 from .schemas import SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -27,18 +27,20 @@ POLL_S = 0.25
 ERRORS = {404: {"description": "No such job"}, 422: {"description": "Invalid input; `message` names the field and the bound"}}
 
 
-@router.post("", status_code=202, response_model=JobOut, responses={409: {"description": "Idempotency-Key reused with another body"}, 422: ERRORS[422]})
+@router.post("", status_code=202, response_model=JobOut, responses={409: {"description": "Idempotency-Key reused with another body"}, 422: ERRORS[422], 429: {"description": "The API key holds its cap of queued and running jobs; see Retry-After"}})
 def submit_job(
     body: Annotated[JobCreate, Body(openapi_examples=SUBMIT_EXAMPLES)],
     session: ReadSession,
     writer: WriteSessions,
     celery: CeleryDep,
+    settings: SettingsDep,
     request: Request,
     response: Response,
     idempotency_key: Annotated[str | None, Header(max_length=255, description="Same key and body: the same job.")] = None,
 ) -> JobOut:
+    admission.check_cost(body.kind, body.params, settings)
     params = body.params.model_dump(mode="json")
-    job, created = service.submit(writer, celery, body.kind, params, idempotency_key, getattr(request.state, "api_key", None))
+    job, created = service.submit(writer, celery, body.kind, params, idempotency_key, getattr(request.state, "api_key", None), settings)
     response.headers["Location"] = f"/jobs/{job.id}"
     if not created:
         response.headers["Idempotent-Replayed"] = "true"

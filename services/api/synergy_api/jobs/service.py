@@ -17,7 +17,10 @@ from synergy_store.broker import send_run
 from synergy_store.models import FINISHED, ApiKey, Job, Policy, SynergySetRow
 from synergy_store.outputs import resolve
 
+from synergy_store.settings import Settings
+
 from ..errors import ApiError, invalid, not_found
+from . import admission
 from .schemas import ChildJob, JobOut, JobSummary, Link, OutputLink
 
 if TYPE_CHECKING:
@@ -63,19 +66,31 @@ def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
         need(Policy, params.get("sagittal_policy"), ["sagittal_policy"], "policy")
 
 
+def scoped_idempotency_key(key: str | None, submitted_by: str | None) -> str | None:
+    """Idempotency keys are per API key: two keys using the same string get two jobs."""
+    if not key or submitted_by is None:
+        return key
+    scoped = f"{submitted_by}:{key}"
+    return scoped if len(scoped) <= 255 else f"{submitted_by}:sha256:{hashlib.sha256(key.encode()).hexdigest()}"
+
+
 def submit(
     writer: sessionmaker[Session], celery: "Celery", kind: str, params: dict[str, Any], idempotency_key: str | None,
-    submitted_by: str | None = None,
+    submitted_by: str | None = None, settings: Settings | None = None,
 ) -> tuple[Job, bool]:
     """Write the job, commit, and only then enqueue it (a worker must find the row).
-    Returns (job, created); a replayed Idempotency-Key gives the first job back."""
+    Returns (job, created); a replayed Idempotency-Key gives the first job back. With
+    ``settings``, a key holding its cap of unfinished jobs gets 429 (a replay does not)."""
     digest = store.request_hash(kind, params)
+    idempotency_key = scoped_idempotency_key(idempotency_key, submitted_by)
     try:
         with writer() as s, s.begin():
             if idempotency_key:
                 old = store.by_idempotency_key(s, idempotency_key)
                 if old is not None:
                     return _replay(old, digest), False
+            if settings is not None:
+                admission.check_active(s, submitted_by, settings)
             check_references(s, kind, params)
             job = store.create_job(s, kind, params, idempotency_key=idempotency_key, submitted_by=submitted_by)
     except IntegrityError:

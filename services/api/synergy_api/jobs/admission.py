@@ -1,0 +1,44 @@
+"""Admission control: a job is priced before it is accepted (``synergy_core.cost``, in
+simulated control steps, children included) and refused over ``SYNERGY_MAX_JOB_COST``;
+an API key may hold ``SYNERGY_MAX_ACTIVE_JOBS_PER_KEY`` queued and running jobs."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel
+from sqlalchemy.orm import Session
+
+from synergy_core.cost import job_cost
+from synergy_store import jobs as store
+from synergy_store.settings import Settings
+
+from ..errors import ApiError
+
+RETRY_AFTER_S = 60  # jobs take minutes to hours; a client polling faster learns nothing
+
+
+def check_cost(kind: str, params: BaseModel, settings: Settings) -> int:
+    """The job's cost; 422 naming it, the limit and the fields to lower when over."""
+    cost = job_cost(kind, params)
+    if cost.steps > settings.max_job_cost:
+        fields = ", ".join(f"params.{f}" for f in cost.fields)
+        message = (f"body.{kind}.params: this job costs {cost.steps:,} simulated control steps (children included), "
+                   f"over the limit of {settings.max_job_cost:,} (SYNERGY_MAX_JOB_COST); lower {fields}")
+        detail = [{"loc": ["body", kind, "params"], "msg": message, "type": "cost_limit",
+                   "ctx": {"cost": cost.steps, "limit": settings.max_job_cost, "fields": list(cost.fields)}}]
+        raise ApiError(422, message, detail)
+    return cost.steps
+
+
+def check_active(s: Session, submitted_by: str | None, settings: Settings) -> None:
+    """429 with Retry-After once a key holds its cap of unfinished jobs (open mode has no
+    keys, and one local user)."""
+    if submitted_by is None:
+        return
+    active = store.active_jobs_of(s, submitted_by)
+    if active >= settings.max_active_jobs_per_key:
+        raise ApiError(
+            429,
+            f"API key {submitted_by} has {active} queued or running jobs, the most allowed (SYNERGY_MAX_ACTIVE_JOBS_PER_KEY="
+            f"{settings.max_active_jobs_per_key}); wait for one to finish or cancel one",
+            headers={"Retry-After": str(RETRY_AFTER_S)},
+        )
