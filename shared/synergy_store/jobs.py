@@ -8,10 +8,10 @@ import hashlib
 import json
 import uuid
 from dataclasses import dataclass
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Connection, Float, String, and_, bindparam, cast, literal, null, or_, select, union_all, update
+from sqlalchemy import Connection, Float, String, and_, bindparam, cast, func, literal, null, or_, select, union_all, update
 from sqlalchemy.orm import Session
 
 from .models import FINISHED, OUTPUT_TABLES, Job, utcnow
@@ -19,6 +19,18 @@ from .models import FINISHED, OUTPUT_TABLES, Job, utcnow
 TRAIN_QUEUE = "train"
 COMPUTE_QUEUE = "compute"
 QUEUES = (TRAIN_QUEUE, COMPUTE_QUEUE)
+
+
+def db_now(s: Session | Connection) -> datetime:
+    """The database's clock. Leases are written and compared by many hosts: on one clock,
+    a host whose clock runs ahead cannot take a live lease, nor one running behind keep a
+    lapsed one. (A SQLite file lives on one host, whose clock that is.)"""
+    bind = s.get_bind() if isinstance(s, Session) else s
+    if bind.dialect.name == "sqlite":
+        return utcnow()
+    value = s.scalar(select(func.now()))
+    assert isinstance(value, datetime)
+    return value.astimezone(UTC) if value.tzinfo else value.replace(tzinfo=UTC)
 
 
 def queue_for(kind: str) -> str:
@@ -68,6 +80,12 @@ def by_idempotency_key(s: Session, key: str) -> Job | None:
     return s.scalars(select(Job).where(Job.idempotency_key == key)).first()
 
 
+def active_jobs_of(s: Session, submitted_by: str) -> int:
+    """Queued and running jobs a key submitted (their children are part of them)."""
+    q = select(func.count()).select_from(Job).where(Job.submitted_by == submitted_by, Job.parent_id.is_(None), Job.status.in_(("queued", "running")))
+    return int(s.scalar(q) or 0)
+
+
 def children(s: Session, job_id: uuid.UUID) -> list[Job]:
     return list(s.scalars(select(Job).where(Job.parent_id == job_id).order_by(Job.created_at, Job.id)))
 
@@ -75,7 +93,7 @@ def children(s: Session, job_id: uuid.UUID) -> list[Job]:
 def claim(s: Session, job_id: uuid.UUID, owner: str, lease_seconds: float) -> bool:
     """queued -> running for ``owner``; also takes over a running job whose lease lapsed
     (its worker died). Returns whether this caller now holds the job."""
-    now = utcnow()
+    now = db_now(s)
     # A job cancelled while its worker was dying has nobody left to notice: end it here.
     s.execute(
         update(Job)
@@ -104,6 +122,56 @@ def claim(s: Session, job_id: uuid.UUID, owner: str, lease_seconds: float) -> bo
     return res.rowcount == 1
 
 
+def give_up_exhausted(s: Session, job_id: uuid.UUID, max_attempts: int) -> str | None:
+    """A step whose lease lapsed in its last allowed attempt ends failed instead of being
+    taken over again (a job that kills its worker would otherwise be re-run forever).
+    Returns the error written, or None when the job is not such a one."""
+    now = db_now(s)
+    cond = [Job.id == job_id, Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now,
+            Job.cancel_requested.is_(False), Job.stage.is_(None), Job.attempts >= max_attempts]
+    row = s.execute(select(Job.attempts, Job.lease_owner, Job.lease_expires_at).where(*cond)).first()
+    if row is None:
+        return None
+    error = (f"gave up after {row.attempts} attempts: the worker of attempt {row.attempts} stopped renewing its lease "
+             f"(lapsed {row.lease_expires_at:%Y-%m-%d %H:%M:%S} UTC) without finishing: killed, out of memory, crashed, or its host went away")
+    res = s.execute(
+        update(Job)
+        .where(*cond, Job.attempts == row.attempts, Job.lease_owner == row.lease_owner)
+        .values(status="failed", error=error, message=f"gave up after {row.attempts} attempts", finished_at=now, updated_at=now,
+                lease_owner=None, lease_expires_at=None)
+        .execution_options(synchronize_session=False)
+    )
+    return error if res.rowcount == 1 else None
+
+
+def fail_overdue(s: Session, deadlines: dict[str, float]) -> list[tuple[uuid.UUID, uuid.UUID | None]]:
+    """Running jobs past their kind's deadline (counted from their latest start) end
+    failed, their unfinished descendants cancelled. Returns (job, parent) of each."""
+    now = db_now(s)
+    ended: list[tuple[uuid.UUID, uuid.UUID | None]] = []
+    for kind, seconds in deadlines.items():
+        late = select(Job.id, Job.parent_id, Job.started_at).where(Job.kind == kind, Job.status == "running", Job.started_at < now - timedelta(seconds=seconds))
+        for jid, parent, started in s.execute(late).all():
+            error = (f"deadline exceeded: a {kind} job may run {seconds:g} s (SYNERGY_JOB_DEADLINE_{kind.upper()}); "
+                     f"this one started {started:%Y-%m-%d %H:%M:%S} UTC")
+            res = s.execute(
+                update(Job)
+                .where(Job.id == jid, Job.status == "running", Job.started_at == started)
+                .values(status="failed", error=error, message="deadline exceeded", finished_at=now, updated_at=now, lease_owner=None, lease_expires_at=None)
+                .execution_options(synchronize_session=False)
+            )
+            if res.rowcount == 1:
+                _cancel_descendants(s, jid, now)
+                ended.append((jid, parent))
+    return ended
+
+
+def _cancel_descendants(s: Session, job_id: uuid.UUID, now: datetime) -> None:
+    ids = descendants(s, job_id)
+    if ids:
+        _flag_cancelled(s, ids, now)
+
+
 @dataclass
 class Beat:
     owned: bool
@@ -120,7 +188,7 @@ def heartbeat(
     metrics: dict[str, Any] | None = None,
 ) -> Beat:
     """Renew the lease and write progress; tell the worker whether it should stop."""
-    now = utcnow()
+    now = db_now(s)
     # Only a change a client can see moves updated_at (and so the ETag); a bare lease
     # renewal must not wake every long-polling client.
     values: dict[str, Any] = {"lease_expires_at": now + timedelta(seconds=lease_seconds)}
@@ -154,7 +222,7 @@ def finish(
     """running -> a final status, only for the lease holder (``owner`` None: an
     orchestrating job, which no worker holds while its children run)."""
     assert status in FINISHED
-    now = utcnow()
+    now = db_now(s)
     cond = [Job.id == job_id, Job.status == "running"]
     cond.append(Job.lease_owner == owner if owner is not None else Job.lease_owner.is_(None))
     values: dict[str, Any] = dict(status=status, finished_at=now, updated_at=now, message=message or status, error=error, lease_owner=None, lease_expires_at=None)
@@ -171,7 +239,7 @@ def release_to_parent(s: Session, job_id: uuid.UUID, owner: str, stage: str, sta
     res = s.execute(
         update(Job)
         .where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner, Job.cancel_requested.is_(False))
-        .values(lease_owner=None, lease_expires_at=None, stage=stage, state=state, message=message, updated_at=utcnow())
+        .values(lease_owner=None, lease_expires_at=None, stage=stage, state=state, message=message, updated_at=db_now(s))
         .execution_options(synchronize_session=False)
     )
     return res.rowcount == 1
@@ -179,7 +247,7 @@ def release_to_parent(s: Session, job_id: uuid.UUID, owner: str, stage: str, sta
 
 def advance_stage(s: Session, job_id: uuid.UUID, from_stage: str, to_stage: str, state: dict[str, Any] | None = None, progress: float | None = None, message: str | None = None) -> bool:
     """Move an orchestrating job on by one stage; of several callers exactly one wins."""
-    values: dict[str, Any] = {"stage": to_stage, "updated_at": utcnow()}
+    values: dict[str, Any] = {"stage": to_stage, "updated_at": db_now(s)}
     if state is not None:
         values["state"] = state
     if progress is not None:
@@ -218,8 +286,13 @@ def request_cancel(s: Session, job_id: uuid.UUID) -> None:
         raise KeyError(job_id)
     if job.status in FINISHED:
         raise Conflict(f"job {job_id} already {job.status}; nothing to cancel")
-    now = utcnow()
-    ids = [job_id, *descendants(s, job_id)]
+    _flag_cancelled(s, [job_id, *descendants(s, job_id)], db_now(s))
+    s.expire_all()
+
+
+def _flag_cancelled(s: Session, ids: list[uuid.UUID], now: datetime) -> None:
+    """Queued jobs end cancelled; running ones are asked to stop; an orchestrating job
+    that no worker holds has nobody to notice the flag, so it ends here."""
     s.execute(
         update(Job)
         .where(Job.id.in_(ids), Job.status == "queued")
@@ -232,19 +305,17 @@ def request_cancel(s: Session, job_id: uuid.UUID) -> None:
         .values(cancel_requested=True, updated_at=now, message="cancel requested")
         .execution_options(synchronize_session=False)
     )
-    # An orchestrating job that no worker holds has nobody to notice the flag: end it here.
     s.execute(
         update(Job)
         .where(Job.id.in_(ids), Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))
         .values(status="cancelled", finished_at=now, message="cancelled")
         .execution_options(synchronize_session=False)
     )
-    s.expire_all()
 
 
 def expired_leases(s: Session, now: datetime | None = None) -> list[uuid.UUID]:
     """Running jobs whose worker stopped renewing (died): for a reaper to re-enqueue."""
-    now = now or utcnow()
+    now = now or db_now(s)
     q = select(Job.id).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)
     return list(s.scalars(q))
 

@@ -15,11 +15,11 @@ from synergy_core.progress import Cancelled
 from synergy_store import jobs as store
 from synergy_store.broker import send_advance, send_run
 from synergy_store.db import session_factory
-from synergy_store.models import FINISHED, Job, utcnow
+from synergy_store.models import FINISHED, Job
 from synergy_store.settings import Settings
 
 from .flows import FLOWS, Done, Next
-from .runner import Heartbeat, JobContext, LeaseLost, claim, describe, run_claimed, worker_id
+from .runner import Heartbeat, JobContext, LeaseLost, claim, describe, give_up, run_claimed, worker_id
 from .steps import STEPS
 
 log = logging.getLogger("synergy.worker")
@@ -28,6 +28,9 @@ log = logging.getLogger("synergy.worker")
 def run_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
     """Claim and run one job. A message for a job that is gone, finished or held by a live
     worker is a duplicate: drop it (the store, not the broker, decides who runs what)."""
+    if give_up(settings, job_id):
+        _notify_parent(settings, celery, job_id)
+        return "failed"
     ctx = claim(settings, job_id)
     if ctx is None:
         log.info("job %s: not claimable (duplicate message, finished or cancelled)", job_id)
@@ -62,8 +65,8 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
     if not bad and any(k.status not in FINISHED for k in stage_kids.values()):
         return "waiting"
     owner = worker_id()
-    now = utcnow()
     with writes() as s, s.begin():
+        now = store.db_now(s)
         got = s.execute(
             update(Job)
             .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
@@ -204,12 +207,19 @@ def _notify_parent(settings: Settings, celery: Any, job_id: uuid.UUID) -> None:
 
 
 def reap_lapsed(settings: Settings, celery: Any) -> int:
-    """Re-send the jobs whose worker stopped renewing its lease (killed, host gone): the
-    broker may not redeliver them for a long time (Redis: the visibility timeout)."""
+    """End the jobs past their deadline, and re-send those whose worker stopped renewing
+    its lease (killed, host gone): the broker may not redeliver them for a long time
+    (Redis: the visibility timeout); the run that gets one gives up on its last attempt."""
     from sqlalchemy import select
 
+    with session_factory(settings.database_url, write=True)() as s, s.begin():
+        overdue = store.fail_overdue(s, settings.job_deadlines())
+    for jid, parent in overdue:
+        log.warning("job %s: deadline exceeded, failed", jid)
+        if parent is not None:
+            send_advance(celery, parent)
     with session_factory(settings.database_url)() as s:
-        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < utcnow())))
+        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < store.db_now(s))))
     for jid, q, stage in lapsed:
         send_advance(celery, jid) if stage else send_run(celery, jid, q)
     if lapsed:
@@ -231,9 +241,9 @@ def resend_unqueued(settings: Settings, celery: Any) -> int:
     by the claim, and a re-send fills the queue, so a healthy broker sees none of this."""
     from sqlalchemy import exists, select
 
-    old = utcnow() - timedelta(seconds=settings.lease_seconds)
     kid = Job.__table__.alias("kid")
     with session_factory(settings.database_url)() as s:
+        old = store.db_now(s) - timedelta(seconds=settings.lease_seconds)
         queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued", Job.updated_at < old)))
         stuck = list(s.scalars(
             select(Job.id).where(
@@ -263,8 +273,8 @@ def recover(settings: Settings, celery: Any) -> int:
     orchestrators whose children are all done. Idempotent: claims sort out duplicates."""
     from sqlalchemy import select
 
-    now = utcnow()
     with session_factory(settings.database_url)() as s:
+        now = store.db_now(s)
         queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued")))
         lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)))
         waiting = list(s.scalars(select(Job.id).where(Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))))

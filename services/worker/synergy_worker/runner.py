@@ -166,6 +166,15 @@ def run_claimed(
     return status
 
 
+def give_up(settings: Settings, job_id: uuid.UUID) -> bool:
+    """Whether the job's last allowed attempt died (then it now is failed, not re-run)."""
+    with session_factory(settings.database_url, write=True)() as s, s.begin():
+        error = store.give_up_exhausted(s, job_id, settings.max_attempts)
+    if error:
+        log.error("job %s: %s", job_id, error)
+    return error is not None
+
+
 def claim(settings: Settings, job_id: uuid.UUID) -> JobContext | None:
     writes = session_factory(settings.database_url, write=True)
     owner = worker_id()
