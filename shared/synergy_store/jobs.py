@@ -281,12 +281,22 @@ def request_cancel(s: Session, job_id: uuid.UUID) -> None:
     """Cooperative cancel of a job and all its descendants: a queued job ends now; a
     running one is flagged and its worker stops at its next check. Raises Conflict on a
     finished job; repeating it on an unfinished one is harmless."""
-    job = s.get(Job, job_id)
+    # The row lock waits out a stage release of this job in flight (PostgreSQL; SQLite's
+    # writers queue anyway), so the children it commits are seen below.
+    job = s.get(Job, job_id, with_for_update=True, populate_existing=True)
     if job is None:
         raise KeyError(job_id)
     if job.status in FINISHED:
         raise Conflict(f"job {job_id} already {job.status}; nothing to cancel")
-    _flag_cancelled(s, [job_id, *descendants(s, job_id)], db_now(s))
+    now = db_now(s)
+    flagged: set[uuid.UUID] = set()
+    todo = [job_id, *descendants(s, job_id)]
+    while todo:
+        # Flagging a descendant that is releasing its own stage waits for that release
+        # too: look again for children committed meanwhile, until there are none.
+        _flag_cancelled(s, todo, now)
+        flagged.update(todo)
+        todo = [i for i in descendants(s, job_id) if i not in flagged]
     s.expire_all()
 
 

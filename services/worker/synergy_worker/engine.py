@@ -19,7 +19,7 @@ from synergy_store.models import FINISHED, Job
 from synergy_store.settings import Settings
 
 from .flows import FLOWS, Done, Next
-from .runner import Heartbeat, JobContext, LeaseLost, claim, describe, give_up, run_claimed, worker_id
+from .runner import Heartbeat, JobContext, LeaseLost, claim, commit_retrying, describe, give_up, run_claimed, worker_id
 from .steps import STEPS
 
 log = logging.getLogger("synergy.worker")
@@ -59,7 +59,7 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
         if job is None or job.status != "running" or job.stage is None or job.kind not in FLOWS:
             return "skipped"
         mine = set((job.state or {}).get("_stage_children", []))
-        stage_kids = {k.role or str(k.id): k for k in store.children(s, job_id) if str(k.id) in mine}
+        stage_kids = {str(k.id): k for k in store.children(s, job_id) if str(k.id) in mine}
         stage = job.stage
     bad = [k for k in stage_kids.values() if k.status in ("failed", "cancelled")]
     if not bad and any(k.status not in FINISHED for k in stage_kids.values()):
@@ -130,6 +130,14 @@ class _NotReleased(Exception):
 def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: dict[str, Any]) -> str:
     hb = Heartbeat(ctx, writes)
     hb.start()
+    try:  # the lease is renewed until the final transaction has committed
+        return _drive_and_record(ctx, writes, celery, step, holder)
+    finally:
+        hb.stop.set()
+        hb.join()
+
+
+def _drive_and_record(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: dict[str, Any]) -> str:
     error, writer, cancelled = None, None, False
     try:
         writer = step(ctx)
@@ -138,32 +146,31 @@ def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: di
     except Exception as e:
         log.exception("job %s: orchestration step failed", ctx.job_id)
         error = describe(e)
-    finally:
-        hb.stop.set()
-        hb.join()
     if ctx._lost.is_set():
         return "lost"
     result = holder.get("result")
+
+    def final(s: Session) -> None:
+        if writer is not None and error is None and not cancelled:
+            writer(s)
+        if not (isinstance(result, Next) and error is None and not cancelled):  # else: waits for its children
+            status = "cancelled" if cancelled else ("failed" if error else "succeeded")
+            if not store.finish(s, ctx.job_id, ctx.owner, status, message="done" if status == "succeeded" else status, error=error):
+                raise LeaseLost(ctx.job_id)  # roll the outputs back: the job is not ours
+
     try:
-        with writes() as s, s.begin():
-            if writer is not None and error is None and not cancelled:
-                writer(s)
-            if not (isinstance(result, Next) and error is None and not cancelled):  # else: waits for its children
-                status = "cancelled" if cancelled else ("failed" if error else "succeeded")
-                if not store.finish(s, ctx.job_id, ctx.owner, status, message="done" if status == "succeeded" else status, error=error):
-                    raise LeaseLost(ctx.job_id)  # roll the outputs back: the job is not ours
+        commit_retrying(writes, final)
     except LeaseLost:
         return "lost"
     except _NotReleased:  # the children were rolled back; end the job as asked, if still ours
-        with writes() as s, s.begin():
-            ended = store.finish(s, ctx.job_id, ctx.owner, "cancelled", message="cancelled")
-        if ended:
+        ended: list[bool] = []
+        commit_retrying(writes, lambda s: ended.append(store.finish(s, ctx.job_id, ctx.owner, "cancelled", message="cancelled")))
+        if ended[-1]:
             _notify_parent(ctx.settings, celery, ctx.job_id)
-        return "cancelled" if ended else "lost"
+        return "cancelled" if ended[-1] else "lost"
     except Exception as e:
         log.exception("job %s: storing the orchestration step failed", ctx.job_id)
-        with writes() as s, s.begin():
-            store.finish(s, ctx.job_id, ctx.owner, "failed", error=f"storing results failed: {describe(e)}")
+        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", error=f"storing results failed: {describe(e)}"))
         _notify_parent(ctx.settings, celery, ctx.job_id)
         return "failed"
     if isinstance(result, Next) and "spawned" in holder:

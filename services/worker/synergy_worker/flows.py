@@ -49,7 +49,12 @@ class Done:
 
 
 Step = Next | Done
-Kids = dict[str, Job]  # role -> child job of the stage just finished
+Kids = dict[str, Job]  # id -> child job of the stage just finished
+
+
+def roles(kids: Kids) -> list[tuple[str, Job]]:
+    """(role, child) of each child: keyed by id, two children sharing a role both count."""
+    return [(k.role or str(k.id), k) for k in kids.values()]
 
 
 def _out(s: Session, table: type, job: Job) -> Any:
@@ -153,7 +158,7 @@ def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
 
     state = dict(ctx.state)
     with ctx.reads() as s:
-        for role, k in kids.items():
+        for role, k in roles(kids):
             state["policies"][role.split(":", 1)[1]] = str(_out(s, Policy, k).id)
     pol = state["policies"]
     children = [Child(f"extract:{key}", "extract", ExtractParams(policy=pid).model_dump(mode="json")) for key, pid in pol.items()]
@@ -173,8 +178,8 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     plan = _plan(ctx)
     state = dict(ctx.state)
     with ctx.reads() as s:
-        state["synergies"] = {r.split(":", 1)[1]: str(_out(s, SynergySetRow, k).id) for r, k in kids.items() if r.startswith("extract:")}
-        state["evaluations"] = {r: str(_out(s, Evaluation, k).id) for r, k in kids.items() if r.startswith("evaluate")}
+        state["synergies"] = {r.split(":", 1)[1]: str(_out(s, SynergySetRow, k).id) for r, k in roles(kids) if r.startswith("extract:")}
+        state["evaluations"] = {r: str(_out(s, Evaluation, k).id) for r, k in roles(kids) if r.startswith("evaluate")}
     syn = state["synergies"]
 
     def pinned(gp: Any) -> dict[str, Any]:
@@ -205,7 +210,7 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
         extractions = {k: outputs.load_extraction(s, _get(s, SynergySetRow, i)) for k, i in st["synergies"].items()}
         sidecars = {k: {"learning_curve": _get(s, Policy, i).learning_curve} for k, i in st["policies"].items()}
         sweeps, sweep_ids = {}, {}
-        for role, k in kids.items():
+        for role, k in roles(kids):
             if role.startswith("sweep:"):
                 row = _out(s, Sweep, k)
                 cells = {
@@ -214,7 +219,7 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
                 }
                 sweeps[role.split(":", 1)[1]] = (outputs.load_sweep(s, row), cells)
                 sweep_ids[role.split(":", 1)[1]] = str(row.id)
-        gens = {r: outputs.load_generalization(s, _out(s, Generalization, k)) for r, k in kids.items() if k.kind == "generalize"}
+        gens = {r: outputs.load_generalization(s, _out(s, Generalization, k)) for r, k in roles(kids) if k.kind == "generalize"}
     evaluations = {tuple(r.split(":")[1:3]): ev for r, ev in evs.items() if r.startswith("evaluate:")}
     directions32 = {r.split(":")[1]: ev for r, ev in evs.items() if r.startswith("evaluate32:")}
     transfers = {r.split(":", 1)[1]: g for r, g in gens.items() if r.startswith("transfer:")}

@@ -14,12 +14,14 @@ import math
 import os
 import socket
 import threading
+import time
 import traceback
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
 from synergy_core.progress import Cancelled, Reporter
@@ -53,6 +55,8 @@ class JobContext:
     owner: str
     reads: sessionmaker[Session]
     state: dict[str, Any] = field(default_factory=dict)
+    # Run once the outputs have committed (never before: a failed write must keep them).
+    after_commit: list[Callable[[], None]] = field(default_factory=list)
     _latest: tuple[float, str, dict[str, Any] | None] | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _cancel: threading.Event = field(default_factory=threading.Event)
@@ -117,53 +121,91 @@ def _finite(metrics: dict[str, Any] | None) -> dict[str, Any] | None:
 
 
 def describe(exc: BaseException) -> str:
-    """A readable one-paragraph error for the job row (the traceback goes to the log)."""
-    text = f"{type(exc).__name__}: {exc}".strip()
+    """A readable one-paragraph error for the job row; the traceback goes to the log. A
+    database error's text holds its SQL and parameters: the row gets its kind only. Any
+    traceback a message carries (a subprocess's, say) is cut off."""
+    if isinstance(exc, SQLAlchemyError):
+        orig = getattr(exc, "orig", None)
+        return f"{type(exc).__name__}: database error ({type(orig or exc).__name__}); the worker's log has the details"
+    text = f"{type(exc).__name__}: {exc}".split(TRACEBACK, 1)[0].strip()
     return text[:4000]
 
 
-def run_claimed(
-    ctx: JobContext,
-    writes: sessionmaker[Session],
-    step: Callable[[JobContext], Writer],
-    on_done: Callable[[Session, str], None] | None = None,
-) -> str:
-    """Run ``step`` for a job this worker holds and record how it ended. Returns the status."""
+TRACEBACK = "Traceback (most recent call last)"
+
+
+def run_claimed(ctx: JobContext, writes: sessionmaker[Session], step: Callable[[JobContext], Writer]) -> str:
+    """Run ``step`` for a job this worker holds and record how it ended. Returns the status.
+    The heartbeat renews the lease until the final transaction has committed (a big
+    output must not let another worker take the job over while it is written)."""
     hb = Heartbeat(ctx, writes)
     hb.start()
-    status, error, writer = "failed", None, None
     try:
-        writer = step(ctx)
-        status = "succeeded"
-    except Cancelled:
-        status = "cancelled"
-    except Exception as e:
-        log.error("job %s (%s) failed:\n%s", ctx.job_id, ctx.kind, traceback.format_exc())
-        error = describe(e)
+        status, error, writer = "failed", None, None
+        try:
+            writer = step(ctx)
+            status = "succeeded"
+        except Cancelled:
+            status = "cancelled"
+        except Exception as e:
+            log.error("job %s (%s) failed:\n%s", ctx.job_id, ctx.kind, traceback.format_exc())
+            error = describe(e)
+        if ctx._lost.is_set():
+            log.warning("job %s: lease lost to another worker; results dropped", ctx.job_id)
+            return "lost"
+        return _record(ctx, writes, status, error, writer)
     finally:
         hb.stop.set()
         hb.join()
-    if ctx._lost.is_set():
-        log.warning("job %s: lease lost to another worker; results dropped", ctx.job_id)
-        return "lost"
+
+
+def _record(ctx: JobContext, writes: sessionmaker[Session], status: str, error: str | None, writer: Writer | None) -> str:
+    message = {"succeeded": "done", "cancelled": "cancelled on request"}.get(status, "failed")
+
+    def final(s: Session) -> None:
+        if writer is not None:
+            writer(s)
+        if not store.finish(s, ctx.job_id, ctx.owner, status, message=message, error=error):
+            raise LeaseLost(ctx.job_id)
+
     try:
-        with writes() as s, s.begin():
-            if writer is not None:
-                writer(s)
-            message = {"succeeded": "done", "cancelled": "cancelled on request"}.get(status, "failed")
-            if not store.finish(s, ctx.job_id, ctx.owner, status, message=message, error=error):
-                raise LeaseLost(ctx.job_id)
-            if on_done is not None:
-                on_done(s, status)
+        commit_retrying(writes, final)
     except LeaseLost:
         log.warning("job %s: no longer ours at the end; results dropped", ctx.job_id)
         return "lost"
-    except Exception as e:  # writing the outputs failed: record that, readable
+    except Exception as e:  # writing the outputs failed for good: record that, readable
         log.error("job %s: storing results failed:\n%s", ctx.job_id, traceback.format_exc())
-        with writes() as s, s.begin():
-            store.finish(s, ctx.job_id, ctx.owner, "failed", message="failed", error=f"storing results failed: {describe(e)}")
+        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", message="failed", error=f"storing results failed: {describe(e)}"))
         return "failed"
+    for hook in ctx.after_commit:  # e.g. deleting the checkpoints the outputs replace
+        hook()
     return status
+
+
+FINAL_WRITE_TRIES = 5
+
+
+def transient(exc: BaseException) -> bool:
+    """A database error worth another try: a dropped connection, a deadlock or a
+    serialization failure, a locked SQLite file. Not a constraint or a programming error."""
+    if isinstance(exc, DBAPIError) and exc.connection_invalidated:
+        return True
+    return isinstance(exc, (OperationalError, InterfaceError))
+
+
+def commit_retrying(writes: sessionmaker[Session], work: Callable[[Session], Any], tries: int = FINAL_WRITE_TRIES) -> None:
+    """Run ``work`` in one transaction, again (in a fresh one) after a transient database
+    error: the final write of hours of training must not be lost to a blip."""
+    for attempt in range(1, tries + 1):
+        try:
+            with writes() as s, s.begin():
+                work(s)
+            return
+        except Exception as e:
+            if attempt == tries or not transient(e):
+                raise
+            log.warning("final write failed (%s), try %d of %d", type(e).__name__, attempt, tries)
+            time.sleep(min(0.2 * 2**attempt, 5.0))
 
 
 def give_up(settings: Settings, job_id: uuid.UUID) -> bool:

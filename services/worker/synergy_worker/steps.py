@@ -60,7 +60,8 @@ def train(ctx: JobContext) -> Writer:
         outputs.save_policy(s, ctx.job_id, result, p.arm.model_dump(mode="json"), p.task.target_set)
         _learning_curve_figure(s, ctx.job_id, result)
 
-    shutil.rmtree(ckpt, ignore_errors=True)  # the policy is in the store now
+    # Only once the policy is in the store: a final write that fails keeps what resumes it.
+    ctx.after_commit.append(lambda: shutil.rmtree(ckpt, ignore_errors=True))
     return write
 
 
