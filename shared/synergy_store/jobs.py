@@ -86,6 +86,18 @@ def active_jobs_of(s: Session, submitted_by: str) -> int:
     return int(s.scalar(q) or 0)
 
 
+def root_submitter(s: Session, job_id: uuid.UUID) -> str | None:
+    """Who submitted the job at the root of this one's tree (children have no submitter
+    of their own); None for a job submitted with no key, or no such job."""
+    parent, submitter = job_id, None
+    while parent is not None:
+        row = s.execute(select(Job.parent_id, Job.submitted_by).where(Job.id == parent)).first()
+        if row is None:
+            return None
+        parent, submitter = row.parent_id, row.submitted_by
+    return submitter
+
+
 def children(s: Session, job_id: uuid.UUID) -> list[Job]:
     return list(s.scalars(select(Job).where(Job.parent_id == job_id).order_by(Job.created_at, Job.id)))
 

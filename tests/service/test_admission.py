@@ -123,3 +123,15 @@ def test_idempotency_keys_are_per_api_key(keyed: tuple[TestClient, Settings]) ->
     long = "k" * 255
     assert c.post("/jobs", json=smoke, headers={**b, "Idempotency-Key": long}).json()["id"] == \
         c.post("/jobs", json=smoke, headers={**b, "Idempotency-Key": long}).json()["id"]
+
+
+def test_a_submit_key_cancels_only_its_own_jobs_and_admin_any(keyed: tuple[TestClient, Settings]) -> None:
+    c, s = keyed
+    mine, theirs, admin = _key(s, "read", "submit"), _key(s, "read", "submit"), _key(s, "admin")
+    smoke = {"kind": "train", "params": {"preset": "smoke"}}
+    a, b = (c.post("/jobs", json=smoke, headers=h).json()["id"] for h in (mine, theirs))
+    r = c.post(f"/jobs/{b}/cancel", headers=mine)
+    assert r.status_code == 403 and "another API key" in r.json()["message"]
+    assert c.get(f"/jobs/{b}", headers=mine).json()["status"] == "queued"
+    assert c.post(f"/jobs/{a}/cancel", headers=mine).json()["status"] == "cancelled"
+    assert c.post(f"/jobs/{b}/cancel", headers=admin).json()["status"] == "cancelled"

@@ -12,7 +12,7 @@ a bad key is found out."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, NamedTuple, TypeVar
 
 from fastapi import Depends, Request
 from fastapi.concurrency import run_in_threadpool
@@ -56,7 +56,22 @@ async def authorize(request: Request, creds: Annotated[HTTPAuthorizationCredenti
         with engine.connect() as conn:
             return keys.verify(conn, creds.credentials)
 
-    request.state.api_key = judge(await run_in_threadpool(lookup), request.method)
+    grant = await run_in_threadpool(lookup)
+    request.state.api_key = judge(grant, request.method)
+    request.state.api_scopes = tuple(grant.scopes) if grant else ()
+
+
+class Caller(NamedTuple):
+    prefix: str
+    scopes: tuple[str, ...]
+
+
+def caller(request: Request) -> Caller | None:
+    """The key a request was let through with (None when auth is off)."""
+    prefix = getattr(request.state, "api_key", None)
+    if prefix is None:
+        return None
+    return Caller(prefix, tuple(getattr(request.state, "api_scopes", ())))
 
 
 def presented(request: Request) -> str | None:

@@ -84,7 +84,7 @@ async def get_job(
     return reads.respond(status, body, tag, if_none_match)
 
 
-@router.post("/{job_id}/cancel", status_code=202, response_model=JobOut, responses={409: {"description": "The job already finished"}, **ERRORS})
-def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions) -> JobOut:
-    service.cancel(writer, job_id)
+@router.post("/{job_id}/cancel", status_code=202, response_model=JobOut, responses={403: {"description": "A `submit` key cancels only its own jobs (`admin`: any)"}, 409: {"description": "The job already finished"}, **ERRORS})
+def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions, request: Request) -> JobOut:
+    service.cancel(writer, job_id, auth.caller(request))
     return service.detail(session, job_id)

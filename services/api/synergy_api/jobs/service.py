@@ -19,6 +19,7 @@ from synergy_store.outputs import resolve
 
 from synergy_store.settings import Settings
 
+from .. import auth
 from ..errors import ApiError, invalid, not_found
 from . import admission
 from .schemas import ChildJob, JobOut, JobSummary, Link, OutputLink
@@ -195,8 +196,14 @@ def render(out: JobOut) -> tuple[bytes, str]:
     return body, '"' + hashlib.sha256(body).hexdigest()[:32] + '"'
 
 
-def cancel(writer: sessionmaker[Session], job_id: uuid.UUID) -> None:
+def cancel(writer: sessionmaker[Session], job_id: uuid.UUID, caller: auth.Caller | None = None) -> None:
+    """Cancel a job and its subtree. With keys, a ``submit`` key cancels only what it
+    submitted (a child belongs to its root's submitter); ``admin`` cancels any."""
     with writer() as s, s.begin():
+        if caller is not None and "admin" not in caller.scopes:
+            owner = store.root_submitter(s, job_id)
+            if owner is not None and owner != caller.prefix:
+                raise ApiError(403, f"job {job_id} was submitted by another API key; only that key or an admin key may cancel it")
         try:
             store.request_cancel(s, job_id)
         except KeyError:
