@@ -14,13 +14,13 @@ additions to SB3's ``ActorCriticPolicy``:
 from __future__ import annotations
 
 import io
+import zipfile
 from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3 import PPO
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
@@ -135,7 +135,7 @@ def sb3_custom_objects(hp: dict[str, Any] | None = None) -> dict[str, Any]:
 class PolicyHandle:
     """A trained policy ready to act: ``predict`` gives the mean action a(s), clipped."""
 
-    model: PPO
+    model: ActorCriticPolicy
     config: dict[str, Any]
 
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
@@ -149,11 +149,44 @@ class PolicyHandle:
         return TrainParams.model_validate(self.config["params"])
 
 
-def load_policy(policy_zip: bytes, config: dict[str, Any]) -> PolicyHandle:
-    """A ``PolicyHandle`` from ``TrainResult.policy_zip`` and ``TrainResult.config``.
+WEIGHTS_ENTRY = "policy.pth"  # the SB3 zip's state_dict of the policy, saved by torch.save
 
-    The observation scaling is inside the network, so ``config`` only travels along
-    (it names the arm and targets the policy was trained on).
-    """
-    model = PPO.load(io.BytesIO(policy_zip), device="cpu", custom_objects=sb3_custom_objects())
-    return PolicyHandle(model=model, config=config)
+
+def policy_weights(policy_zip: bytes) -> dict[str, th.Tensor]:
+    """The policy's ``state_dict`` out of an SB3 zip, read with ``weights_only=True``:
+    tensors and plain containers only, so a crafted file cannot run code. (``PPO.load``
+    would also unpickle the zip's ``data`` entry: spaces, schedules, classes.)"""
+    with zipfile.ZipFile(io.BytesIO(policy_zip)) as z:
+        raw = z.read(WEIGHTS_ENTRY)
+    return th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+
+
+def build_policy(config: dict[str, Any]) -> ReachPolicy:
+    """The untrained network a config describes (its hyperparameters and observation
+    scaling), on CPU, to load weights into."""
+    hp, scaling = config["hyperparams"], config["obs_scaling"]
+    n_obs = len(scaling["offset"]) if scaling else 2 * choices.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
+    kwargs: dict[str, Any] = {
+        "net_arch": dict(hp["net_arch"]),
+        "activation_fn": {"tanh": th.nn.Tanh, "relu": th.nn.ReLU}[hp["activation"]],
+        "log_std_init": hp["log_std_init"],
+        "ortho_init": False,  # the weights are loaded next
+        "vf_lr_scale": hp["vf_lr_scale"],
+    }
+    if hp["normalize_obs"]:
+        kwargs["features_extractor_class"] = ObsScaler
+        kwargs["features_extractor_kwargs"] = {"offset": scaling["offset"], "scale": scaling["scale"]}
+    # Actions leave predict() clipped to [-1, 1] (the control range) whatever the training
+    # space was, so the space here only has to hold that range.
+    obs_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float32)
+    act_space = gym.spaces.Box(-1.0, 1.0, (choices.N_JOINTS,), dtype=np.float32)
+    return ReachPolicy(obs_space, act_space, LinearSchedule(0.0), **kwargs)
+
+
+def load_policy(policy_zip: bytes, config: dict[str, Any]) -> PolicyHandle:
+    """A ``PolicyHandle`` from ``TrainResult.policy_zip`` and ``TrainResult.config``, with
+    no pickle: the network is rebuilt from the JSON config and given the zip's weights."""
+    policy = build_policy(config)
+    policy.load_state_dict(policy_weights(policy_zip))
+    policy.set_training_mode(False)
+    return PolicyHandle(model=policy, config=config)

@@ -8,6 +8,7 @@ wall time and the command that made it.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import zipfile
@@ -34,11 +35,37 @@ def shipped_policy_path(params: TrainParams, directory: Path | None = None) -> P
     return path if path.is_file() else None
 
 
+SUMS = "SHA256SUMS"  # `sha256sum -c` reads it: "<hex>  <file name>" per shipped file
+
+
+def write_sums(directory: Path | None = None) -> Path:
+    """(Re)write ``SHA256SUMS`` over every shipped zip and sidecar of ``directory``."""
+    directory = directory or SHIPPED_POLICY_DIR
+    names = sorted(p.name for p in directory.iterdir() if p.suffix in (".zip", ".json"))
+    out = directory / SUMS
+    out.write_text("".join(f"{hashlib.sha256((directory / n).read_bytes()).hexdigest()}  {n}\n" for n in names))
+    return out
+
+
+def verified_bytes(path: Path) -> bytes:
+    """A shipped file's bytes, refused unless ``SHA256SUMS`` beside it lists their hash."""
+    path = Path(path)
+    sums = path.parent / SUMS
+    listed = dict(reversed(line.split(None, 1)) for line in sums.read_text().splitlines() if line.strip()) if sums.is_file() else {}
+    data = path.read_bytes()
+    want, got = listed.get(path.name), hashlib.sha256(data).hexdigest()
+    if want != got:
+        raise ValueError(f"shipped file {path} {'is not listed in' if want is None else 'does not match'} {sums} "
+                         f"(sha256 {got}); regenerate it with `python -m synergy_core.training.shipped --sums` after shipping")
+    return data
+
+
 def load_shipped_policy(path: Path) -> TrainResult:
-    """A shipped policy as the training step would have returned it."""
-    sidecar = json.loads(Path(path).with_suffix(".json").read_text())
+    """A shipped policy as the training step would have returned it, its files checked
+    against ``SHA256SUMS``."""
+    sidecar = json.loads(verified_bytes(Path(path).with_suffix(".json")))
     return TrainResult(
-        policy_zip=Path(path).read_bytes(),
+        policy_zip=verified_bytes(Path(path)),
         config=sidecar["config"],
         learning_curve=sidecar["learning_curve"],
         steps=int(sidecar["steps"]),
@@ -78,6 +105,7 @@ def ship_policy(policy_zip: Path, sidecar: dict[str, Any], name: str, command: s
     path.write_bytes(slim_policy_zip(Path(policy_zip).read_bytes()))
     meta = sidecar | {"policy_zip": path.name, "command": command, "commands": commands, "adam_moments": "zeroed (see slim_policy_zip)"}
     path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
+    write_sums(directory)
     return path
 
 
@@ -101,10 +129,15 @@ def _earlier_stages(old_sidecar: Path, sidecar: dict[str, Any]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> None:
     """python -m synergy_core.training.shipped RUN_DIR NAME COMMAND [DIR]: ship
-    RUN_DIR/policy.zip as DIR/NAME.zip (DIR: assets/policies)."""
+    RUN_DIR/policy.zip as DIR/NAME.zip (DIR: assets/policies); ``--sums [DIR]``: rewrite
+    DIR/SHA256SUMS."""
     import sys
 
-    run_dir, name, command, *directory = (argv or sys.argv[1:])[:4]
+    args = list(argv or sys.argv[1:])
+    if args[:1] == ["--sums"]:
+        print(f"wrote {write_sums(Path(args[1]) if len(args) > 1 else None)}")
+        return
+    run_dir, name, command, *directory = args[:4]
     sidecar = json.loads((Path(run_dir) / "policy.json").read_text())
     out = Path(directory[0]) if directory else None
     print(f"shipped {ship_policy(Path(run_dir) / 'policy.zip', sidecar, name, command, out)}")
