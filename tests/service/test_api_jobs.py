@@ -230,7 +230,7 @@ def test_the_api_never_imports_torch_or_mujoco() -> None:
         "from synergy_store import migrate\n"
         "s = Settings(data_dir=d, broker_url='memory://')\n"
         "migrate.upgrade(s.database_url)\n"
-        "c = TestClient(create_app(s))\n"
+        "c = TestClient(create_app(s), base_url='http://127.0.0.1')\n"  # an open API answers loopback Host names only
         "assert c.post('/jobs', json={'kind': 'experiment', 'params': {'preset': 'smoke'}}).status_code == 202\n"
         "c.get('/jobs'); c.get('/openapi.json'); c.get('/readyz')\n"
         "bad = [m for m in sys.modules if m.split('.')[0] in ('torch', 'mujoco', 'stable_baselines3', 'gymnasium', 'sklearn', 'cma', 'matplotlib', 'synergy_worker')]\n"
