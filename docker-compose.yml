@@ -1,6 +1,9 @@
 # The production stack: PostgreSQL (the store), Redis (the broker), a one-shot migration,
 # the API and workers. Scale the workers: docker compose up -d --scale worker=4
 # Every SYNERGY_* variable is a field of synergy_store.settings.Settings (see docs/service.md).
+# Credentials come from .env beside this file (cp .env.example .env, then set them); compose
+# refuses to start without them. TLS: put a terminating proxy in front of the API
+# (docs/service.md, "TLS").
 
 x-synergy-image: &synergy-image
   build:
@@ -9,8 +12,8 @@ x-synergy-image: &synergy-image
   image: synergy:latest
 
 x-synergy-env: &synergy-env
-  SYNERGY_DATABASE_URL: postgresql+psycopg://synergy:synergy@postgres:5432/synergy
-  SYNERGY_BROKER_URL: redis://redis:6379/0
+  SYNERGY_DATABASE_URL: postgresql+psycopg://${POSTGRES_USER:?set it in .env}:${POSTGRES_PASSWORD:?set it in .env}@postgres:5432/${POSTGRES_DB:?set it in .env}
+  SYNERGY_BROKER_URL: redis://:${REDIS_PASSWORD:?set it in .env}@redis:6379/0
   SYNERGY_DATA_DIR: /data
   # Longer than any training job, or Redis hands a running job to a second worker.
   SYNERGY_VISIBILITY_TIMEOUT: "604800"
@@ -18,28 +21,31 @@ x-synergy-env: &synergy-env
 
 services:
   postgres:
-    image: postgres:16
+    image: postgres:16.4-bookworm
     environment:
-      POSTGRES_USER: synergy
-      POSTGRES_PASSWORD: synergy
-      POSTGRES_DB: synergy
+      POSTGRES_USER: ${POSTGRES_USER:?set it in .env}
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:?set it in .env}
+      POSTGRES_DB: ${POSTGRES_DB:?set it in .env}
     volumes:
       - pgdata:/var/lib/postgresql/data
     healthcheck:
-      test: ["CMD-SHELL", "pg_isready -U synergy -d synergy"]
+      test: ["CMD-SHELL", "pg_isready -U \"$$POSTGRES_USER\" -d \"$$POSTGRES_DB\""]
       interval: 5s
       timeout: 3s
       retries: 20
     restart: unless-stopped
 
   redis:
-    image: redis:7
-    # Append-only file: queued messages survive a Redis restart.
-    command: ["redis-server", "--appendonly", "yes"]
+    image: redis:7.4.1-bookworm
+    environment:
+      REDIS_PASSWORD: ${REDIS_PASSWORD:?set it in .env}
+    # Append-only file: queued messages survive a Redis restart. A password: the broker's
+    # messages name the jobs to run.
+    command: ["sh", "-c", "exec redis-server --appendonly yes --requirepass \"$$REDIS_PASSWORD\""]
     volumes:
       - redisdata:/data
     healthcheck:
-      test: ["CMD", "redis-cli", "ping"]
+      test: ["CMD-SHELL", "REDISCLI_AUTH=\"$$REDIS_PASSWORD\" redis-cli ping | grep -q PONG"]
       interval: 5s
       timeout: 3s
       retries: 20

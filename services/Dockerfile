@@ -1,7 +1,7 @@
 # One image for the api, the worker(s) and the one-shot migrate service of
 # docker-compose.yml; the command picks the role (synergy serve | worker | db upgrade).
 # Build from the repository root: docker build -f services/Dockerfile .
-FROM python:3.11-slim
+FROM python:3.11.11-slim-bookworm
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \

@@ -52,7 +52,7 @@ def test_environment_names_are_settings(compose: dict) -> None:
         unknown = {k for k in env if k.startswith("SYNERGY_")} - fields
         assert not unknown, f"{name}: {unknown} are not settings"
         assert env["SYNERGY_DATABASE_URL"].startswith("postgresql+psycopg://") and "@postgres:5432/" in env["SYNERGY_DATABASE_URL"]
-        assert env["SYNERGY_BROKER_URL"].startswith("redis://redis:6379")
+        assert env["SYNERGY_BROKER_URL"].startswith("redis://:") and "@redis:6379" in env["SYNERGY_BROKER_URL"]  # with its password
         Settings(**{k.removeprefix("SYNERGY_").lower(): v for k, v in env.items()})  # the values validate too
 
 
@@ -91,3 +91,18 @@ def test_docs_list_every_setting() -> None:
     doc = (ROOT / "docs" / "service.md").read_text()
     missing = [f"SYNERGY_{n.upper()}" for n in Settings.model_fields if f"`SYNERGY_{n.upper()}`" not in doc]
     assert not missing, f"docs/service.md lacks {missing}"
+
+
+def test_credentials_come_from_env_and_images_are_pinned(compose: dict) -> None:
+    import re
+
+    s = compose["services"]
+    for name in ("postgres", "redis"):
+        assert re.fullmatch(r"[a-z]+:\d+\.\d+(\.\d+)?-\w+", s[name]["image"]), s[name]["image"]  # an exact tag
+    assert s["postgres"]["environment"]["POSTGRES_PASSWORD"].startswith("${POSTGRES_PASSWORD:?")
+    assert "--requirepass" in " ".join(s["redis"]["command"]) and "REDIS_PASSWORD" in s["redis"]["environment"]
+    assert "synergy:synergy@" not in (ROOT / "docker-compose.yml").read_text()
+    example = dict(line.split("=", 1) for line in (ROOT / ".env.example").read_text().splitlines() if line and not line.startswith("#"))
+    assert set(example) == {"POSTGRES_USER", "POSTGRES_PASSWORD", "POSTGRES_DB", "REDIS_PASSWORD"}
+    assert ".env" in (ROOT / ".gitignore").read_text().splitlines()
+    assert re.search(r"^FROM python:\d+\.\d+\.\d+-slim-\w+$", (ROOT / "services/Dockerfile").read_text(), re.M)
