@@ -29,6 +29,7 @@ from .test_serve import free_port
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = {"kind": "experiment", "params": {"preset": "smoke"}}
 MB = 1 << 20
+ANSWER_WITHIN_S = 60  # a server that reads the whole body first takes longer (or runs out of memory)
 
 
 def _jobs(client: TestClient) -> int:
@@ -178,12 +179,13 @@ def _post_chunked(port: int, total: int, key: str | None) -> tuple[int, int]:
         head.append(f"Authorization: Bearer {key}".encode())
     chunk = b"[" + b"0," * (MB // 2 - 1) + b"0"
     frame = f"{len(chunk):x}\r\n".encode() + chunk + b"\r\n"
-    sent = 0
-    with socket.create_connection(("127.0.0.1", port), timeout=60) as sock:
+    sent, deadline = 0, time.monotonic() + ANSWER_WITHIN_S
+    with socket.create_connection(("127.0.0.1", port), timeout=ANSWER_WITHIN_S) as sock:
         sock.sendall(b"\r\n".join(head) + b"\r\n\r\n")
         sock.setblocking(False)
         answer = b""
         while sent < total and b"\r\n" not in answer:
+            assert time.monotonic() < deadline, f"no answer after {sent / MB:.0f} MB in {ANSWER_WITHIN_S} s"
             try:
                 answer += sock.recv(4096)
                 continue
