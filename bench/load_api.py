@@ -9,7 +9,10 @@ Starts, on this machine and loopback only:
 then holds ``--rate`` requests/s for ``--duration`` s from a bounded async client
 (one request scheduled every 1/rate s, at most ``--inflight`` outstanding on as many
 keep-alive connections, timeouts 5 s; a plain asyncio HTTP/1.1 client, see ``Conn``)
-and prints one JSON report (also written to ``--out``).
+and prints one JSON report (also written to ``--out``). The same load then runs through
+FastAPI's own route (``?wait=0``: no fast path) and against ``baseline_app.py``, a bare
+ASGI app answering a constant JSON under the same server settings and client; the report
+gives our p50 and p99 as ratios to the baseline's (target: p99 at most 1.5 x).
 
 Latency is measured from the moment a request was sent, and also from the moment it was
 *scheduled* (``from_schedule``: counts the client's own lag, so a stalled server cannot
@@ -179,6 +182,24 @@ def wait_http(url: str, timeout: float) -> None:
     raise RuntimeError(f"{url} did not answer in {timeout} s")
 
 
+def ratio(a: dict[str, Any], b: dict[str, Any], q: str) -> float:
+    return round(a["latency_ms"][q] / max(b["latency_ms"][q], 1e-3), 2)
+
+
+def run_baseline(args: argparse.Namespace, ids: list[str], hot: str, headers: dict[str, str], run: Any, data_dir: Path) -> dict[str, Any]:
+    """The same load on ``baseline_app.py``, served as ``synergy serve`` serves the API."""
+    port = free_port()
+    log = (data_dir / "baseline.log").open("wb")
+    proc = subprocess.Popen([sys.executable, "baseline_app.py", str(port), str(args.api_workers)], cwd=ROOT / "bench",
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        wait_http(f"http://127.0.0.1:{port}/", 60)
+        return run(hammer(f"http://127.0.0.1:{port}", ids, hot, args.rate, args.duration, args.inflight, headers, check_ids=False))
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=20)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rate", type=float, default=300.0)
@@ -245,6 +266,10 @@ def main() -> int:
             probe = start_probe(args.duration)
             result = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers))
             cpu1 = cpu_split(procs[-1].pid, worker_pgid)
+            # The same requests through FastAPI's route (a query string skips the fast path),
+            # then the bare baseline under the same server settings and client.
+            route = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers, query="?wait=0"))
+            baseline = run_baseline(args, ids, hot, headers, run, data_dir)
         finally:
             signal_all(args.pause, signal.SIGCONT)
         result["sleep_probe"] = json.loads(probe.communicate(timeout=60)[0])
@@ -267,8 +292,16 @@ def main() -> int:
             "machine": {"cpus": os.cpu_count(), "loadavg_before": [round(x, 2) for x in load_before],
                         "loadavg_after": [round(x, 2) for x in os.getloadavg()], "python": platform.python_version()},
             **result,
-            "target": {"p99_ms": 20, "errors": 0},
-            "meets_target": result["errors"] == 0 and result["latency_ms"]["p99"] <= 20 and result["achieved_rate"] >= 0.95 * args.rate,
+            "plain_route": {"path": "GET /jobs/{id}?wait=0 (FastAPI routing, dependencies, validation)", **route},
+            "baseline": {"app": "bench/baseline_app.py: bare ASGI, one constant JSON", **baseline},
+            "ratios": {
+                "p50_vs_baseline": ratio(result, baseline, "p50"), "p99_vs_baseline": ratio(result, baseline, "p99"),
+                "route_p50_vs_baseline": ratio(route, baseline, "p50"), "route_p99_vs_baseline": ratio(route, baseline, "p99"),
+                "route_p50_vs_fast": ratio(route, result, "p50"), "route_p99_vs_fast": ratio(route, result, "p99"),
+            },
+            "target": {"rate": args.rate, "errors": 0, "p99_vs_baseline_at_most": 1.5},
+            "meets_target": result["errors"] == 0 and result["achieved_rate"] >= 0.95 * args.rate
+            and ratio(result, baseline, "p99") <= 1.5,
         }
         text = json.dumps(report, indent=2)
         print(text)

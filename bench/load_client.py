@@ -52,10 +52,12 @@ class Conn:
         self.reader = self.writer = None
 
 
-async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str]) -> dict[str, Any]:
+async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str],
+                 query: str = "", check_ids: bool = True) -> dict[str, Any]:
     """Open loop: a request is scheduled every 1/rate s whatever the answers do, and
     ``inflight`` connections take them in turn (a request waiting for a free connection
-    counts in ``from_schedule``)."""
+    counts in ``from_schedule``). ``query`` is appended to every path; ``check_ids``
+    checks a sample of the answers name the job asked for (not for a baseline)."""
     from urllib.parse import urlsplit
 
     u = urlsplit(base)
@@ -68,7 +70,7 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
     queue: asyncio.Queue[tuple[str, float] | None] = asyncio.Queue()
     conns = [Conn(u.hostname or "127.0.0.1", u.port or 80, headers) for _ in range(inflight)]
     for i, jid in enumerate(ids[:50]):  # open the connections and warm the server a little
-        assert (await conns[i % inflight].get(f"/jobs/{jid}"))[0] == 200
+        assert (await conns[i % inflight].get(f"/jobs/{jid}{query}"))[0] == 200
 
     async def consume(conn: Conn) -> None:
         k = 0
@@ -77,9 +79,9 @@ async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: flo
             t0 = time.perf_counter()
             try:
                 async with asyncio.timeout(5.0):
-                    status, body = await conn.get(f"/jobs/{jid}")
+                    status, body = await conn.get(f"/jobs/{jid}{query}")
                 # Check a sample of the answers really are the job asked for.
-                if status == 200 and k % 50 == 0 and json.loads(body)["id"] != jid:
+                if check_ids and status == 200 and k % 50 == 0 and json.loads(body)["id"] != jid:
                     status = 0
                 codes[str(status)] += 1
             except Exception as e:  # a timeout or a refused connection is an error too
