@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import base64
+import json
 import logging
 import uuid
 from datetime import timedelta
@@ -240,10 +242,43 @@ def broker_queue_size(celery: Any, queue: str) -> int:
         return int(conn.default_channel.queue_declare(queue=queue, passive=False).message_count)
 
 
+def queued_job_ids(celery: Any, queue: str) -> set[str] | None:
+    """The job ids the messages of ``queue`` carry, waiting or delivered and not yet acked
+    (Redis and the in-memory transport); None where the transport cannot be read so."""
+    with celery.connection_for_read() as conn:
+        ch = conn.default_channel
+        if hasattr(ch, "_q_for_pri") and hasattr(ch, "client"):  # kombu's Redis channel
+            raw = [m for pri in ch.priority_steps for m in ch.client.lrange(ch._q_for_pri(queue, pri), 0, -1)]
+            messages = [json.loads(m) for m in raw]
+            for value in ch.client.hvals(ch.unacked_key):
+                message, _exchange, routing_key = json.loads(value)
+                if routing_key == queue:
+                    messages.append(message)
+        elif type(ch).__module__ == "kombu.transport.memory":
+            waiting = ch.queues.get(queue)
+            messages = list(waiting.queue) if waiting is not None else []
+        else:
+            return None
+    return {jid for m in messages if (jid := _job_id_of(m)) is not None}
+
+
+def _job_id_of(message: dict[str, Any]) -> str | None:
+    """The job id of one of our task messages (Celery protocol 2: body = [args, kwargs, embed])."""
+    try:
+        body = message["body"]
+        if message.get("properties", {}).get("body_encoding") == "base64":
+            body = base64.b64decode(body)
+        args = json.loads(body)[0]
+        return str(args[0])
+    except (KeyError, IndexError, TypeError, ValueError):
+        return None
+
+
 def resend_unqueued(settings: Settings, celery: Any) -> int:
     """Queued jobs whose message vanished (a broker restarted without persistence, or a
-    send failed after the commit): when a queue holds fewer messages than it has jobs
-    queued for longer than a lease, re-send those jobs. Waiting orchestrators whose
+    send failed after the commit): the jobs queued for longer than a lease whose id no
+    message in their queue carries are re-sent (by ids, not counts: two copies of one
+    job's message must not hide another job's loss). Waiting orchestrators whose
     children all finished that long ago get their advance again. Duplicates are dropped
     by the claim, and a re-send fills the queue, so a healthy broker sees none of this."""
     from sqlalchemy import exists, select
@@ -263,10 +298,14 @@ def resend_unqueued(settings: Settings, celery: Any) -> int:
     for jid, q in queued:
         by_queue.setdefault(q, []).append(jid)
     for q, ids in by_queue.items():
-        if broker_queue_size(celery, q) < len(ids):
-            for jid in ids:
-                send_run(celery, jid, q)
-            sent += len(ids)
+        present = queued_job_ids(celery, q)
+        if present is None:  # a transport we cannot read: compare counts instead
+            missing = ids if broker_queue_size(celery, q) < len(ids) else []
+        else:
+            missing = [jid for jid in ids if str(jid) not in present]
+        for jid in missing:
+            send_run(celery, jid, q)
+        sent += len(missing)
     for jid in stuck:
         send_advance(celery, jid)
     sent += len(stuck)
