@@ -7,13 +7,17 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv demo test test-core test-service bench clean
 
-# torch first and pinned: left to the resolver it would pull a multi-GB CUDA build.
-# The Python client is its own distribution (clients/python), installed beside the service.
-$(STAMP): pyproject.toml clients/python/pyproject.toml
+# torch first and pinned: left to the resolver it would pull a multi-GB CUDA build. Then
+# everything else exactly as requirements.lock pins it, each file checked against its
+# sha256 (scripts/lock.sh regenerates the lock), and the project itself. The Python client
+# is its own distribution (clients/python), installed beside the service; its few
+# dependencies are the service's too, so the lock holds them.
+$(STAMP): pyproject.toml clients/python/pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e ".[test]"
-	$(PIP) install --quiet -e clients/python
+	$(PIP) install --quiet --require-hashes --no-deps -r requirements.lock
+	$(PIP) install --quiet --no-deps -e .
+	$(PIP) install --quiet --no-deps -e clients/python
 	touch $(STAMP)
 
 venv: $(STAMP)

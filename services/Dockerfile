@@ -19,13 +19,16 @@ RUN apt-get update \
 RUN pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
 
 WORKDIR /app
+# Everything else exactly as the lock pins it, each file checked against its sha256.
+COPY requirements.lock ./
+RUN pip install --require-hashes --no-deps -r requirements.lock
 COPY pyproject.toml alembic.ini ./
 COPY shared ./shared
 COPY services ./services
 COPY migrations ./migrations
 COPY assets ./assets
 # Editable, so `synergy db upgrade` finds migrations/ beside the packages.
-RUN pip install -e .
+RUN pip install -e . --no-deps
 
 RUN useradd --create-home --uid 10001 synergy && mkdir -p /data && chown synergy /data
 USER synergy

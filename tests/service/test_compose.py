@@ -106,3 +106,16 @@ def test_credentials_come_from_env_and_images_are_pinned(compose: dict) -> None:
     assert set(example) == {"POSTGRES_USER", "POSTGRES_PASSWORD", "POSTGRES_DB", "REDIS_PASSWORD"}
     assert ".env" in (ROOT / ".gitignore").read_text().splitlines()
     assert re.search(r"^FROM python:\d+\.\d+\.\d+-slim-\w+$", (ROOT / "services/Dockerfile").read_text(), re.M)
+
+
+def test_the_lock_pins_every_dependency_with_hashes_and_the_builds_use_it() -> None:
+    import re
+
+    lock = (ROOT / "requirements.lock").read_text()
+    pins = dict(re.findall(r"^([a-z0-9._-]+)==(\S+) \\$", lock, re.M))
+    assert pins["cma"] == "4.6.0" and "torch" not in pins and not any(p.startswith("nvidia-") for p in pins)
+    blocks = [b for b in re.split(r"\n(?=[a-z0-9._-]+==)", lock.split("\n", 2)[2]) if "==" in b]
+    assert blocks and all("--hash=sha256:" in b for b in blocks)
+    make = (ROOT / "Makefile").read_text()
+    assert "--require-hashes --no-deps -r requirements.lock" in make
+    assert "pip install --require-hashes --no-deps -r requirements.lock" in (ROOT / "services/Dockerfile").read_text()
