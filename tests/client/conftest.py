@@ -85,7 +85,8 @@ class Faults(httpx.BaseTransport):
 def app(settings: Settings, celery_app: Any) -> Any:  # noqa: F811
     from synergy_api.main import create_app
 
-    return create_app(settings, celery=celery_app)
+    # BASE's Host is "testserver": listed, since an open API answers loopback names only.
+    return create_app(settings.model_copy(update={"allowed_hosts": ["testserver"]}), celery=celery_app)
 
 
 @pytest.fixture
