@@ -32,9 +32,12 @@ ERROR_DESCRIPTIONS: dict[int, str] = {
     403: "The API key lacks the scope this operation needs (read for GET, submit otherwise)",
     404: "No such id",
     409: "Conflict with the current state",
-    413: "Request body over SYNERGY_MAX_REQUEST_BYTES (by its declared Content-Length)",
+    413: "Request body over SYNERGY_MAX_REQUEST_BYTES (counted as it streams)",
+    415: "A POST body that is not application/json",
     422: "Invalid input; `message` names the field and the bound",
+    429: "The API key holds SYNERGY_MAX_ACTIVE_JOBS_PER_KEY queued and running jobs; retry after Retry-After",
 }
+_RETRY_AFTER = {"Retry-After": {"description": "Seconds to wait before submitting again", "schema": {"type": "string"}}}
 _CHALLENGE = {"WWW-Authenticate": {"description": "`Bearer`, with `error=` for a refused key", "schema": {"type": "string"}}}
 
 
@@ -47,6 +50,8 @@ def error_responses(*codes: int, descriptions: Mapping[int, str] | None = None) 
         entry: dict[str, Any] = {"description": (descriptions or {}).get(code, ERROR_DESCRIPTIONS[code]), "model": ErrorBody}
         if code in (401, 403):
             entry["headers"] = _CHALLENGE
+        if code == 429:
+            entry["headers"] = _RETRY_AFTER
         out[code] = entry
     return out
 

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import base64
+import json
 import logging
 import uuid
 from datetime import timedelta
@@ -15,11 +17,11 @@ from synergy_core.progress import Cancelled
 from synergy_store import jobs as store
 from synergy_store.broker import send_advance, send_run
 from synergy_store.db import session_factory
-from synergy_store.models import FINISHED, Job, utcnow
+from synergy_store.models import FINISHED, Job
 from synergy_store.settings import Settings
 
 from .flows import FLOWS, Done, Next
-from .runner import Heartbeat, JobContext, LeaseLost, claim, describe, run_claimed, worker_id
+from .runner import Heartbeat, JobContext, LeaseLost, claim, commit_retrying, describe, give_up, run_claimed, worker_id
 from .steps import STEPS
 
 log = logging.getLogger("synergy.worker")
@@ -28,6 +30,9 @@ log = logging.getLogger("synergy.worker")
 def run_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
     """Claim and run one job. A message for a job that is gone, finished or held by a live
     worker is a duplicate: drop it (the store, not the broker, decides who runs what)."""
+    if give_up(settings, job_id):
+        _notify_parent(settings, celery, job_id)
+        return "failed"
     ctx = claim(settings, job_id)
     if ctx is None:
         log.info("job %s: not claimable (duplicate message, finished or cancelled)", job_id)
@@ -56,14 +61,14 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
         if job is None or job.status != "running" or job.stage is None or job.kind not in FLOWS:
             return "skipped"
         mine = set((job.state or {}).get("_stage_children", []))
-        stage_kids = {k.role or str(k.id): k for k in store.children(s, job_id) if str(k.id) in mine}
+        stage_kids = {str(k.id): k for k in store.children(s, job_id) if str(k.id) in mine}
         stage = job.stage
     bad = [k for k in stage_kids.values() if k.status in ("failed", "cancelled")]
     if not bad and any(k.status not in FINISHED for k in stage_kids.values()):
         return "waiting"
     owner = worker_id()
-    now = utcnow()
     with writes() as s, s.begin():
+        now = store.db_now(s)
         got = s.execute(
             update(Job)
             .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
@@ -127,6 +132,14 @@ class _NotReleased(Exception):
 def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: dict[str, Any]) -> str:
     hb = Heartbeat(ctx, writes)
     hb.start()
+    try:  # the lease is renewed until the final transaction has committed
+        return _drive_and_record(ctx, writes, celery, step, holder)
+    finally:
+        hb.stop.set()
+        hb.join()
+
+
+def _drive_and_record(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: dict[str, Any]) -> str:
     error, writer, cancelled = None, None, False
     try:
         writer = step(ctx)
@@ -135,32 +148,31 @@ def _drive_impl(ctx: JobContext, writes: Any, celery: Any, step: Any, holder: di
     except Exception as e:
         log.exception("job %s: orchestration step failed", ctx.job_id)
         error = describe(e)
-    finally:
-        hb.stop.set()
-        hb.join()
     if ctx._lost.is_set():
         return "lost"
     result = holder.get("result")
+
+    def final(s: Session) -> None:
+        if writer is not None and error is None and not cancelled:
+            writer(s)
+        if not (isinstance(result, Next) and error is None and not cancelled):  # else: waits for its children
+            status = "cancelled" if cancelled else ("failed" if error else "succeeded")
+            if not store.finish(s, ctx.job_id, ctx.owner, status, message="done" if status == "succeeded" else status, error=error):
+                raise LeaseLost(ctx.job_id)  # roll the outputs back: the job is not ours
+
     try:
-        with writes() as s, s.begin():
-            if writer is not None and error is None and not cancelled:
-                writer(s)
-            if not (isinstance(result, Next) and error is None and not cancelled):  # else: waits for its children
-                status = "cancelled" if cancelled else ("failed" if error else "succeeded")
-                if not store.finish(s, ctx.job_id, ctx.owner, status, message="done" if status == "succeeded" else status, error=error):
-                    raise LeaseLost(ctx.job_id)  # roll the outputs back: the job is not ours
+        commit_retrying(writes, final)
     except LeaseLost:
         return "lost"
     except _NotReleased:  # the children were rolled back; end the job as asked, if still ours
-        with writes() as s, s.begin():
-            ended = store.finish(s, ctx.job_id, ctx.owner, "cancelled", message="cancelled")
-        if ended:
+        ended: list[bool] = []
+        commit_retrying(writes, lambda s: ended.append(store.finish(s, ctx.job_id, ctx.owner, "cancelled", message="cancelled")))
+        if ended[-1]:
             _notify_parent(ctx.settings, celery, ctx.job_id)
-        return "cancelled" if ended else "lost"
+        return "cancelled" if ended[-1] else "lost"
     except Exception as e:
         log.exception("job %s: storing the orchestration step failed", ctx.job_id)
-        with writes() as s, s.begin():
-            store.finish(s, ctx.job_id, ctx.owner, "failed", error=f"storing results failed: {describe(e)}")
+        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", error=f"storing results failed: {describe(e)}"))
         _notify_parent(ctx.settings, celery, ctx.job_id)
         return "failed"
     if isinstance(result, Next) and "spawned" in holder:
@@ -204,12 +216,19 @@ def _notify_parent(settings: Settings, celery: Any, job_id: uuid.UUID) -> None:
 
 
 def reap_lapsed(settings: Settings, celery: Any) -> int:
-    """Re-send the jobs whose worker stopped renewing its lease (killed, host gone): the
-    broker may not redeliver them for a long time (Redis: the visibility timeout)."""
+    """End the jobs past their deadline, and re-send those whose worker stopped renewing
+    its lease (killed, host gone): the broker may not redeliver them for a long time
+    (Redis: the visibility timeout); the run that gets one gives up on its last attempt."""
     from sqlalchemy import select
 
+    with session_factory(settings.database_url, write=True)() as s, s.begin():
+        overdue = store.fail_overdue(s, settings.job_deadlines())
+    for jid, parent in overdue:
+        log.warning("job %s: deadline exceeded, failed", jid)
+        if parent is not None:
+            send_advance(celery, parent)
     with session_factory(settings.database_url)() as s:
-        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < utcnow())))
+        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < store.db_now(s))))
     for jid, q, stage in lapsed:
         send_advance(celery, jid) if stage else send_run(celery, jid, q)
     if lapsed:
@@ -223,17 +242,50 @@ def broker_queue_size(celery: Any, queue: str) -> int:
         return int(conn.default_channel.queue_declare(queue=queue, passive=False).message_count)
 
 
+def queued_job_ids(celery: Any, queue: str) -> set[str] | None:
+    """The job ids the messages of ``queue`` carry, waiting or delivered and not yet acked
+    (Redis and the in-memory transport); None where the transport cannot be read so."""
+    with celery.connection_for_read() as conn:
+        ch = conn.default_channel
+        if hasattr(ch, "_q_for_pri") and hasattr(ch, "client"):  # kombu's Redis channel
+            raw = [m for pri in ch.priority_steps for m in ch.client.lrange(ch._q_for_pri(queue, pri), 0, -1)]
+            messages = [json.loads(m) for m in raw]
+            for value in ch.client.hvals(ch.unacked_key):
+                message, _exchange, routing_key = json.loads(value)
+                if routing_key == queue:
+                    messages.append(message)
+        elif type(ch).__module__ == "kombu.transport.memory":
+            waiting = ch.queues.get(queue)
+            messages = list(waiting.queue) if waiting is not None else []
+        else:
+            return None
+    return {jid for m in messages if (jid := _job_id_of(m)) is not None}
+
+
+def _job_id_of(message: dict[str, Any]) -> str | None:
+    """The job id of one of our task messages (Celery protocol 2: body = [args, kwargs, embed])."""
+    try:
+        body = message["body"]
+        if message.get("properties", {}).get("body_encoding") == "base64":
+            body = base64.b64decode(body)
+        args = json.loads(body)[0]
+        return str(args[0])
+    except (KeyError, IndexError, TypeError, ValueError):
+        return None
+
+
 def resend_unqueued(settings: Settings, celery: Any) -> int:
     """Queued jobs whose message vanished (a broker restarted without persistence, or a
-    send failed after the commit): when a queue holds fewer messages than it has jobs
-    queued for longer than a lease, re-send those jobs. Waiting orchestrators whose
+    send failed after the commit): the jobs queued for longer than a lease whose id no
+    message in their queue carries are re-sent (by ids, not counts: two copies of one
+    job's message must not hide another job's loss). Waiting orchestrators whose
     children all finished that long ago get their advance again. Duplicates are dropped
     by the claim, and a re-send fills the queue, so a healthy broker sees none of this."""
     from sqlalchemy import exists, select
 
-    old = utcnow() - timedelta(seconds=settings.lease_seconds)
     kid = Job.__table__.alias("kid")
     with session_factory(settings.database_url)() as s:
+        old = store.db_now(s) - timedelta(seconds=settings.lease_seconds)
         queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued", Job.updated_at < old)))
         stuck = list(s.scalars(
             select(Job.id).where(
@@ -246,10 +298,14 @@ def resend_unqueued(settings: Settings, celery: Any) -> int:
     for jid, q in queued:
         by_queue.setdefault(q, []).append(jid)
     for q, ids in by_queue.items():
-        if broker_queue_size(celery, q) < len(ids):
-            for jid in ids:
-                send_run(celery, jid, q)
-            sent += len(ids)
+        present = queued_job_ids(celery, q)
+        if present is None:  # a transport we cannot read: compare counts instead
+            missing = ids if broker_queue_size(celery, q) < len(ids) else []
+        else:
+            missing = [jid for jid in ids if str(jid) not in present]
+        for jid in missing:
+            send_run(celery, jid, q)
+        sent += len(missing)
     for jid in stuck:
         send_advance(celery, jid)
     sent += len(stuck)
@@ -263,8 +319,8 @@ def recover(settings: Settings, celery: Any) -> int:
     orchestrators whose children are all done. Idempotent: claims sort out duplicates."""
     from sqlalchemy import select
 
-    now = utcnow()
     with session_factory(settings.database_url)() as s:
+        now = store.db_now(s)
         queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued")))
         lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)))
         waiting = list(s.scalars(select(Job.id).where(Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))))

@@ -15,10 +15,10 @@ from pydantic import TypeAdapter, ValidationError
 from synergy_store.models import FINISHED
 
 from .. import auth
-from ..deps import CeleryDep, ReadSession, WriteSessions
+from ..deps import CeleryDep, ReadSession, SettingsDep, WriteSessions
 from ..errors import error_responses
 from ..links import link, output_links
-from . import reads, service
+from . import admission, reads, service
 from .schemas import SUBMIT_DESCRIPTION, SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -26,9 +26,11 @@ router = APIRouter(prefix="/jobs", tags=["jobs"])
 MAX_WAIT_S = 30.0
 POLL_S = 0.25
 
-SUBMIT_ERRORS = error_responses(400, 404, 409, 413, 422, descriptions={
+SUBMIT_ERRORS = error_responses(400, 403, 404, 409, 413, 415, 422, 429, descriptions={
+    403: "A cross-origin POST (an origin neither the API's own nor in SYNERGY_CORS_ORIGINS)",
     404: "An id in `params` names no output, nor a finished job that made one; `message` names the field",
     409: "Idempotency-Key already used with another body",
+    422: "Invalid input, or a job over SYNERGY_MAX_JOB_COST; `message` names the field and the bound",
 })
 LOCATION = {"Location": {"description": "`/jobs/{id}` of the job", "schema": {"type": "string"}}}
 JOB_LINKS = {"job": link("/jobs/{job_id}", "Watch the job", job_id="$response.body#/id")}
@@ -62,12 +64,14 @@ def submit_job(
     session: ReadSession,
     writer: WriteSessions,
     celery: CeleryDep,
+    settings: SettingsDep,
     request: Request,
     response: Response,
     idempotency_key: Annotated[str | None, Header(max_length=255, description="Same key and body: the same job.")] = None,
 ) -> JobOut:
+    admission.check_cost(body.kind, body.params, settings)
     params = body.params.model_dump(mode="json")
-    job, created = service.submit(writer, celery, body.kind, params, idempotency_key, getattr(request.state, "api_key", None))
+    job, created = service.submit(writer, celery, body.kind, params, idempotency_key, getattr(request.state, "api_key", None), settings)
     response.headers["Location"] = f"/jobs/{job.id}"
     if not created:
         response.headers["Idempotent-Replayed"] = "true"
@@ -115,7 +119,9 @@ async def get_job(
 
 
 @router.post("/{job_id}/cancel", status_code=202, response_model=JobOut,
-             responses=error_responses(404, 409, 413, 422, descriptions={404: "No such job", 409: "The job already finished"}))
-def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions) -> JobOut:
-    service.cancel(writer, job_id)
+             responses=error_responses(403, 404, 409, 413, 415, 422, descriptions={
+                 403: "A `submit` key cancels only its own jobs (`admin`: any), or a cross-origin POST",
+                 404: "No such job", 409: "The job already finished"}))
+def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions, request: Request) -> JobOut:
+    service.cancel(writer, job_id, auth.caller(request))
     return service.detail(session, job_id)
