@@ -13,7 +13,7 @@ L' and a cell alone needs its neighbour's answers.
 from __future__ import annotations
 
 import warnings
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -95,6 +95,18 @@ def sweep_cell(
         arena.close()
     result.n_synergies = [lh, ls]
     return result
+
+
+def cell_point(lh: int, ls: int, result: GeneralizationResult) -> dict[str, Any]:
+    """One finished cell as a point of the sweep's series: its errors over every repeat and
+    target, as ``assemble`` puts them in the map."""
+    t, h = np.asarray(result.target_error_cm, float), np.asarray(result.home_error_cm, float)
+    return {
+        "L_h": lh,
+        "L_s": ls,
+        "target_error_cm": {"mean": float(t.mean()), "std": float(t.std())},
+        "home_error_cm": {"mean": float(h.mean()), "std": float(h.std())},
+    }
 
 
 def assemble(params: SweepParams, results: dict[tuple[int, int], GeneralizationResult]) -> SweepResult:

@@ -201,6 +201,19 @@ class Figure(Base):
     __table_args__ = (UniqueConstraint("owner_type", "owner_id", "name", name="uq_figures_owner_name"),)
 
 
+class SeriesPoint(Base):
+    """One point of a job's series, appended as the job runs (a PPO update, a CMA-ES
+    generation, a finished sweep cell, an experiment stage). ``seq`` counts 1, 2, ... per
+    job with no gaps, so a reader that has seen ``seq`` N has seen every point up to N."""
+
+    __tablename__ = "job_series"
+
+    job_id: Mapped[uuid.UUID] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    item: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 class ApiKey(Base):
     """An API key (issue 5): only its sha256 is stored, with a short non-secret prefix
     that names it in `synergy keys list` and in ``jobs.submitted_by``."""

@@ -18,6 +18,7 @@ from synergy_store.db import session_factory
 from synergy_store.models import FINISHED, Job, utcnow
 from synergy_store.settings import Settings
 
+from . import series
 from .flows import FLOWS, Done, Next
 from .runner import Heartbeat, JobContext, LeaseLost, claim, describe, run_claimed, worker_id
 from .steps import STEPS
@@ -114,6 +115,7 @@ def _spawn(ctx: JobContext, nxt: Next, holder: dict[str, Any]) -> Any:
         state = {**nxt.state, "span": list(nxt.span), "_stage_children": [str(i) for i, _ in ids]}
         if not store.release_to_parent(s, ctx.job_id, ctx.owner, nxt.stage, state, nxt.message):
             raise _NotReleased(ctx.job_id)
+        series.append_stage(s, ctx, nxt.stage, nxt.message, [(c.role, i) for c, (i, _) in zip(nxt.children, ids)], nxt.span)
         s.execute(update(Job).where(Job.id == ctx.job_id).values(progress=nxt.span[0]).execution_options(synchronize_session=False))
         holder["spawned"] = ids
 

@@ -21,6 +21,7 @@ from synergy_core.params import ArmParams, EvaluateParams, ExperimentParams, Ext
 from synergy_store import outputs
 from synergy_store.models import Evaluation, Generalization, Job, Policy, Sweep, SynergySetRow
 
+from . import series
 from .runner import JobContext, Writer
 from .steps import load_policy_row, load_synergy_row
 
@@ -240,6 +241,7 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
 
     def write(s: Session) -> None:
         row = outputs.save_experiment(s, ctx.job_id, rows, meta)
+        series.append(s, ctx.job_id, [{"stage": "finished", "message": "table 3 and figures stored", "experiment_id": str(row.id), "progress": [1.0, 1.0]}])
         for name, png in pngs.items():
             outputs.save_figure(s, "experiment", row.id, name, png)
 

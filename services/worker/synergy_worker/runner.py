@@ -28,6 +28,8 @@ from synergy_store.db import session_factory
 from synergy_store.models import Job
 from synergy_store.settings import Settings
 
+from . import series
+
 log = logging.getLogger("synergy.worker")
 
 Writer = Callable[[Session], None]
@@ -54,13 +56,17 @@ class JobContext:
     reads: sessionmaker[Session]
     state: dict[str, Any] = field(default_factory=dict)
     _latest: tuple[float, str, dict[str, Any] | None] | None = None
+    _points: list[dict[str, Any]] = field(default_factory=list)  # series points not yet written
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _cancel: threading.Event = field(default_factory=threading.Event)
     _lost: threading.Event = field(default_factory=threading.Event)
 
     def progress(self, fraction: float, message: str, metrics: dict[str, Any] | None = None) -> None:
+        point = series.point_of(self.kind, metrics)
         with self._lock:
             self._latest = (fraction, message, metrics)
+            if point is not None:
+                self._points.append(point)
 
     def should_cancel(self) -> bool:
         return self._cancel.is_set() or self._lost.is_set()
@@ -74,6 +80,15 @@ class JobContext:
             latest, self._latest = self._latest, None
         return latest
 
+    def take_points(self) -> list[dict[str, Any]]:
+        with self._lock:
+            points, self._points = self._points, []
+        return points
+
+    def give_back_points(self, points: list[dict[str, Any]]) -> None:
+        with self._lock:
+            self._points = points + self._points
+
 
 class Heartbeat(threading.Thread):
     def __init__(self, ctx: JobContext, writes: sessionmaker[Session]):
@@ -82,12 +97,16 @@ class Heartbeat(threading.Thread):
 
     def beat(self) -> None:
         latest = self.ctx.take_latest()
+        points = self.ctx.take_points()
         fraction, message, metrics = latest if latest else (None, None, None)
         try:
             with self.writes() as s, s.begin():
                 beat = store.heartbeat(s, self.ctx.job_id, self.ctx.owner, self.ctx.settings.lease_seconds, fraction, message, _finite(metrics))
+                if beat.owned:
+                    series.append(s, self.ctx.job_id, points)
         except Exception as e:  # a missed beat is not fatal; the lease outlives several
             log.warning("heartbeat for %s failed: %s", self.ctx.job_id, e)
+            self.ctx.give_back_points(points)
             if latest:
                 with self.ctx._lock:
                     self.ctx._latest = self.ctx._latest or latest
@@ -99,6 +118,8 @@ class Heartbeat(threading.Thread):
 
     def run(self) -> None:
         while not self.stop.wait(self.ctx.settings.heartbeat_seconds):
+            self.beat()
+        if self.ctx._points:  # the last reports' series points, before the job ends
             self.beat()
 
 

@@ -14,6 +14,7 @@ from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams,
 from synergy_store import outputs
 from synergy_store.models import Policy, SynergySetRow
 
+from . import series
 from .runner import JobContext, Writer
 
 
@@ -151,7 +152,7 @@ def generalize(ctx: JobContext) -> Writer:
 
 def sweep_cell(ctx: JobContext) -> Writer:
     """One (L_h, L_s) cell of a sweep, fanned out as its own job."""
-    from synergy_core.sweep import sweep_cell as run
+    from synergy_core.sweep import cell_point, sweep_cell as run
 
     p = SweepParams.model_validate(ctx.params["sweep"])
     lh, ls = int(ctx.params["L_h"]), int(ctx.params["L_s"])
@@ -160,7 +161,8 @@ def sweep_cell(ctx: JobContext) -> Writer:
     result = run(sources, lh, ls, p, ctx.reporter)
 
     def write(s: Session) -> None:
-        outputs.save_generalization(s, ctx.job_id, result)
+        row = outputs.save_generalization(s, ctx.job_id, result)
+        series.append_cell(s, ctx.job_id, row.id, cell_point(lh, ls, result))
 
     return write
 

@@ -18,7 +18,7 @@ from .. import auth
 from ..deps import CeleryDep, ReadSession, WriteSessions
 from ..errors import error_responses
 from ..links import link, output_links
-from . import reads, service
+from . import reads, series, service
 from .schemas import SUBMIT_DESCRIPTION, SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -119,3 +119,6 @@ async def get_job(
 def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions) -> JobOut:
     service.cancel(writer, job_id)
     return service.detail(session, job_id)
+
+
+router.include_router(series.router)
