@@ -265,14 +265,26 @@ def decode_cursor(cursor: str) -> tuple[datetime, uuid.UUID]:
 
 
 def list_jobs(
-    s: Session, *, status: str | None = None, kind: str | None = None, limit: int = 50, cursor: str | None = None
+    s: Session,
+    *,
+    status: str | None = None,
+    kind: str | None = None,
+    limit: int = 50,
+    cursor: str | None = None,
+    parent: uuid.UUID | None = None,
+    top_level: bool = False,
 ) -> tuple[list[Job], str | None]:
-    """Newest first; keyset pagination on (created_at, id) so pages stay stable under inserts."""
+    """Newest first; keyset pagination on (created_at, id) so pages stay stable under inserts.
+    ``parent``: only that job's children; ``top_level``: only jobs without a parent."""
     q = select(Job)
     if status:
         q = q.where(Job.status == status)
     if kind:
         q = q.where(Job.kind == kind)
+    if parent is not None:
+        q = q.where(Job.parent_id == parent)
+    elif top_level:
+        q = q.where(Job.parent_id.is_(None))
     if cursor:
         ts, jid = decode_cursor(cursor)
         q = q.where(or_(Job.created_at < ts, and_(Job.created_at == ts, Job.id < jid)))

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import time
 import uuid
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from anyio import to_thread
 from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
@@ -84,8 +85,12 @@ def list_jobs(
     kind: JobKind | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     cursor: Annotated[uuid.UUID | None, Query(description="`next_cursor` of the previous page: the id of the last job on it.")] = None,
-) -> JobPage:
-    return service.page(session, status, kind, limit, cursor)
+    parent: Annotated[uuid.UUID | Literal["none"] | None, Query(description="A job id: only its children; `none`: only jobs without a parent.")] = None,
+    if_none_match: Annotated[str | None, Header(max_length=200)] = None,
+) -> Response:
+    page = service.page(session, status, kind, limit, cursor, parent=parent if isinstance(parent, uuid.UUID) else None, top_level=parent == "none")
+    body = page.model_dump_json().encode()
+    return reads.respond("", body, f'"{hashlib.sha256(body).hexdigest()[:32]}"', if_none_match)
 
 
 @router.get("/{job_id}", response_model=JobOut, responses={

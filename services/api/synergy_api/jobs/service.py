@@ -99,7 +99,7 @@ def _replay(old: Job, digest: str) -> Job:
     return old
 
 
-def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: uuid.UUID | None) -> JobPage:
+def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: uuid.UUID | None, parent: uuid.UUID | None = None, top_level: bool = False) -> JobPage:
     """One page, newest first, after the job ``cursor`` names (the last of the page before)."""
     after = None
     if cursor is not None:
@@ -107,7 +107,7 @@ def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: u
         if last is None:
             raise missing(["query", "cursor"], f"no job with id {cursor}")
         after = store.encode_cursor(last)
-    rows, more = store.list_jobs(s, status=status, kind=kind, limit=limit, cursor=after)
+    rows, more = store.list_jobs(s, status=status, kind=kind, limit=limit, cursor=after, parent=parent, top_level=top_level)
     return JobPage(items=[summary(j) for j in rows], next_cursor=rows[-1].id if more else None)
 
 
