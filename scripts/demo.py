@@ -3,7 +3,9 @@
 Starts `synergy serve` (API + worker, SQLite store, SQLite-backed broker) on a free local
 port, submits an experiment over HTTP, follows its progress, prints the table-3 rows read
 back from the API and saves the figures it serves, all through the Python client
-(``synergy_client``). Stops the server at the end. The default
+(``synergy_client``), and prints the dashboard's URL (the experiment's page: table 3 and the
+error maps fill in as it runs). Stops the server at the end (`--keep-serving` leaves it and
+the dashboard up). The default
 preset, demo, starts from the policies shipped in assets/policies and searches the paper's
 cells of the two new planes (500 CMA-ES generations, one repeat); smoke trains tiny
 policies from scratch instead.
@@ -92,6 +94,7 @@ def main() -> int:
             t0 = time.monotonic()
             job = client.submit("experiment", {"preset": args.preset})
             print(f"POST /jobs -> 202, Location: {job.url}")
+            print(f"dashboard: {base}/ui/jobs/{job.id} (all jobs: {base}/ui/)")
             try:
                 job = follow(client, str(job.id))
             except JobError as e:
@@ -105,7 +108,7 @@ def main() -> int:
             for fig in result.figures:
                 client.figure(fig.url, figures_dir / f"{fig.name}.png")
             print(f"\nfigures: {figures_dir} ({len(result.figures)} PNG), also at {base}{exp.url}/figures")
-            print(f"API docs: {base}/docs")
+            print(f"API docs: {base}/docs; dashboard: {base}/ui/jobs/{job.id}")
         if args.keep_serving:
             print("serving until Ctrl-C")
             server.wait()

@@ -20,6 +20,7 @@ from .errors import error_responses
 from .jobs.endpoints import router as jobs_router
 from .jobs.reads import FastJobRead
 from .results.endpoints import router as results_router
+from .ui import endpoints as ui
 
 DESCRIPTION = """Submit, run, watch and query the motor-synergy pipeline of Kutsuzawa & Hayashibe
 (2022): train PPO policies, extract NMF synergies, generalise to new targets by CMA-ES over
@@ -71,6 +72,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     refusals = error_responses(401, 403) if settings.auth_required else {}
     app.include_router(jobs_router, dependencies=guard, responses=refusals)
     app.include_router(results_router, dependencies=guard, responses=refusals)
+    ui.install(app)  # the dashboard's pages hold no data: they need no key
     return app
 
 
