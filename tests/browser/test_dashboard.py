@@ -103,9 +103,10 @@ def test_a_progress_change_shows_without_a_reload(page: Any, site: tuple[str, Se
     with session_scope(settings.database_url) as s:
         job = jobs.create_job(s, "train", {})
         jobs.claim(s, job.id, "test", 60)
-    for path, selector in ((f"/ui/?kind=train&status=running", f'tr.job[data-job-id="{job.id}"] progress'), (f"/ui/jobs/{job.id}", "#progress")):
+    rendered = (f'tr.job[data-job-id="{job.id}"]', '#job[data-status="running"]')
+    for path, selector, shown in zip((f"/ui/?kind=train&status=running", f"/ui/jobs/{job.id}"), (f'tr.job[data-job-id="{job.id}"] progress', "#progress"), rendered):
         page.goto(base + path)
-        page.wait_for_selector(selector)
+        page.wait_for_selector(shown)
         page.evaluate("window.__same_document = true")
         for value in (0.4, 0.7):
             with session_scope(settings.database_url) as s:
@@ -264,3 +265,26 @@ def test_a_401_shows_the_key_prompt_and_the_key_never_enters_a_url(page: Any, tm
         assert page.evaluate("sessionStorage.getItem('synergy.apiKey')") == key
         assert not any(key in u for u in watch.requests) and key not in page.url
         assert watch.foreign == []
+
+
+def test_cancel_of_a_job_that_just_finished_shows_the_409(page: Any, site: tuple[str, Settings]) -> None:
+    base, settings = site
+    with session_scope(settings.database_url) as s:
+        job = jobs.create_job(s, "train", {})
+        jobs.claim(s, job.id, "test", 60)
+    held: list[Any] = []
+    pattern = re.compile(rf".*/jobs/{job.id}\?wait=.*")
+    page.route(pattern, held.append)  # the page does not learn of the finish before the click
+    page.goto(f"{base}/ui/jobs/{job.id}")
+    page.wait_for_selector("#cancel:visible")
+    with session_scope(settings.database_url) as s:
+        jobs.finish(s, job.id, "test", "succeeded")
+    page.click("#cancel")
+    page.wait_for_selector("#notice:not([hidden])")
+    text = page.locator("#notice").inner_text()
+    assert text.startswith("cannot cancel") and "already succeeded" in text
+    for route in held:
+        route.continue_()
+    page.unroute(pattern)
+    page.wait_for_selector('#job[data-status="succeeded"]')
+    assert page.locator("#cancel").is_hidden()

@@ -80,11 +80,13 @@ function remember(url, tag, data) {
 
 // One request, retried through 401 (after the prompt) and through 502/503/504 or no
 // answer. Returns {changed, data} (JSON), {changed, blob} (as: "blob") or, for a 304,
-// {changed: false, data} with the data of the last 200.
-export async function request(url, { method = "GET", body, conditional = false, as = "json" } = {}) {
+// {changed: false, data} with the data of the last 200. `conditional` requests remember
+// the ETag under `tagKey` (default: the URL), so a long-poll can wait on the tag of a
+// plain read of the same resource.
+export async function request(url, { method = "GET", body, conditional = false, as = "json", tagKey = url } = {}) {
   for (;;) {
     const h = headers(body !== undefined);
-    const seen = conditional ? tags.get(url) : undefined;
+    const seen = conditional ? tags.get(tagKey) : undefined;
     if (seen) h["If-None-Match"] = seen.tag;
     let r;
     try {
@@ -108,7 +110,7 @@ export async function request(url, { method = "GET", body, conditional = false, 
     if (as === "blob") return { changed: true, blob: await r.blob() };
     const data = await r.json();
     const tag = r.headers.get("ETag");
-    if (conditional && tag) remember(url, tag, data);
+    if (conditional && tag) remember(tagKey, tag, data);
     return { changed: true, data };
   }
 }

@@ -82,7 +82,7 @@ async function show(job) {
 async function follow() {
   let job;
   try {
-    const first = await get(`/jobs/${id}`);
+    const first = await get(`/jobs/${id}`, { conditional: true });
     job = first.data;
   } catch (e) {
     notice(e.message);
@@ -91,7 +91,8 @@ async function follow() {
   await show(job);
   while (!FINISHED.includes(job.status)) {
     await whenVisible();
-    const r = await request(`/jobs/${id}?wait=${WAIT_S}`, { conditional: true });
+    // Waits for a change from what the page shows (the ETag of its last read).
+    const r = await request(`/jobs/${id}?wait=${WAIT_S}`, { conditional: true, tagKey: `/jobs/${id}` });
     if (r.changed) {
       job = r.data;
       await show(job);
