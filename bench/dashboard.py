@@ -110,7 +110,7 @@ def soak(page, server: subprocess.Popen, port: int, base: str, minutes: float) -
         status = page.locator("#job").get_attribute("data-status") or "?"
         sample = (time.monotonic() - t0, status, rss_kib(server.pid) / 1024, connections(port))
         samples.append(sample)
-        if len(samples) % 6 == 1:
+        if len(samples) % 6 == 1 or len(samples) <= 3:
             print(f"{sample[0]:6.0f}  {sample[1]:<10} {sample[2]:11.1f}  {sample[3]:13d}")
     for phase, rows in (("running", [s for s in samples if s[1] == "running"]), ("finished", [s for s in samples if s[1] != "running"])):
         if rows:
@@ -119,7 +119,10 @@ def soak(page, server: subprocess.Popen, port: int, base: str, minutes: float) -
                   f"browser connections max {max(r[3] for r in rows)}, mean {statistics.mean(r[3] for r in rows):.2f}")
     first_min = [s[2] for s in samples if s[0] <= 60]
     print(f"API RSS after the first minute {max(first_min):.1f} MiB, at the end {samples[-1][2]:.1f} MiB, overall max {max(s[2] for s in samples):.1f} MiB")
-    print(f"browser connections: max {max(s[3] for s in samples)} over {len(samples)} samples")
+    settled = [s[3] for s in samples if s[0] > 30]
+    print(f"browser connections: max {max(s[3] for s in samples)} over {len(samples)} samples, of which the first "
+          f"{len(samples) - len(settled)} cover the page's load (its modules fetched in parallel); "
+          f"after the first 30 s: max {max(settled)}")
 
 
 def main() -> None:
