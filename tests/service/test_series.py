@@ -16,6 +16,7 @@ from synergy_store.settings import Settings
 
 from .conftest import wait_for
 from .fakes import add_synergy_set
+from .test_auth import a_job, auth_settings, bearer, new_key, secured  # noqa: F401  (fixtures)
 
 CMA = {"generations": 6, "repeats": 1}
 
@@ -118,3 +119,17 @@ def test_generalize_and_sweep_append_generations_and_cells(client: TestClient, c
         assert c["home_error_cm"]["mean"] == pytest.approx(result["home_error_mean"][i][j])
         g = client.get(f"/generalizations/{c['generalization_id']}").json()
         assert g["job_id"] == c["job_id"] and g["n_synergies"] == [c["L_h"], c["L_s"]]
+
+
+def test_series_needs_the_same_key_as_the_job_and_the_pages_need_none(secured: TestClient, auth_settings: Settings) -> None:
+    jid = a_job(auth_settings)
+    assert secured.get(f"/jobs/{jid}/series").status_code == 401
+    assert secured.get(f"/jobs/{jid}/series", headers=bearer("syn_nope_nope")).status_code == 401
+    assert secured.get(f"/jobs/{jid}/series", headers=bearer(new_key(auth_settings, "submit"))).status_code == 403
+    read = bearer(new_key(auth_settings, "read"))
+    assert secured.get(f"/jobs/{jid}", headers=read).status_code == secured.get(f"/jobs/{jid}/series", headers=read).status_code == 200
+    # The dashboard's shells hold no data; their scripts call the API with the key.
+    assert secured.get("/", follow_redirects=False).headers["location"] == "/ui/"
+    page = secured.get(f"/ui/jobs/{jid}")
+    assert page.status_code == 200 and f'data-job-id="{jid}"' in page.text
+    assert secured.get("/ui/static/js/api.js").status_code == 200
