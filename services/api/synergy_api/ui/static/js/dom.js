@@ -75,12 +75,16 @@ async function copy(text, button) {
 }
 
 // A download link that fetches with the key (so it works when auth is on), shows the
-// size once known and saves the file under its name.
+// size (fetched once when shown, again at each click: a running job's files grow) and
+// saves the file under its name.
 export function download(list, label, path, file) {
   const size = el("span", { class: "size muted", text: "…" });
   const link = el("a", { href: path, download: file, class: "dl", "data-file": file }, label);
-  let blob = null;
-  const fetchBlob = async () => (blob ??= (await get(path, { as: "blob" })).blob);
+  const fetchBlob = async () => {
+    const { blob } = await get(path, { as: "blob" });
+    size.textContent = fmtBytes(blob.size);
+    return blob;
+  };
   link.addEventListener("click", async (e) => {
     e.preventDefault();
     const url = URL.createObjectURL(await fetchBlob());
@@ -91,7 +95,7 @@ export function download(list, label, path, file) {
     setTimeout(() => URL.revokeObjectURL(url), 10000);
   });
   list.append(el("li", {}, link, " ", size, " ", el("details", { class: "how" }, el("summary", {}, "curl / Python"), snippets(path, { file }))));
-  fetchBlob().then((b) => (size.textContent = fmtBytes(b.size)), () => (size.textContent = "n/a"));
+  fetchBlob().catch(() => (size.textContent = "n/a"));
 }
 
 // An <img> of an API figure, loaded with the key (img src cannot carry a header).
