@@ -32,7 +32,8 @@ def point_of(kind: str, metrics: dict[str, Any] | None) -> dict[str, Any] | None
 
 
 def append(s: Session, job_id: uuid.UUID, points: list[dict[str, Any]]) -> None:
-    store.append(s, job_id, points)
+    if points:  # most heartbeats carry none: no query for them
+        store.append(s, job_id, points)
 
 
 def append_cell(s: Session, cell_job_id: uuid.UUID, generalization_id: uuid.UUID, point: dict[str, Any]) -> None:
