@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import time
 import uuid
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from anyio import to_thread
 from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
@@ -18,7 +19,7 @@ from .. import auth
 from ..deps import CeleryDep, ReadSession, SettingsDep, WriteSessions
 from ..errors import error_responses
 from ..links import link, output_links
-from . import admission, reads, service
+from . import admission, reads, series, service
 from .schemas import SUBMIT_DESCRIPTION, SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -79,7 +80,8 @@ def submit_job(
 
 
 @router.get("", response_model=JobPage, responses={
-    200: {"description": "A page of jobs", "links": {"newest": link("/jobs/{job_id}", "The newest job on the page", job_id="$response.body#/items/0/id")}},
+    200: {"description": "A page of jobs", "headers": ETAG, "links": {"newest": link("/jobs/{job_id}", "The newest job on the page", job_id="$response.body#/items/0/id")}},
+    304: {"description": "Not modified: the page is still the one whose ETag was given in If-None-Match", "headers": ETAG},
     **error_responses(404, 422, descriptions={404: "The cursor names no job"}),
 })
 def list_jobs(
@@ -88,8 +90,12 @@ def list_jobs(
     kind: JobKind | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     cursor: Annotated[uuid.UUID | None, Query(description="`next_cursor` of the previous page: the id of the last job on it.")] = None,
-) -> JobPage:
-    return service.page(session, status, kind, limit, cursor)
+    parent: Annotated[uuid.UUID | Literal["none"] | None, Query(description="A job id: only its children; `none`: only jobs without a parent.")] = None,
+    if_none_match: Annotated[str | None, Header(max_length=200)] = None,
+) -> Response:
+    page = service.page(session, status, kind, limit, cursor, parent=parent if isinstance(parent, uuid.UUID) else None, top_level=parent == "none")
+    body = page.model_dump_json().encode()
+    return reads.respond("", body, f'"{hashlib.sha256(body).hexdigest()[:32]}"', if_none_match)
 
 
 @router.get("/{job_id}", response_model=JobOut, responses={
@@ -125,3 +131,6 @@ async def get_job(
 def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions, request: Request) -> JobOut:
     service.cancel(writer, job_id, auth.caller(request))
     return service.detail(session, job_id)
+
+
+router.include_router(series.router)
