@@ -14,5 +14,5 @@ cuda=(triton cuda-bindings cuda-pathfinder cuda-toolkit nvidia-cublas nvidia-cud
       nvidia-cudnn-cu13 nvidia-cufft nvidia-cufile nvidia-curand nvidia-cusolver nvidia-cusparse nvidia-cusparselt-cu13
       nvidia-nccl-cu13 nvidia-nvjitlink nvidia-nvshmem-cu13 nvidia-nvtx)
 "$UV" pip compile pyproject.toml --extra test --generate-hashes --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
-  --index-url https://pypi.org/simple -c "$constraints" --no-emit-package torch "${cuda[@]/#/--no-emit-package=}" \
+  -c "$constraints" --no-emit-package torch "${cuda[@]/#/--no-emit-package=}" \
   --custom-compile-command "scripts/lock.sh" -o requirements.lock
