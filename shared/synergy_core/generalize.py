@@ -189,11 +189,12 @@ def _report(reporter: Reporter, ledger: Ledger, generation: int) -> None:
     """The work done so far: generations run over the most a call can run."""
     done = ledger.n_ended
     error = float(np.nanmean(ledger.latest_error))
+    best, mean = (float(np.nanmean(a)) for a in (ledger.latest_best_g, ledger.latest_mean_g))
     reporter(
         float(np.sum(ledger.gens)) / (ledger.n_searches * ledger.n_gen) if done < ledger.n_searches else 1.0,
         f"CMA-ES generation {min(generation, ledger.n_gen)}/{ledger.n_gen}, best-sample error {error:.2f} cm"
         + (f", {done}/{ledger.n_searches} searches ended" if ledger.params.stop == "converged" else ""),
-        {"generation": min(generation, ledger.n_gen), "mean_best_error_cm": error, "searches_ended": done},
+        {"generation": min(generation, ledger.n_gen), "mean_best_error_cm": error, "best": best, "mean": mean, "searches_ended": done},
     )
 
 

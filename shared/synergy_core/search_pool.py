@@ -148,6 +148,10 @@ class Ledger:
         self.best_x: list[np.ndarray | None] = [None] * P
         self.answers: list[np.ndarray | None] = [None] * P
         self.latest_error = np.full(P, np.nan)
+        # The latest generation's best sample's G and its population's mean G, per search:
+        # what a live series shows (GeneralizeParams' reporter), changing no number.
+        self.latest_best_g = np.full(P, np.nan)
+        self.latest_mean_g = np.full(P, np.nan)
         self.fitness = np.full((P, self.n_gen), np.nan) if keep_history else None
         self.errors = np.full((P, self.n_gen), np.nan) if keep_history else None
         self.means: list[np.ndarray] | None = (
@@ -301,6 +305,8 @@ class Population:
         if L.fitness is not None and L.errors is not None:
             L.fitness[pos, L.gens[pos]], L.errors[pos, L.gens[pos]] = g[rows, j], e[rows, j]
         L.latest_error[pos] = e[rows, j]
+        L.latest_best_g[pos] = g[rows, j]
+        L.latest_mean_g[pos] = g.mean(axis=1)
         for r, i in enumerate(pos):
             if g[r, j[r]] > L.best_g[i]:
                 L.best_g[i], L.best_x[i] = g[r, j[r]], X[r, j[r]].copy()

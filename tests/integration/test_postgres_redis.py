@@ -17,7 +17,7 @@ from service.test_api_jobs import (  # noqa: F401  (the same tests, on these ser
     test_etag_304_and_change,
     test_idempotency_key_same_body_same_job_other_body_409,
     test_list_filters_newest_first_and_cursor,
-    test_unknown_references_are_422_naming_the_field,
+    test_unknown_references_are_404_naming_the_field,
 )
 from service.test_e2e import test_small_experiment_end_to_end  # noqa: F401
 from service.test_migrations import check_round_trip

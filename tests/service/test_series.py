@@ -105,6 +105,8 @@ def test_generalize_and_sweep_append_generations_and_cells(client: TestClient, c
     gens = [p["generation"] for p in points]  # what the search reported: at most every 5th, and the last
     assert gens == sorted(set(gens)) and gens[-1] == 6
     assert all(p["error_cm"] > 0 and {"best", "mean"} <= set(p) for p in points)
+    # G is minus a cost, so negative; the best sample's is at least the population's mean.
+    assert all(p["mean"] <= p["best"] < 0 for p in points)
 
     body = {"kind": "sweep", "params": {"sources": sources, "lh_values": [0, 1, 2], "ls_values": [0, 1], "cma": {"generations": 2, "repeats": 2}}}
     sw = wait_for(client, client.post("/jobs", json=body).json()["id"])

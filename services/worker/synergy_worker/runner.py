@@ -182,10 +182,14 @@ def run_claimed(ctx: JobContext, writes: sessionmaker[Session], step: Callable[[
 
 def _record(ctx: JobContext, writes: sessionmaker[Session], status: str, error: str | None, writer: Writer | None) -> str:
     message = {"succeeded": "done", "cancelled": "cancelled on request"}.get(status, "failed")
+    # The last reports' series points go with the final transaction: once it commits the
+    # job is no longer leased, and a heartbeat after it could not write them.
+    points = ctx.take_points()
 
     def final(s: Session) -> None:
         if writer is not None:
             writer(s)
+        series.append(s, ctx.job_id, points)
         if not store.finish(s, ctx.job_id, ctx.owner, status, message=message, error=error):
             raise LeaseLost(ctx.job_id)
 
