@@ -96,9 +96,9 @@ def test_typed_errors(api: Client, settings: Settings) -> None:
     with pytest.raises(InvalidRequest) as e:
         api.submit("train", {"total_steps": 10**12})
     assert e.value.field == "body.train.params.total_steps" and "less than or equal" in e.value.message
-    with pytest.raises(InvalidRequest) as e:
+    with pytest.raises(NotFound) as missing:
         api.submit("generalize", {"repertories": [{"source": str(uuid.uuid4()), "n_synergies": 1}]})
-    assert e.value.field == "body.generalize.params.repertories.0.source" and "no synergy set" in e.value.message
+    assert missing.value.field == "body.generalize.params.repertories.0.source" and "no synergy set" in missing.value.message
     with pytest.raises(NotFound):
         api.synergies(uuid.uuid4())
 

@@ -131,7 +131,7 @@ def jobs(filters: dict[str, Any]) -> Op[None]:
             yield Emit(item)
         if page.next_cursor is None:
             return
-        cursor = page.next_cursor
+        cursor = str(page.next_cursor)
 
 
 def cancel(job_id: Any) -> Op[Job]:

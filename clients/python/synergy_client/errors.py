@@ -15,21 +15,19 @@ class SynergyError(Exception):
 
 
 class ApiError(SynergyError):
-    """The service answered with an error status. ``message`` is its one-line reason."""
+    """The service answered with an error status. ``message`` is its one-line reason;
+    ``field`` is the first field the server named (e.g. ``body.train.params.total_steps``,
+    or the id in ``params`` that names nothing), ``errors`` every (field, message) pair."""
 
     def __init__(self, status_code: int, message: str, detail: Any = None, response: "httpx.Response | None" = None):
         super().__init__(f"{status_code}: {message}")
         self.status_code, self.message, self.detail, self.response = status_code, message, detail, response
+        self.errors = _field_errors(detail)
+        self.field = self.errors[0][0] if self.errors else None
 
 
 class InvalidRequest(ApiError):
-    """400, 413 or 422: ``field`` is the first field the server named (e.g.
-    ``body.train.params.total_steps``), ``errors`` every (field, message) pair."""
-
-    def __init__(self, status_code: int, message: str, detail: Any = None, response: "httpx.Response | None" = None):
-        super().__init__(status_code, message, detail, response)
-        self.errors = _field_errors(detail)
-        self.field = self.errors[0][0] if self.errors else None
+    """400, 413, 415 or 422: the request itself is wrong (``field`` names where)."""
 
 
 class Unauthorized(ApiError):
@@ -41,7 +39,7 @@ class Forbidden(ApiError):
 
 
 class NotFound(ApiError):
-    """404: no such id."""
+    """404: no such id (in the path, or, with ``field``, an id the params name)."""
 
 
 class Conflict(ApiError):
@@ -79,7 +77,8 @@ class WaitTimeout(SynergyError, TimeoutError):
 
 
 _BY_STATUS: dict[int, type[ApiError]] = {
-    400: InvalidRequest, 401: Unauthorized, 403: Forbidden, 404: NotFound, 409: Conflict, 413: InvalidRequest, 422: InvalidRequest,
+    400: InvalidRequest, 401: Unauthorized, 403: Forbidden, 404: NotFound, 409: Conflict, 413: InvalidRequest, 415: InvalidRequest,
+    422: InvalidRequest,
 }
 
 

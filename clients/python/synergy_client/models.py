@@ -72,7 +72,7 @@ class Job(JobSummary):
 
 class JobPage(Model):
     items: list[JobSummary]
-    next_cursor: str | None
+    next_cursor: uuid.UUID | None
 
 
 class SeriesItem(Model):
@@ -93,5 +93,5 @@ class Health(Model):
 
 
 class Readiness(Model):
-    status: str
+    status: Literal["ready", "not ready"]
     checks: dict[str, str]
