@@ -70,7 +70,7 @@ def test_result_is_a_plain_sb3_zip_with_separate_2x256_nets():
 
 def test_observation_scaling_is_inside_the_saved_policy():
     result = train_policy(tiny(1))
-    extractor = load_policy(result.policy_zip, result.config).model.policy.features_extractor
+    extractor = load_policy(result.policy_zip, result.config).model.features_extractor
     assert isinstance(extractor, ObsScaler)
     expected = obs_scaling(ArmSpec())
     np.testing.assert_allclose(extractor.offset.numpy(), expected["offset"], rtol=1e-6)

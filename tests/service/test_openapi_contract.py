@@ -29,7 +29,7 @@ from synergy_store import keys, migrate
 from synergy_store.db import dispose_all, session_scope
 from synergy_store.settings import Settings
 
-from .conftest import make_settings, wait_for
+from .conftest import LOCAL, make_settings, wait_for
 from .test_serve import free_port
 
 pytestmark = pytest.mark.slow
@@ -88,7 +88,7 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Store]:
     worker.configure(settings)
     found = Store(settings.data_dir)
     with start_worker(worker.app, pool="solo", perform_ping_check=False, queues=["train", "compute"], shutdown_timeout=120.0), \
-            TestClient(create_app(settings, celery=worker.app)) as client:
+            TestClient(create_app(settings, celery=worker.app), base_url=LOCAL) as client:
         _finish(client, {"kind": "experiment", "params": EXPERIMENT})  # its children make every other type
         _collect(client, found)
     dispose_all()
