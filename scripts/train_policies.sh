@@ -1,5 +1,5 @@
 #!/bin/sh
-# Trains policies to ship (issue 4) with the `fast` preset, one after another, from the
+# Trains policies to ship with the `fast` preset, one after another, from the
 # repository root. Each run checkpoints under runs/policies/<arm>_<set>/ and `--resume`
 # continues an interrupted one; the finished policy is shipped (slim zip + sidecar with
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
@@ -15,7 +15,7 @@
 #   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. shorter_horizontal longer_sagittal:8000000
 # Of the transfer arms' policies, shorter_horizontal is the preset's 2 M steps (its 8 M-step
 # run missed its plane by more: results/not_shipped) and the other three are 8 M-step
-# schedules from scratch (sagittal: session 5, longer_horizontal: session 6):
+# schedules from scratch (sagittal and longer_horizontal):
 #   sh scripts/train_policies.sh shorter_horizontal longer_horizontal:8000000 \
 #     shorter_sagittal:8000000 longer_sagittal:8000000
 # One at a time: two runs side by side on 2 cores each went ~5x slower (their torch and

@@ -1,4 +1,4 @@
-"""The shipped policies (issue 4), the demo preset that uses them, resumable sweep files."""
+"""The shipped policies, the demo preset that uses them, resumable sweep files."""
 
 import json
 from pathlib import Path

@@ -1,5 +1,5 @@
 #!/bin/sh
-# The reproduction (issue 4), from the repository root, in stretches that resume.
+# The reproduction, from the repository root, in stretches that resume.
 #
 # 1. The policies: scripts/train_policies.sh trains the six shipped policies with the
 #    `fast` preset (assets/policies/*.json record each one's exact command, seed, curve

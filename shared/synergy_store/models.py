@@ -102,7 +102,7 @@ class Job(Base):
     # conditional update so exactly one of several finishing children advances it.
     stage: Mapped[str | None] = mapped_column(String(32), nullable=True)
     state: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
-    # The API key that submitted it (issue 5); free text so the store needs no key table.
+    # The API key that submitted it; free text so the store needs no key table.
     submitted_by: Mapped[str | None] = mapped_column(String(64), nullable=True)
 
     __table_args__ = (Index("ix_jobs_created_id", "created_at", "id"),)
@@ -215,7 +215,7 @@ class SeriesPoint(Base):
 
 
 class ApiKey(Base):
-    """An API key (issue 5): only its sha256 is stored, with a short non-secret prefix
+    """An API key: only its sha256 is stored, with a short non-secret prefix
     that names it in `synergy keys list` and in ``jobs.submitted_by``."""
 
     __tablename__ = "api_keys"

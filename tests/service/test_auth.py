@@ -1,4 +1,4 @@
-"""API keys (issue 5, security): bearer keys stored hashed, scopes read/submit/admin,
+"""API keys (security): bearer keys stored hashed, scopes read/submit/admin,
 401 without a (live) key, 403 without the scope, on every mutating endpoint and on reads;
 `synergy keys` makes, lists and revokes them; open mode only on localhost; CORS."""
 

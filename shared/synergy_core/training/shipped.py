@@ -1,4 +1,4 @@
-"""The policies shipped with the product (issue 4), so nobody waits for PPO to see the paper.
+"""The policies shipped with the product, so nobody waits for PPO to see the paper.
 
 ``assets/policies/<arm>_<target set>.zip`` is an SB3 zip trained by
 ``scripts/train_policies.sh`` (the ``fast`` preset); ``<name>.json`` beside it is its
