@@ -1,9 +1,8 @@
-"""Job rows: create, claim, heartbeat, finish, cancel, list. Every state change is a
+"""Job rows: create, claim, heartbeat, finish, cancel (listing: .listing). Every state change is a
 conditional UPDATE, so two workers (or a worker and a cancelling client) never both win."""
 
 from __future__ import annotations
 
-import base64
 import hashlib
 import json
 import uuid
@@ -11,10 +10,10 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import Connection, Float, String, and_, bindparam, cast, func, literal, null, or_, select, union_all, update
+from sqlalchemy import Connection, and_, func, or_, select, update
 from sqlalchemy.orm import Session
 
-from .models import FINISHED, OUTPUT_TABLES, Job, utcnow
+from .models import FINISHED, Job, utcnow
 
 TRAIN_QUEUE = "train"
 COMPUTE_QUEUE = "compute"
@@ -340,77 +339,3 @@ def expired_leases(s: Session, now: datetime | None = None) -> list[uuid.UUID]:
     now = now or db_now(s)
     q = select(Job.id).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)
     return list(s.scalars(q))
-
-
-def encode_cursor(job: Job) -> str:
-    raw = f"{job.created_at.isoformat()}|{job.id}"
-    return base64.urlsafe_b64encode(raw.encode()).decode().rstrip("=")
-
-
-def decode_cursor(cursor: str) -> tuple[datetime, uuid.UUID]:
-    """Raises ValueError on anything that is not a cursor this API gave out."""
-    try:
-        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
-        ts, jid = raw.split("|", 1)
-        return datetime.fromisoformat(ts), uuid.UUID(jid)
-    except Exception as e:
-        raise ValueError("cursor is not one this API gave out") from e
-
-
-def list_jobs(
-    s: Session,
-    *,
-    status: str | None = None,
-    kind: str | None = None,
-    limit: int = 50,
-    cursor: str | None = None,
-    parent: uuid.UUID | None = None,
-    top_level: bool = False,
-) -> tuple[list[Job], str | None]:
-    """Newest first; keyset pagination on (created_at, id) so pages stay stable under inserts.
-    ``parent``: only that job's children; ``top_level``: only jobs without a parent."""
-    q = select(Job)
-    if status:
-        q = q.where(Job.status == status)
-    if kind:
-        q = q.where(Job.kind == kind)
-    if parent is not None:
-        q = q.where(Job.parent_id == parent)
-    elif top_level:
-        q = q.where(Job.parent_id.is_(None))
-    if cursor:
-        ts, jid = decode_cursor(cursor)
-        q = q.where(or_(Job.created_at < ts, and_(Job.created_at == ts, Job.id < jid)))
-    rows = list(s.scalars(q.order_by(Job.created_at.desc(), Job.id.desc()).limit(limit + 1)))
-    more = len(rows) > limit
-    rows = rows[:limit]
-    return rows, (encode_cursor(rows[-1]) if more and rows else None)
-
-
-def _outputs_query() -> Any:
-    jid = bindparam("job_id")
-    return union_all(*(select(literal(name).label("type"), table.id.label("id")).where(table.job_id == jid) for name, table in OUTPUT_TABLES.items()))
-
-
-# Built once: GET /jobs/{id} is hot and building a 7-way UNION costs more than running it.
-_OUTPUTS = _outputs_query()
-
-
-def outputs_of(s: Session | Connection, job_id: uuid.UUID) -> list[tuple[str, uuid.UUID]]:
-    """Every output of a job, as (type, id), in one round trip."""
-    return [(kind, oid) for kind, oid in s.execute(_OUTPUTS, {"job_id": job_id})]
-
-
-def children_and_outputs_query() -> Any:
-    """A job's children (id, kind, role, status, progress; ``output`` null) and outputs
-    (``output`` the type, id; the rest null) in one statement, children first in creation
-    order. Bind ``job_id``."""
-    jid, c = bindparam("job_id"), Job.__table__.c
-    kids = select(literal(0).label("part"), c.id, cast(null(), String).label("output"), c.kind, c.role, c.status, c.progress, c.created_at).where(c.parent_id == jid)
-    outs = [
-        select(literal(1), t.id, literal(name, String), cast(null(), String), cast(null(), String), cast(null(), String), cast(null(), Float), t.created_at)
-        .where(t.job_id == jid)
-        for name, t in OUTPUT_TABLES.items()
-    ]
-    u = union_all(kids, *outs).subquery()
-    return select(u.c.id, u.c.output, u.c.kind, u.c.role, u.c.status, u.c.progress).order_by(u.c.part, u.c.created_at, u.c.id)

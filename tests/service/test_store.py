@@ -9,7 +9,7 @@ import uuid
 import numpy as np
 import pytest
 
-from synergy_store import blobs, jobs
+from synergy_store import blobs, jobs, listing
 from synergy_store.db import session_scope
 from synergy_store.settings import Settings, redact
 
@@ -145,13 +145,13 @@ def test_cursor_pagination_is_stable_and_rejects_junk(settings: Settings) -> Non
     cursor = None
     with session_scope(settings.database_url, write=False) as s:
         while True:
-            page, cursor = jobs.list_jobs(s, limit=2, cursor=cursor)
+            page, cursor = listing.list_jobs(s, limit=2, cursor=cursor)
             seen += [j.id for j in page]
             if cursor is None:
                 break
         assert len(seen) == len(set(seen)) == 5
         with pytest.raises(ValueError):
-            jobs.list_jobs(s, cursor="not-a-cursor")
+            listing.list_jobs(s, cursor="not-a-cursor")
 
 
 def test_request_hash_ignores_key_order() -> None:

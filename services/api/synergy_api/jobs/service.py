@@ -12,7 +12,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from synergy_store import jobs as store
-from synergy_store import keys
+from synergy_store import keys, listing
 from synergy_store.broker import send_run
 from synergy_store.models import FINISHED, ApiKey, Job, Policy, SynergySetRow
 from synergy_store.outputs import resolve
@@ -122,8 +122,8 @@ def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: u
         last = store.get_job(s, cursor)
         if last is None:
             raise missing(["query", "cursor"], f"no job with id {cursor}")
-        after = store.encode_cursor(last)
-    rows, more = store.list_jobs(s, status=status, kind=kind, limit=limit, cursor=after, parent=parent, top_level=top_level)
+        after = listing.encode_cursor(last)
+    rows, more = listing.list_jobs(s, status=status, kind=kind, limit=limit, cursor=after, parent=parent, top_level=top_level)
     return JobPage(items=[summary(j) for j in rows], next_cursor=rows[-1].id if more else None)
 
 
@@ -156,7 +156,7 @@ _JOB_AND_KEY = select(
     .outerjoin(Job.__table__, _J.id == bindparam("job_id"))
     .outerjoin(ApiKey.__table__, _K.prefix == bindparam("prefix"))
 )
-_KIDS_AND_OUTPUTS = store.children_and_outputs_query()
+_KIDS_AND_OUTPUTS = listing.children_and_outputs_query()
 
 
 def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[JobOut | None, keys.Grant | None]:
