@@ -90,7 +90,7 @@ class SeriesPage(BaseModel):
 def get_series(
     job_id: uuid.UUID,
     session: ReadSession,
-    since: Annotated[int, Query(ge=0, description="Only points with seq > since")] = 0,
+    since: Annotated[int, Query(ge=0, le=2**31 - 1, description="Only points with seq > since (seq is a 32-bit integer column)")] = 0,
     limit: Annotated[int, Query(ge=1, le=MAX_LIMIT)] = 1000,
     if_none_match: Annotated[str | None, Header(max_length=200)] = None,
 ) -> Any:
