@@ -1,7 +1,7 @@
 """The dashboard's numbers, measured in a real headless Chromium against `synergy serve`
 on the embedded default (SQLite store, SQLite broker, a worker process):
 
-    .venv/bin/python bench/dashboard.py [--minutes 10] [--port 18200] | tee bench/results/dashboard.txt
+    .venv/bin/python bench/dashboard.py [--minutes 10] [--port 18200] [--worker-nice 19] | tee bench/results/dashboard.txt
 
 1. The JavaScript the jobs list loads: the bytes of every script it fetches.
 2. Seconds from a job's row changing in the store to the change on screen: on the list
@@ -10,7 +10,10 @@ on the embedded default (SQLite store, SQLite broker, a worker process):
 3. A soak: the experiment's page left open on a running demo experiment (the shipped
    policies, 500 CMA-ES generations per cell) for --minutes: the API process's resident
    memory and the TCP connections from the browser to the API, sampled every 5 s, while
-   the experiment runs and after it has finished.
+   the experiment runs and after it has finished. With --worker-nice N the worker is a
+   process of its own at that niceness (``serve --no-worker`` beside it), so other work on
+   the machine slows the experiment and not the API: an hour's soak then watches an
+   experiment that is still running at its end.
 """
 
 from __future__ import annotations
@@ -50,16 +53,24 @@ def connections(port: int) -> int:
     return len([line for line in out.splitlines() if line.strip()])
 
 
-def start(port: int, data: Path) -> subprocess.Popen:
+def start(port: int, data: Path, worker_nice: int | None) -> list[subprocess.Popen]:
+    """The server, and with ``worker_nice`` a worker process of its own beside it."""
     env = os.environ | {"SYNERGY_DATA_DIR": str(data)}
     for key in ("SYNERGY_DATABASE_URL", "SYNERGY_BROKER_URL"):
         env.pop(key, None)
-    cmd = [sys.executable, "-m", "synergy_core.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
+    cmd = [sys.executable, "-m", "synergy_cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
+    if worker_nice is not None:
+        cmd.append("--no-worker")
     server = subprocess.Popen(cmd, env=env, stdout=open(data / "serve.log", "ab"), stderr=subprocess.STDOUT, start_new_session=True)
     for _ in range(240):
         try:
             if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=2).status_code == 200:
-                return server
+                if worker_nice is None:
+                    return [server]
+                worker = subprocess.Popen(  # once the store is migrated
+                    ["nice", "-n", str(worker_nice), sys.executable, "-m", "synergy_cli", "worker", "--concurrency", "1"],
+                    env=env, stdout=open(data / "worker.log", "ab"), stderr=subprocess.STDOUT, start_new_session=True)
+                return [server, worker]
         except httpx.TransportError:
             time.sleep(0.5)
     raise SystemExit("synergy serve did not become ready")
@@ -129,9 +140,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--port", type=int, default=18200)
+    parser.add_argument("--worker-nice", type=int, default=None, help="run the worker apart, at this niceness")
     args = parser.parse_args()
     data = Path(tempfile.mkdtemp(prefix="synergy-dashboard-"))
-    server = start(args.port, data)
+    processes = start(args.port, data, args.worker_nice)
+    server = processes[0]
     base = f"http://127.0.0.1:{args.port}"
     try:
         with sync_playwright() as p:
@@ -147,8 +160,9 @@ def main() -> None:
             soak(browser.new_page(), server, args.port, base, args.minutes)
             browser.close()
     finally:
-        os.killpg(server.pid, signal.SIGTERM)
-        server.wait(30)
+        for proc in processes:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(30)
 
 
 if __name__ == "__main__":

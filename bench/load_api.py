@@ -239,11 +239,11 @@ def main() -> int:
                 t = jobs.create_job(s, "train", {"preset": "smoke", "total_steps": 400_000, "n_envs": 4, "torch_threads": 1})
                 hot = str(t.id)
             wlog = (data_dir / "worker.log").open("wb")
-            procs.append(subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "worker", "--queues", "train", "--loglevel", "WARNING"],
+            procs.append(subprocess.Popen([sys.executable, "-m", "synergy_cli", "worker", "--queues", "train", "--loglevel", "WARNING"],
                                           env=env, cwd=ROOT, stdout=wlog, stderr=subprocess.STDOUT, start_new_session=True))
             send_run(make_celery(Settings(database_url=url, broker_url=args.redis)), uuid.UUID(hot), "train")
         slog = (data_dir / "serve.log").open("wb")
-        procs.append(subprocess.Popen([sys.executable, "-m", "synergy_api.commands", "serve", "--no-worker", "--loglevel", "warning",
+        procs.append(subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--loglevel", "warning",
                                        "--workers", str(args.api_workers)],
                                       env=env, cwd=ROOT, stdout=slog, stderr=subprocess.STDOUT, start_new_session=True))
         base = f"http://127.0.0.1:{port}"

@@ -1,6 +1,7 @@
 """Error maps under the paper's rule (500 generations from 0) and under converged + neighbour.
 
     .venv/bin/python bench/map_rules.py paper-cells frontal:5,4 sagittal:8,7 ...
+    .venv/bin/python bench/map_rules.py paper-block frontal 4,5 2,3,4,5,6
     .venv/bin/python bench/map_rules.py maps frontal upper horizontal sagittal
     .venv/bin/python bench/map_rules.py report
 
@@ -9,7 +10,9 @@ Every map uses the synergies results/paper's maps were searched with
 seed 0, so the paper side is results/paper/maps itself. ``paper-cells`` searches a few cells
 again under the paper rule: their answers must equal results/paper's saved activations bit
 for bit, and their wall time, taken in the same run as the maps, prices the paper rule per
-cell. ``maps`` sweeps whole maps under ``stop="converged"``, ``init="neighbour"`` (one
+cell. ``paper-block`` sweeps a block of cells under the paper rule the way a whole map is
+swept (one chunk of batched searches), so its seconds per control step price the paper
+rule's maps in the same run as the converged ones. ``maps`` sweeps whole maps under ``stop="converged"``, ``init="neighbour"`` (one
 after another, each into bench/results/map_rules/<set>.json; a map cut short resumes from
 its ``<set>_partial.json``, its seconds summed over the stretches). ``report`` compares them cell
 by cell with results/paper and checks the issue's bounds (map_rules/report.json, the figure
@@ -75,6 +78,22 @@ def paper_cells(specs: list[str]) -> dict:
     return out
 
 
+def paper_block(target_set: str, lh_values: list[int], ls_values: list[int]) -> dict:
+    """A block of cells under the paper rule, batched as a map is: its wall time and steps
+    price the paper rule per step; its answers are compared with results/paper's."""
+    params = sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)).model_copy(
+        update={"lh_values": lh_values, "ls_values": ls_values})
+    saved = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")
+    t0 = time.monotonic()
+    _, by_cell = sweep(sources(), params)
+    wall = time.monotonic() - t0
+    n = choices.CMA_REPEATS * 8
+    steps = sum(control_steps(lh, ls, np.full(n, choices.CMA_GENERATIONS)) for lh, ls in by_cell)
+    equal = {f"{lh},{ls}": bool(np.array_equal(r.h, saved[f"h__Lh{lh}_Ls{ls}"])) for (lh, ls), r in by_cell.items()}
+    return {"set": target_set, "cells": len(by_cell), "wall_s": wall, "control_steps": steps,
+            "bit_equal_to_results_paper": equal, "machine": environment_record()}
+
+
 def one_map(target_set: str) -> dict:
     """One converged + neighbour map, resuming from ``<set>_partial.json`` (every cell's h
     and generation counts, and the seconds spent, saved after each chunk of cells)."""
@@ -113,6 +132,7 @@ def run_maps(sets: list[str]) -> None:
             continue
         record = one_map(target_set) | {"machine": environment_record()}
         (OUT / f"{target_set}.json").write_text(json.dumps(record))
+        (OUT / f"{target_set}_partial.json").unlink(missing_ok=True)  # the whole map holds all it had
         print(target_set, f"wall {record['wall_s']:.0f} s, {record['control_steps']:.3e} steps", flush=True)
 
 
@@ -177,14 +197,20 @@ def report() -> dict:
         total["paper_steps"] += paper_steps
         total["fast_steps"] += fast["control_steps"]
         total["fast_wall_s"] += fast["wall_s"]
-    # The paper rule's wall time in this run: its cells' seconds per control step.
+    # The paper rule's wall time in this run: seconds per control step of a block of cells
+    # batched as a map is (single cells batch less, so they would flatter the ratio).
+    block_path = OUT / "paper_block.json"
+    block = json.loads(block_path.read_text()) if block_path.is_file() else None
+    if block is not None:
+        total["paper_wall_s_from_block"] = block["wall_s"] / block["control_steps"] * total["paper_steps"]
     cell_steps = sum(v["control_steps"] for v in timing.values())
     cell_wall = sum(v["wall_s"] for v in timing.values())
     total["paper_wall_s_from_cells"] = cell_wall / cell_steps * total["paper_steps"]
+    paper_wall = total.get("paper_wall_s_from_block", total["paper_wall_s_from_cells"])
     total["steps_ratio"] = total["fast_steps"] / total["paper_steps"]
-    total["wall_ratio"] = total["fast_wall_s"] / total["paper_wall_s_from_cells"]
+    total["wall_ratio"] = total["fast_wall_s"] / paper_wall
     total["paper_cells_bit_equal"] = {k: v["equal_to_results_paper"] for k, v in timing.items()}
-    out = {"sets": rows, "total": total, "paper_cells": timing}
+    out = {"sets": rows, "total": total, "paper_cells": timing, "paper_block": block}
     (OUT / "report.json").write_text(json.dumps(out, indent=1))
     figure(rows)
     return out
@@ -219,12 +245,17 @@ def figure(rows: dict) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=["paper-cells", "maps", "report"])
+    parser.add_argument("what", choices=["paper-cells", "paper-block", "maps", "report"])
     parser.add_argument("args", nargs="*")
     a = parser.parse_args()
     if a.what == "paper-cells":
         OUT.mkdir(parents=True, exist_ok=True)
         (OUT / "paper_cells.json").write_text(json.dumps(paper_cells(a.args) | {}, indent=1))
+    elif a.what == "paper-block":
+        target_set, lh, ls = a.args
+        record = paper_block(target_set, [int(v) for v in lh.split(",")], [int(v) for v in ls.split(",")])
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / "paper_block.json").write_text(json.dumps(record, indent=1))
     elif a.what == "maps":
         run_maps(a.args or list(SETS))
     else:

@@ -28,7 +28,7 @@ import httpx
 from tqdm import tqdm
 
 from synergy_client import Client, Job, JobError, ServerError
-from synergy_core.cli import print_table
+from synergy_cli.science import print_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +43,7 @@ def start_server(port: int, data_dir: Path, log) -> subprocess.Popen:
     env = os.environ | {"SYNERGY_DATA_DIR": str(data_dir)}
     for key in ("SYNERGY_DATABASE_URL", "SYNERGY_BROKER_URL"):  # the demo is the embedded default
         env.pop(key, None)
-    cmd = [sys.executable, "-m", "synergy_core.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
+    cmd = [sys.executable, "-m", "synergy_cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 

@@ -32,6 +32,6 @@ for item in ${*:-$ALL}; do
   case $set_ in horizontal) s=0;; sagittal) s=1;; *) echo "unknown target set in $name"; exit 2;; esac
   seed=$((2 * a + s))
   cmd="synergy train --preset fast --arm $arm --target-set $set_ --seed $seed $steps --resume --out runs/policies/$name"
-  $PY -m synergy_core.cli ${cmd#synergy }
+  $PY -m synergy_cli ${cmd#synergy }
   $PY -m synergy_core.training.shipped "runs/policies/$name" "$name" "OPENBLAS_NUM_THREADS=1 $cmd"
 done

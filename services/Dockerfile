@@ -22,13 +22,14 @@ WORKDIR /app
 # Everything else exactly as the lock pins it, each file checked against its sha256.
 COPY requirements.lock ./
 RUN pip install --require-hashes --no-deps -r requirements.lock
-COPY pyproject.toml alembic.ini ./
+COPY pyproject.toml ./
+COPY cli ./cli
 COPY shared ./shared
 COPY services ./services
 COPY migrations ./migrations
 COPY assets ./assets
-# Editable, so `synergy db upgrade` finds migrations/ beside the packages.
-RUN pip install -e . --no-deps
+# Not editable: the MJCF, the shipped policies and the migrations are package data.
+RUN pip install . --no-deps && rm -rf /app/*
 
 RUN useradd --create-home --uid 10001 synergy && mkdir -p /data && chown synergy /data
 USER synergy

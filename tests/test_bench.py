@@ -17,7 +17,7 @@ KEYS = {
 
 def test_bench_json_has_every_figure():
     proc = subprocess.run(
-        [sys.executable, "-m", "synergy_core.cli", "bench", "--json", "--quick"], capture_output=True, text=True, check=True, timeout=600
+        [sys.executable, "-m", "synergy_cli", "bench", "--json", "--quick"], capture_output=True, text=True, check=True, timeout=600
     )
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert KEYS <= set(result)

@@ -20,7 +20,7 @@ ROW_KEYS = {"target_set", "method", "source", "L_h", "L_s", "target_error_cm", "
 
 
 def synergy(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "synergy_core.cli", *args]
+    cmd = [sys.executable, "-m", "synergy_cli", *args]
     return subprocess.run(cmd, capture_output=True, text=True, check=check, timeout=600)
 
 

@@ -3,4 +3,4 @@
 # from the repository root. It writes policy.zip, learning_curve.json, evaluation.json,
 # config.json and summary.json here. OPENBLAS_NUM_THREADS=1 stops numpy's idle BLAS
 # threads from spinning on the cores torch and the rollout threads need.
-OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/train_fast.py --preset fast --seed 0 --threads 2 --out results/fast_preset
+OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/train_fast.py --preset fast --seed 0 --threads 2 --out results/fast_preset

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Literal
 
@@ -13,7 +14,10 @@ from . import choices
 from .params import ArmParams
 
 HAND_SITE = "hand"
-ASSET_PATH = Path(__file__).resolve().parents[2] / "assets" / "arm7dof.xml"
+# The assets are package data of their own distribution package, so an installed core
+# finds them wherever it is installed (``importlib.resources``, not the source tree).
+ASSET_DIR = Path(str(resources.files("synergy_assets")))
+ASSET_PATH = ASSET_DIR / "arm7dof.xml"
 
 
 Geometry = Literal["authors", "simplified"]

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import budgets, choices
-from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, StrictModel, SweepParams, TaskParams, TrainParams
+from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
 
 # The PPO presets' step budgets (training/presets.py, which imports torch; a test checks
 # that the two agree).
@@ -103,18 +103,3 @@ def experiment_cost(p: ExperimentParams) -> Cost:
     first = budgets.PAPER_CELLS["frontal"][0]
     searches += search_steps(sum(min(n, grid_max) for n in first), frontal, cma.model_copy(update={"repeats": 1}))
     return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"))
-
-
-COSTS = {
-    "train": train_cost,
-    "evaluate": evaluate_cost,
-    "extract": extract_cost,
-    "generalize": generalize_cost,
-    "sweep": sweep_cost,
-    "experiment": experiment_cost,
-}
-
-
-def job_cost(kind: str, params: StrictModel) -> Cost:
-    """The cost of a validated request of one of the public kinds (``JOB_PARAMS``)."""
-    return COSTS[kind](params)  # type: ignore[operator]

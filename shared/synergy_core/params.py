@@ -261,13 +261,3 @@ class ExperimentParams(StrictModel):
         description="The target sets whose error maps to sweep; default: the preset's (all four, the new "
         "planes first; demo: frontal and upper).",
     )
-
-
-JOB_PARAMS: dict[str, type[StrictModel]] = {
-    "train": TrainParams,
-    "evaluate": EvaluateParams,
-    "extract": ExtractParams,
-    "generalize": GeneralizeParams,
-    "sweep": SweepParams,
-    "experiment": ExperimentParams,
-}

@@ -10,7 +10,7 @@ import logging
 import uuid
 from typing import TYPE_CHECKING
 
-from .jobs import COMPUTE_QUEUE, QUEUES
+from .kinds import COMPUTE_QUEUE, QUEUES
 from .settings import Settings
 
 if TYPE_CHECKING:

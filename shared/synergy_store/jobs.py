@@ -13,11 +13,8 @@ from typing import Any
 from sqlalchemy import Connection, and_, func, or_, select, update
 from sqlalchemy.orm import Session
 
+from .kinds import queue_for
 from .models import FINISHED, Job, utcnow
-
-TRAIN_QUEUE = "train"
-COMPUTE_QUEUE = "compute"
-QUEUES = (TRAIN_QUEUE, COMPUTE_QUEUE)
 
 
 def db_now(s: Session | Connection) -> datetime:
@@ -30,11 +27,6 @@ def db_now(s: Session | Connection) -> datetime:
     value = s.scalar(select(func.now()))
     assert isinstance(value, datetime)
     return value.astimezone(UTC) if value.tzinfo else value.replace(tzinfo=UTC)
-
-
-def queue_for(kind: str) -> str:
-    """Training takes hours; everything else minutes. Separate queues keep short jobs moving."""
-    return TRAIN_QUEUE if kind == "train" else COMPUTE_QUEUE
 
 
 def request_hash(kind: str, params: dict[str, Any]) -> str:

@@ -1,28 +1,20 @@
-"""Apply the Alembic migrations in ``migrations/`` programmatically (``synergy db upgrade``,
-and the embedded default on start)."""
+"""Apply the Alembic migrations (``migrations/``, installed as ``synergy_migrations``)
+programmatically: ``synergy db upgrade``, and the embedded default on start."""
 
 from __future__ import annotations
 
-from pathlib import Path
+from importlib import resources
 
 from alembic import command
 from alembic.config import Config
 
-def _root() -> Path:
-    """The project folder holding migrations/ (an editable install or the current folder)."""
-    here = Path(__file__).resolve().parents[2]
-    for root in (here, Path.cwd()):
-        if (root / "migrations" / "env.py").exists():
-            return root
-    raise FileNotFoundError("migrations/ not found beside the package or in the current folder")
-
 
 def alembic_config(url: str) -> Config:
-    root = _root()
-    cfg = Config(str(root / "alembic.ini"))
-    cfg.set_main_option("script_location", str(root / "migrations"))
+    # The migrations are package data (``synergy_migrations``), found wherever they are
+    # installed; no alembic.ini is read: callers own logging.
+    cfg = Config()
+    cfg.set_main_option("script_location", str(resources.files("synergy_migrations")))
     cfg.attributes["url"] = url
-    # Callers own logging; alembic's fileConfig would reset the root logger of a server.
     cfg.attributes["configure_logging"] = False
     return cfg
 

@@ -76,6 +76,8 @@ def call_every_method(api: Client, ids: dict[str, uuid.UUID], tmp: Path, has_ser
     run("sweep", ids["sweep"])
     with pytest.raises(NotFound):
         run("generalization", uuid.uuid4())
+    paper = run("paper")
+    assert paper.row("frontal", "synergies", "horizontal+sagittal", 5, 4).target_error_cm.mean == 0.621
     exp = run("experiment", ids["experiment"])
     run("figure", exp.figures[0].url, tmp / "table3.png")
     for segment in RESULT_SEGMENTS:

@@ -40,7 +40,7 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")} | {"SYNERGY_DATA_DIR": str(data), "SYNERGY_PORT": str(port)}
     log = data / "serve.log"
-    proc = subprocess.Popen([sys.executable, "-m", "synergy_core.cli", "serve"], env=env, cwd=ROOT, stdout=log.open("wb"),
+    proc = subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve"], env=env, cwd=ROOT, stdout=log.open("wb"),
                             stderr=subprocess.STDOUT, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     try:
@@ -68,7 +68,7 @@ def readme_example() -> str:
 
 def synergy(base: str, *args: str) -> subprocess.CompletedProcess[str]:
     env = os.environ | {"SYNERGY_URL": base}
-    return subprocess.run([sys.executable, "-m", "synergy_core.cli", *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    return subprocess.run([sys.executable, "-m", "synergy_cli", *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
 def test_readme_example_and_the_jobs_command(served: str, tmp_path: Path) -> None:

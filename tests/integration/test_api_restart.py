@@ -42,7 +42,7 @@ def free_port() -> int:
 def spawn_api(settings: Settings, port: int, log: Path) -> subprocess.Popen[bytes]:
     env = {**os.environ, "SYNERGY_DATABASE_URL": settings.database_url, "SYNERGY_BROKER_URL": settings.broker_url,
            "SYNERGY_DATA_DIR": str(settings.data_dir), "SYNERGY_AUTH": "required", "SYNERGY_HOST": "127.0.0.1", "SYNERGY_PORT": str(port)}
-    cmd = [sys.executable, "-m", "synergy_api.commands", "serve", "--no-worker", "--loglevel", "warning"]
+    cmd = [sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--loglevel", "warning"]
     return subprocess.Popen(cmd, env=env, cwd=log.parent, stdout=log.open("ab"), stderr=subprocess.STDOUT, start_new_session=True)
 
 

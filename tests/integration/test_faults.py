@@ -44,7 +44,7 @@ def spawn_worker(settings: Settings, log: Path, *, queues: str = "train,compute"
     """`synergy worker` in its own process group (so SIGKILL takes its pool children too)."""
     env = {**os.environ, "SYNERGY_DATABASE_URL": settings.database_url, "SYNERGY_BROKER_URL": settings.broker_url,
            "SYNERGY_DATA_DIR": str(settings.data_dir), "SYNERGY_HEARTBEAT_SECONDS": "0.5", "SYNERGY_LEASE_SECONDS": str(LEASE_S)}
-    cmd = [sys.executable, "-m", "synergy_api.commands", "worker", "--queues", queues, "--concurrency", "1", "--loglevel", loglevel]
+    cmd = [sys.executable, "-m", "synergy_cli", "worker", "--queues", queues, "--concurrency", "1", "--loglevel", loglevel]
     return subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=log.open("ab"), stderr=subprocess.STDOUT, start_new_session=True)
 
 

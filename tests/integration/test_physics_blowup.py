@@ -49,7 +49,7 @@ def spawn_worker_in(settings: Settings, workdir: Path) -> subprocess.Popen[bytes
     MUJOCO_LOG.TXT (never into the checkout)."""
     env = {**os.environ, "SYNERGY_DATABASE_URL": settings.database_url, "SYNERGY_BROKER_URL": settings.broker_url,
            "SYNERGY_DATA_DIR": str(settings.data_dir), "SYNERGY_HEARTBEAT_SECONDS": "0.5"}
-    cmd = [sys.executable, "-m", "synergy_api.commands", "worker", "--queues", "compute", "--concurrency", "1", "--loglevel", "INFO"]
+    cmd = [sys.executable, "-m", "synergy_cli", "worker", "--queues", "compute", "--concurrency", "1", "--loglevel", "INFO"]
     return subprocess.Popen(cmd, env=env, cwd=workdir, stdout=(workdir / "worker.log").open("ab"), stderr=subprocess.STDOUT, start_new_session=True)
 
 

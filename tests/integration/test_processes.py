@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def start_worker(settings: Settings, log: Path) -> subprocess.Popen[bytes]:
     env = {**os.environ, "SYNERGY_DATABASE_URL": settings.database_url, "SYNERGY_BROKER_URL": settings.broker_url,
            "SYNERGY_DATA_DIR": str(settings.data_dir), "SYNERGY_HEARTBEAT_SECONDS": "0.5"}
-    cmd = [sys.executable, "-m", "synergy_core.cli", "worker", "--concurrency", "1", "--loglevel", "WARNING"]
+    cmd = [sys.executable, "-m", "synergy_cli", "worker", "--concurrency", "1", "--loglevel", "WARNING"]
     return subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=log.open("wb"), stderr=subprocess.STDOUT)
 
 

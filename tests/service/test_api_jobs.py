@@ -107,6 +107,23 @@ def test_unknown_references_are_404_naming_the_field(client: TestClient) -> None
         assert r.status_code == 404 and field in r.json()["message"], r.text
 
 
+def test_asking_more_synergies_than_a_set_holds_is_422_naming_the_field(client: TestClient, settings: Settings) -> None:
+    from .fakes import add_synergy_set
+
+    with session_scope(settings.database_url) as s:
+        a, b = (str(add_synergy_set(s, seed=i, max_l=3)) for i in range(2))
+    for body, field, bound in [
+        ({"kind": "generalize", "params": {"repertories": [{"source": a, "n_synergies": 2}, {"source": b, "n_synergies": 4}]}},
+         "repertories.1.n_synergies", "must be at most 3"),
+        ({"kind": "sweep", "params": {"sources": [a, b], "lh_values": [0, 4], "ls_values": [0, 1]}}, "lh_values", "values must be at most 3"),
+        ({"kind": "sweep", "params": {"sources": [a, b], "lh_values": [0, 1], "ls_values": [5]}}, "ls_values", "values must be at most 3"),
+    ]:
+        r = client.post("/jobs", json=body)
+        assert r.status_code == 422 and field in r.json()["message"] and bound in r.json()["message"], r.text
+    ok = client.post("/jobs", json={"kind": "sweep", "params": {"sources": [a, b], "lh_values": [0, 3], "ls_values": [0, 3]}})
+    assert ok.status_code == 202, ok.text
+
+
 def test_list_filters_newest_first_and_cursor(client: TestClient) -> None:
     ids = [client.post("/jobs", json={"kind": "train", "params": {"seed": i}}).json()["id"] for i in range(5)]
     client.post("/jobs", json=SMOKE)

@@ -200,7 +200,7 @@ def _serve(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, *argv: str, **env: s
     """`synergy serve --no-worker` in this process, up to the point it would start uvicorn."""
     import uvicorn
 
-    from synergy_api import commands
+    from synergy_cli import service as commands
 
     for k in [k for k in os.environ if k.startswith("SYNERGY_")]:
         monkeypatch.delenv(k)
@@ -238,7 +238,7 @@ def test_serve_on_all_interfaces_requires_keys_and_refuses_open_mode(monkeypatch
 
 def synergy(*args: str, data: Path) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")} | {"SYNERGY_DATA_DIR": str(data)}
-    return subprocess.run([sys.executable, "-m", "synergy_core.cli", *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "synergy_cli", *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
 
 
 def test_keys_create_prints_a_working_key_last_then_list_and_revoke(tmp_path: Path) -> None:

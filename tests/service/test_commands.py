@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def synergy(*args: str, data: Path) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")} | {"SYNERGY_DATA_DIR": str(data)}
-    return subprocess.run([sys.executable, "-m", "synergy_core.cli", *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "synergy_cli", *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
 
 
 def test_db_upgrade_prints_store_broker_and_revision(tmp_path: Path) -> None:

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 import yaml
 
-from synergy_api.commands import add_service_commands
+from synergy_cli.service import add_service_commands
 from synergy_store.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -131,7 +131,7 @@ class Server:
         self.port, self.log = free_port(), log
         env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")}
         env |= {"SYNERGY_DATA_DIR": str(store.data_dir), "SYNERGY_AUTH": auth, "SYNERGY_MAX_WAIT_SECONDS": "1"}
-        self.proc = subprocess.Popen([sys.executable, "-m", "synergy_core.cli", "serve", "--no-worker", "--port", str(self.port)],
+        self.proc = subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--port", str(self.port)],
                                      env=env, cwd=ROOT, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
         self.url = f"http://127.0.0.1:{self.port}"
         deadline = time.monotonic() + 60

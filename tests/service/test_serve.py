@@ -35,7 +35,7 @@ def test_serve_embedded_runs_jobs_across_processes(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")}
     env |= {"SYNERGY_DATA_DIR": str(tmp_path), "SYNERGY_PORT": str(port), "SYNERGY_HEARTBEAT_SECONDS": "0.5"}
     log = tmp_path / "serve.log"
-    proc = subprocess.Popen([sys.executable, "-m", "synergy_core.cli", "serve"], env=env, cwd=ROOT, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve"], env=env, cwd=ROOT, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 60
@@ -87,7 +87,7 @@ def test_serve_with_several_api_processes_serves_the_store_and_stops_them_all(tm
     port, pids = free_port(), set()
     env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")} | {"SYNERGY_DATA_DIR": str(tmp_path), "SYNERGY_PORT": str(port)}
     log = tmp_path / "serve.log"
-    proc = subprocess.Popen([sys.executable, "-m", "synergy_core.cli", "serve", "--no-worker", "--workers", "2"], env=env, cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--workers", "2"], env=env, cwd=ROOT,
                             stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + 90

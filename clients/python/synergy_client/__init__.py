@@ -17,13 +17,13 @@ from .errors import (  # noqa: E402
 )
 from .models import ChildJob, Job, JobPage, JobSummary, Link, OutputLink, SeriesItem, SeriesPage  # noqa: E402
 from .results import (  # noqa: E402
-    Evaluation, Experiment, Figure, Generalization, MeanStd, Policy, Sweep, SweepCell, Synergies, SynergySet, Table3Row,
+    Evaluation, Experiment, Figure, Generalization, MeanStd, Paper, PaperRow, Policy, Sweep, SweepCell, Synergies, SynergySet, Table3Row,
 )
 from .retry import Retry  # noqa: E402
 
 __all__ = [
     "ApiError", "AsyncClient", "ChildJob", "Client", "Conflict", "Evaluation", "Experiment", "Figure", "Forbidden",
     "Generalization", "InvalidRequest", "Job", "JobCancelled", "JobError", "JobFailed", "JobPage", "JobSummary", "Link",
-    "MeanStd", "NotFound", "OutputLink", "Policy", "Retry", "SeriesItem", "SeriesPage", "ServerError", "Sweep", "SweepCell",
+    "MeanStd", "NotFound", "OutputLink", "Paper", "PaperRow", "Policy", "Retry", "SeriesItem", "SeriesPage", "ServerError", "Sweep", "SweepCell",
     "Synergies", "SynergyError", "SynergySet", "Table3Row", "Unauthorized", "WaitTimeout",
 ]

@@ -19,7 +19,7 @@ from pydantic import TypeAdapter
 
 from .errors import Conflict, JobCancelled, JobFailed, WaitTimeout
 from .models import FINISHED, Health, Job, JobPage, OutputLink, Readiness, SeriesItem, SeriesPage
-from .results import Evaluation, Experiment, Figure, Generalization, Policy, Sweep, Synergies, SynergySet
+from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Sweep, Synergies, SynergySet
 
 T = TypeVar("T")
 LONG_POLL_S = 25.0  # under the service's default bound on ?wait= (30 s)
@@ -39,6 +39,7 @@ ROUTES: dict[tuple[str, str], TypeAdapter[Any] | None] = {
     ("POST", "/jobs/{}/cancel"): TypeAdapter(Job),
     ("GET", "/jobs/{}/series"): TypeAdapter(SeriesPage),
     ("GET", "/policies/{}/download"): None,
+    ("GET", "/paper"): TypeAdapter(Paper),
     **{("GET", f"/{seg}/{{}}"): TypeAdapter(model) for seg, model in RESULT_SEGMENTS.items()},
     **{("GET", f"/{seg}/{{}}/figures"): TypeAdapter(list[Figure]) for seg in RESULT_SEGMENTS},
     **{("GET", f"/{seg}/{{}}/figures/{{}}"): None for seg in RESULT_SEGMENTS},
@@ -250,6 +251,10 @@ def sweep(ref: Any) -> Op[Sweep]:
 
 def experiment(ref: Any) -> Op[Experiment]:
     return (yield from get("/experiments/{}", output_id(ref, "experiments")))
+
+
+def paper() -> Op[Paper]:
+    return (yield from get("/paper"))
 
 
 def figures(resource_url: str) -> Op[list[Figure]]:

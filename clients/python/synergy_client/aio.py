@@ -17,7 +17,7 @@ from ._ops import Call, Emit
 from .client import _write
 from .errors import ApiError
 from .models import Health, Job, JobSummary, Readiness, SeriesItem
-from .results import Evaluation, Experiment, Figure, Generalization, Policy, Sweep, Synergies, SynergySet
+from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Sweep, Synergies, SynergySet
 from .retry import Retry
 
 T = TypeVar("T")
@@ -94,6 +94,10 @@ class AsyncClient:
 
     async def experiment(self, ref: Any) -> Experiment:
         return await self._run(_ops.experiment(ref))
+
+    async def paper(self) -> Paper:
+        """The paper's own figures (table 3 and §3.3), to set ours beside."""
+        return await self._run(_ops.paper())
 
     async def figures(self, resource_url: str) -> list[Figure]:
         return await self._run(_ops.figures(resource_url))

@@ -15,7 +15,7 @@ from ._driver import DEFAULT_TIMEOUT, default_headers, not_a_stream, outcome, re
 from ._ops import Call, Emit
 from .errors import ApiError
 from .models import Health, Job, JobSummary, Readiness, SeriesItem
-from .results import Evaluation, Experiment, Figure, Generalization, Policy, Sweep, Synergies, SynergySet
+from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Sweep, Synergies, SynergySet
 from .retry import Retry
 
 T = TypeVar("T")
@@ -114,6 +114,10 @@ class Client:
 
     def experiment(self, ref: Any) -> Experiment:
         return self._run(_ops.experiment(ref))
+
+    def paper(self) -> Paper:
+        """The paper's own figures (table 3 and §3.3), to set ours beside."""
+        return self._run(_ops.paper())
 
     def figures(self, resource_url: str) -> list[Figure]:
         return self._run(_ops.figures(resource_url))

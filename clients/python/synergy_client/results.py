@@ -37,8 +37,10 @@ class Figure(Model):
 
 
 class MeanStd(Model):
-    mean: float
-    std: float
+    """cm; None only in the paper's rows, where it reports no figure."""
+
+    mean: float | None
+    std: float | None
 
 
 class ErrorSummary(Model):
@@ -160,7 +162,9 @@ class Sweep(Resource):
         return SweepCell(**{k: float(m[i, j]) for k, m in zip(SweepCell.model_fields, maps)})
 
 
-class Table3Row(Model):
+class PaperRow(Model):
+    """A row of table 3: the errors at the target and back home (cm)."""
+
     target_set: str
     method: str
     source: str
@@ -169,8 +173,25 @@ class Table3Row(Model):
     target_error_cm: MeanStd
     initial_error_cm: MeanStd
     arm: str = "original"
+
+
+class Table3Row(PaperRow):
+    """A row of an experiment's table 3, with the cell it came from and its trajectories."""
+
     cell: str | None = None
     trajectories: str | None = None
+
+
+class Paper(Model):
+    """The paper's own figures (``GET /paper``): table 3 and the arm transfer of §3.3."""
+
+    table3: list[PaperRow]
+    combined_cells: dict[str, tuple[int, int]]
+
+    def row(self, target_set: str, method: str, source: str, L_h: int | None, L_s: int | None, arm: str = "original") -> PaperRow | None:
+        """The paper's row for one of ours, if it has one."""
+        key = (target_set, method, source, L_h, L_s, arm)
+        return next((r for r in self.table3 if (r.target_set, r.method, r.source, r.L_h, r.L_s, r.arm) == key), None)
 
 
 class Experiment(Resource):
@@ -193,4 +214,4 @@ def _blank(v: int | None) -> str:
 
 
 def _pm(v: MeanStd) -> str:
-    return f"{v.mean:.3f} ± {v.std:.3f}"
+    return "–" if v.mean is None else f"{v.mean:.3f} ± {v.std:.3f}"

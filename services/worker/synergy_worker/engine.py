@@ -17,6 +17,7 @@ from synergy_core.progress import Cancelled
 from synergy_store import jobs as store
 from synergy_store.broker import send_advance, send_run
 from synergy_store.db import session_factory
+from synergy_store.kinds import KINDS
 from synergy_store.models import FINISHED, Job
 from synergy_store.settings import Settings
 
@@ -39,10 +40,11 @@ def run_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
         log.info("job %s: not claimable (duplicate message, finished or cancelled)", job_id)
         return "skipped"
     writes = session_factory(settings.database_url, write=True)
-    if ctx.kind in FLOWS:
+    kind = KINDS.get(ctx.kind)
+    if kind is not None and kind.runs == "graph":
         start, _ = FLOWS[ctx.kind]
         return _drive(ctx, writes, celery, lambda c: start(c))
-    step = STEPS.get(ctx.kind)
+    step = STEPS.get(ctx.kind) if kind is not None else None
     if step is None:
         with writes() as s, s.begin():
             store.finish(s, job_id, ctx.owner, "failed", error=f"unknown job kind {ctx.kind!r}")

@@ -17,11 +17,11 @@ from typing import Any
 
 import torch as th
 
-from ..arm import ASSET_PATH
+from ..arm import ASSET_DIR
 from ..params import TrainParams
 from ..results import TrainResult
 
-SHIPPED_POLICY_DIR = ASSET_PATH.parent / "policies"
+SHIPPED_POLICY_DIR = ASSET_DIR / "policies"
 _OPTIMIZER_ENTRY = "policy.optimizer.pth"
 
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 from pydantic import BaseModel
 from sqlalchemy.orm import Session
 
-from synergy_core.cost import job_cost
 from synergy_store import jobs as store
+from synergy_store.kinds import KINDS
 from synergy_store.settings import Settings
 
 from ..errors import ApiError
@@ -18,7 +18,9 @@ RETRY_AFTER_S = 60  # jobs take minutes to hours; a client polling faster learns
 
 def check_cost(kind: str, params: BaseModel, settings: Settings) -> int:
     """The job's cost; 422 naming it, the limit and the fields to lower when over."""
-    cost = job_cost(kind, params)
+    price = KINDS[kind].cost
+    assert price is not None, f"{kind} is not a kind clients submit"
+    cost = price(params)
     if cost.steps > settings.max_job_cost:
         fields = ", ".join(f"params.{f}" for f in cost.fields)
         message = (f"body.{kind}.params: this job costs {cost.steps:,} simulated control steps (children included), "

@@ -6,60 +6,31 @@ from __future__ import annotations
 
 import uuid
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from synergy_core.params import (
-    EvaluateParams,
-    ExperimentParams,
-    ExtractParams,
-    GeneralizeParams,
-    SweepParams,
-    TrainParams,
-)
+from synergy_store.kinds import KINDS, PUBLIC_KINDS
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
-JobKind = Literal["train", "evaluate", "extract", "generalize", "sweep", "experiment"]
+JobKind = Literal[PUBLIC_KINDS]  # type: ignore[valid-type]  # the kinds a client may submit
 
 
 class _Submit(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class TrainJob(_Submit):
-    kind: Literal["train"]
-    params: TrainParams = Field(default_factory=TrainParams)
+def _submit_model(name: str) -> type[_Submit]:
+    """The request body of one kind: ``{"kind": name, "params": <its parameter model>}``."""
+    kind = KINDS[name]
+    params = Field(default_factory=kind.params) if kind.params_optional else ...
+    model: type[_Submit] = create_model(f"{name.capitalize()}Job", __base__=_Submit,
+                                        kind=(Literal[name], ...), params=(kind.params, params))  # type: ignore[call-overload]
+    return model
 
 
-class EvaluateJob(_Submit):
-    kind: Literal["evaluate"]
-    params: EvaluateParams
-
-
-class ExtractJob(_Submit):
-    kind: Literal["extract"]
-    params: ExtractParams
-
-
-class GeneralizeJob(_Submit):
-    kind: Literal["generalize"]
-    params: GeneralizeParams
-
-
-class SweepJob(_Submit):
-    kind: Literal["sweep"]
-    params: SweepParams
-
-
-class ExperimentJob(_Submit):
-    kind: Literal["experiment"]
-    params: ExperimentParams = Field(default_factory=ExperimentParams)
-
-
-JobCreate = Annotated[
-    TrainJob | EvaluateJob | ExtractJob | GeneralizeJob | SweepJob | ExperimentJob, Field(discriminator="kind")
-]
+SUBMIT_MODELS = {name: _submit_model(name) for name in PUBLIC_KINDS}
+JobCreate = Annotated[Union[tuple(SUBMIT_MODELS.values())], Field(discriminator="kind")]  # type: ignore[valid-type]  # noqa: UP007
 
 # Every example is a request the server accepts on an empty store; requests that name
 # earlier outputs are in the description instead, since their ids exist only once made.

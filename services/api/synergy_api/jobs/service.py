@@ -14,7 +14,8 @@ from sqlalchemy.orm import Session, sessionmaker
 from synergy_store import jobs as store
 from synergy_store import keys, listing
 from synergy_store.broker import send_run
-from synergy_store.models import FINISHED, ApiKey, Job, Policy, SynergySetRow
+from synergy_store.kinds import KINDS, OUTPUTS, referenced
+from synergy_store.models import FINISHED, ApiKey, Job
 from synergy_store.outputs import resolve
 
 from synergy_store.settings import Settings
@@ -29,43 +30,24 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("synergy.api")
 
-OUTPUT_URLS = {
-    "policy": "/policies/{}",
-    "evaluation": "/evaluations/{}",
-    "synergy_set": "/synergies/{}",
-    "generalization": "/generalizations/{}",
-    "sweep": "/sweeps/{}",
-    "experiment": "/experiments/{}",
-}
-
-
 def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
     """Every id a request names must exist now, so a typo is a 404 naming the field and not
-    a failed job. (Any text is a well-formed reference, so naming nothing is not a 422.)"""
-
-    def need(table: type, ref: str | None, loc: list[str | int], what: str) -> Any:
-        if ref is None:
-            return None
-        row = resolve(s, table, ref)
-        if row is None:
-            raise missing(["body", kind, "params", *loc], f"no {what} with id {ref!r} (give its id or the id of the job that made it)")
-        return row
-
-    if kind in ("evaluate", "extract"):
-        need(Policy, params["policy"], ["policy"], "policy")
-    elif kind == "generalize":
-        for i, rep in enumerate(params["repertories"]):
-            row = need(SynergySetRow, rep["source"], ["repertories", i, "source"], "synergy set")
-            if rep["n_synergies"] > row.max_synergies:
-                raise invalid(["body", kind, "params", "repertories", i, "n_synergies"], f"must be at most {row.max_synergies}, the synergies extracted in {row.id}")
-    elif kind == "sweep":
-        rows = [need(SynergySetRow, ref, ["sources", i], "synergy set") for i, ref in enumerate(params["sources"])]
-        for name, row in zip(("lh_values", "ls_values"), rows):
-            if max(params[name]) > row.max_synergies:
-                raise invalid(["body", kind, "params", name], f"values must be at most {row.max_synergies}, the synergies extracted in {row.id}")
-    elif kind == "experiment":
-        need(Policy, params.get("horizontal_policy"), ["horizontal_policy"], "policy")
-        need(Policy, params.get("sagittal_policy"), ["sagittal_policy"], "policy")
+    a failed job. (Any text is a well-formed reference, so naming nothing is not a 422.)
+    What names what is declared with the kind (``synergy_store.kinds``)."""
+    for reference in KINDS[kind].references:
+        output = OUTPUTS[reference.output]
+        for named in referenced(params, reference):
+            row = resolve(s, output.table, named.ref)
+            if row is None:
+                raise missing(["body", kind, "params", *named.loc],
+                              f"no {output.noun} with id {named.ref!r} (give its id or the id of the job that made it)")
+            if named.bound_loc is None:
+                continue
+            asked = max(named.bound) if isinstance(named.bound, list) else named.bound
+            if asked is not None and asked > row.max_synergies:
+                what = "values must" if isinstance(named.bound, list) else "must"
+                raise invalid(["body", kind, "params", *named.bound_loc],
+                              f"{what} be at most {row.max_synergies}, the synergies extracted in {row.id}")
 
 
 def scoped_idempotency_key(key: str | None, submitted_by: str | None) -> str | None:
@@ -191,7 +173,7 @@ def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[J
             ChildJob(id=k.id, url=f"/jobs/{k.id}", kind=k.kind, role=k.role, status=k.status, progress=k.progress)  # type: ignore[arg-type]
             for k in kids
         ],
-        outputs=[OutputLink(type=r.output, id=r.id, url=OUTPUT_URLS[r.output].format(r.id)) for r in rows if r.output is not None],
+        outputs=[OutputLink(type=r.output, id=r.id, url=OUTPUTS[r.output].url(r.id)) for r in rows if r.output is not None],
     ), grant
 
 

@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Path, Query
 from fastapi.responses import Response
 
+from synergy_core import paper
 from synergy_core.choices import MAX_SYNERGIES
 from synergy_store.outputs import get_figure
 
@@ -21,6 +22,7 @@ from .schemas import (
     ExperimentOut,
     FigureLink,
     GeneralizationOut,
+    PaperOut,
     PolicyOut,
     SweepOut,
     SynergySetOut,
@@ -47,7 +49,7 @@ def _answer(segment: str, what: str, content: dict[str, Any] | None = None) -> d
 
 
 def _errors(segment: str) -> dict[int | str, dict[str, Any]]:
-    return error_responses(404, 422, descriptions={404: f"No {service.NAMES[segment]} with this id", 422: "Malformed id or query"})
+    return error_responses(404, 422, descriptions={404: f"No {service.RESOURCES[segment].noun} with this id", 422: "Malformed id or query"})
 
 
 @router.get("/policies/{policy_id}", response_model=PolicyOut, responses=_answer("policies", "The policy"))
@@ -102,8 +104,15 @@ def get_experiment(experiment_id: uuid.UUID, session: ReadSession) -> dict[str, 
     return service.experiment(session, service.get_row(session, "experiments", experiment_id))
 
 
+@router.get("/paper", response_model=PaperOut, responses={200: {"description": "The paper's figures"}})
+def get_paper() -> dict[str, Any]:
+    """The paper's own figures (Kutsuzawa & Hayashibe 2022, table 3 and §3.3), to set ours beside."""
+    return {"table3": [r.as_summary_row() for r in paper.TABLE3],
+            "combined_cells": {s: list(c) for s, c in paper.COMBINED_CELLS.items()}}
+
+
 def _figure_routes(segment: str) -> None:
-    owner = service.RESOURCES[segment][0]
+    owner = service.RESOURCES[segment].type
 
     @router.get(f"/{segment}/{{rid}}/figures", name=f"{segment}_figures", response_model=list[FigureLink], responses=_errors(segment))
     def list_figures(rid: uuid.UUID, session: ReadSession) -> list[dict[str, str]]:
@@ -112,7 +121,7 @@ def _figure_routes(segment: str) -> None:
 
     @router.get(f"/{segment}/{{rid}}/figures/{{name}}", name=f"{segment}_figure", response_class=Response, responses={
         200: {"description": "The figure", "content": {"image/png": BINARY}},
-        **error_responses(404, 422, descriptions={404: f"No such {service.NAMES[segment]}, or no figure of this name under it", 422: "Malformed id or name"}),
+        **error_responses(404, 422, descriptions={404: f"No such {service.RESOURCES[segment].noun}, or no figure of this name under it", 422: "Malformed id or name"}),
     })
     def figure(rid: uuid.UUID, name: FigureName, session: ReadSession) -> Response:
         service.get_row(session, segment, rid)

@@ -107,3 +107,24 @@ class SweepOut(ResultOut):
 class ExperimentOut(ResultOut):
     rows: list[dict[str, Any]] = Field(description="Table 3, in the shape of the command line's summary.json.")
     meta: dict[str, Any] = Field(description="Ids of the policies, synergy sets and sweeps it used, and its budgets.")
+
+
+class PaperMeanStd(BaseModel):
+    mean: float | None = Field(description="cm; null where the paper reports none")
+    std: float | None = Field(description="cm, over the targets")
+
+
+class PaperRowOut(BaseModel):
+    target_set: str
+    method: str = Field(description="policy or synergies")
+    source: str = Field(description="The policy, or the synergy sets combined")
+    L_h: int | None
+    L_s: int | None
+    arm: str
+    target_error_cm: PaperMeanStd
+    initial_error_cm: PaperMeanStd = Field(description="Back home, after the return movement")
+
+
+class PaperOut(BaseModel):
+    table3: list[PaperRowOut] = Field(description="Table 3 and the arm transfer of §3.3, in the shape of an experiment's rows.")
+    combined_cells: dict[str, list[int]] = Field(description="Each new plane's combined cell [L_h, L_s] in table 3.")

@@ -10,23 +10,15 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from synergy_store.blobs import array_meta, get_arrays, to_npy
+from synergy_store.kinds import BY_SEGMENT
 from synergy_store.models import Evaluation, Experiment, Generalization, Policy, Sweep, SynergySetRow
 from synergy_store.outputs import figure_names
 
 from ..errors import ApiError, not_found
 
-RESOURCES: dict[str, tuple[str, type]] = {
-    # url segment: (owner type in the store, table)
-    "policies": ("policy", Policy),
-    "evaluations": ("evaluation", Evaluation),
-    "synergies": ("synergy_set", SynergySetRow),
-    "generalizations": ("generalization", Generalization),
-    "sweeps": ("sweep", Sweep),
-    "experiments": ("experiment", Experiment),
-}
-
-
-NAMES = {"policies": "policy", "evaluations": "evaluation", "synergies": "synergy set", "generalizations": "generalization", "sweeps": "sweep", "experiments": "experiment"}
+# The result routes, one per output type of the store (synergy_store.kinds): url segment ->
+# its output.
+RESOURCES = BY_SEGMENT
 
 
 def tolist(a: np.ndarray) -> Any:
@@ -38,15 +30,14 @@ def tolist(a: np.ndarray) -> Any:
 
 
 def get_row(s: Session, segment: str, rid: uuid.UUID) -> Any:
-    _, table = RESOURCES[segment]
-    row = s.get(table, rid)
+    row = s.get(RESOURCES[segment].table, rid)
     if row is None:
-        raise not_found(NAMES[segment], rid)
+        raise not_found(RESOURCES[segment].noun, rid)
     return row
 
 
 def _common(s: Session, segment: str, row: Any) -> dict[str, Any]:
-    owner = RESOURCES[segment][0]
+    owner = RESOURCES[segment].type
     base = f"/{segment}/{row.id}"
     return {
         "id": str(row.id),

@@ -4,11 +4,10 @@
 
 import { getJSON } from "../api.js";
 import { el, figure, fmt, fmtMeanStd, isNum, snippets } from "../dom.js";
-import { PAPER_CELLS, TABLE3, rowKey } from "../paper.js";
+import { paperFigures, rowKey } from "../paper.js";
 import { Series } from "../series.js";
 import { followMap } from "./sweep.js";
 
-const PAPER = new Map(TABLE3.map((r) => [rowKey(r), r]));
 const COLUMNS = ["target set", "method", "source", "L_h", "L_s", "arm", "ours: at the target", "paper", "difference", "ours: back home", "paper", "difference"];
 
 export function mount(root, job) {
@@ -22,7 +21,7 @@ export function mount(root, job) {
     el("h2", { text: "error maps" }), maps, el("h2", { text: "figures" }), gallery);
   let current = job, points = [], tableFor = null, galleryDone = false;
   const sweeps = new Map(); // child id -> {series, status}
-  renderTable(table, tableNote, null);
+  paperFigures().then((paper) => { if (tableFor === null) renderTable(table, tableNote, paper, null); }, () => {});
 
   const drawStages = () => {
     const byId = new Map(current.children.map((c) => [c.id, c]));
@@ -39,7 +38,7 @@ export function mount(root, job) {
     drawStages();
   });
 
-  async function followSweeps() {
+  async function followSweeps(paper) {
     for (const c of current.children) {
       if (!c.role?.startsWith("sweep:")) continue;
       if (!sweeps.has(c.id)) {
@@ -48,7 +47,7 @@ export function mount(root, job) {
         const child = await getJSON(`/jobs/${c.id}`);
         waiting.remove();
         const set = c.role.split(":")[1];
-        entry.series = followMap(maps, child, { title: `${set} targets: mean error (cm)`, paperCell: PAPER_CELLS[set] }).series;
+        entry.series = followMap(maps, child, { title: `${set} targets: mean error (cm)`, paperCell: paper.combined_cells[set] }).series;
       }
       const entry = sweeps.get(c.id);
       entry.status = c.status;
@@ -61,12 +60,13 @@ export function mount(root, job) {
       current = j;
       series.follow(() => current.status);
       drawStages();
-      await followSweeps();
+      const paper = await paperFigures();
+      await followSweeps(paper);
       const out = j.outputs.find((o) => o.type === "experiment");
       if (out && tableFor !== out.id) {
         tableFor = out.id;
         const exp = await getJSON(out.url);
-        renderTable(table, tableNote, exp);
+        renderTable(table, tableNote, paper, exp);
         if (!galleryDone) {
           galleryDone = true;
           gallery.replaceChildren(...exp.figures.map((f) => figure(f.url, f.name)));
@@ -83,10 +83,10 @@ function diff(ours, paper) {
 
 // Our rows once the experiment has finished (the paper's beside each), else the paper's
 // rows with ours pending.
-function renderTable(table, note, exp) {
+function renderTable(table, note, figures, exp) {
   const head = el("thead", {}, el("tr", {}, ...COLUMNS.map((c) => el("th", { text: c }))));
-  const rows = (exp ? exp.rows : TABLE3).map((r) => {
-    const paper = PAPER.get(rowKey(r));
+  const rows = (exp ? exp.rows : figures.table3).map((r) => {
+    const paper = figures.byKey.get(rowKey(r));
     const ours = exp ? r : null;
     const cell = (col, text) => el("td", { dataset: { col }, text });
     return el("tr", { dataset: { key: rowKey(r) } },

@@ -1,10 +1,9 @@
-"""``synergy``: one command for every step of the method, and for the job service.
+"""The science sub-commands of ``synergy``: every step of the method on this machine.
 
-Science subcommands build the same parameter models the HTTP API validates (flags for the
-common fields, ``--params JSON`` for any other), show a progress bar and write their
-outputs to files. ``serve``, ``worker``, ``db`` and ``keys`` belong to the services, and
-``jobs`` to the Python client (``synergy_client``); each is imported only when asked for,
-so science commands start without web, queue or client code.
+Each builds the same parameter model the HTTP API validates (flags for the common fields,
+``--params JSON`` for any other), shows a progress bar and writes its outputs to files.
+The parser also lists the service and client sub-commands, so ``synergy --help`` shows
+them all; ``synergy_cli.main`` hands those to their packages.
 """
 
 from __future__ import annotations
@@ -15,15 +14,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ValidationError
-
-SERVICE_COMMANDS = ("serve", "worker", "db", "keys")
-
+from pydantic import BaseModel
 
 def _progress_bar(desc: str):
     from tqdm import tqdm
 
-    from .progress import Reporter
+    from synergy_core.progress import Reporter
 
     bar = tqdm(total=1000, desc=desc, unit="‰", dynamic_ncols=True, bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}")
 
@@ -71,9 +67,9 @@ def print_table(rows: list[dict]) -> None:
 
 
 def cmd_train(a: argparse.Namespace) -> None:
-    from .experiment.files import save_policy
-    from .params import TrainParams
-    from .training import latest_checkpoint, train_policy
+    from synergy_core.experiment.files import save_policy
+    from synergy_core.params import TrainParams
+    from synergy_core.training import latest_checkpoint, train_policy
 
     p = _model(TrainParams, {"preset": a.preset, "task.target_set": a.target_set, "arm.name": a.arm, "total_steps": a.steps, "seed": a.seed}, a.params)
     out = Path(a.out)
@@ -87,10 +83,10 @@ def cmd_train(a: argparse.Namespace) -> None:
 
 
 def cmd_evaluate(a: argparse.Namespace) -> None:
-    from .evaluation import evaluate_policy
-    from .experiment.files import load_policy_file, write_npz
-    from .params import EvaluateParams
-    from .training import load_policy
+    from synergy_core.evaluation import evaluate_policy
+    from synergy_core.experiment.files import load_policy_file, write_npz
+    from synergy_core.params import EvaluateParams
+    from synergy_core.training import load_policy
 
     p = _model(EvaluateParams, {"policy": a.policy, "task.target_set": a.target_set, "task.n_directions": a.n_directions}, a.params)
     zip_bytes, config, _ = load_policy_file(Path(p.policy))
@@ -103,11 +99,11 @@ def cmd_evaluate(a: argparse.Namespace) -> None:
 
 
 def cmd_extract(a: argparse.Namespace) -> None:
-    from .evaluation import evaluate_policy
-    from .experiment.files import load_policy_file, write_npz
-    from .params import ExtractParams
-    from .synergies import extract_synergies
-    from .training import load_policy
+    from synergy_core.evaluation import evaluate_policy
+    from synergy_core.experiment.files import load_policy_file, write_npz
+    from synergy_core.params import ExtractParams
+    from synergy_core.synergies import extract_synergies
+    from synergy_core.training import load_policy
 
     p = _model(ExtractParams, {"policy": a.policy, "max_synergies": a.max_synergies}, a.params)
     zip_bytes, config, _ = load_policy_file(Path(p.policy))
@@ -119,9 +115,9 @@ def cmd_extract(a: argparse.Namespace) -> None:
 
 
 def _repertories(specs: list[str]):
-    from .experiment.files import read_npz
-    from .params import RepertoryRef
-    from .results import ExtractionResult
+    from synergy_core.experiment.files import read_npz
+    from synergy_core.params import RepertoryRef
+    from synergy_core.results import ExtractionResult
 
     refs, mats = [], []
     for spec in specs:
@@ -134,9 +130,9 @@ def _repertories(specs: list[str]):
 
 
 def cmd_generalize(a: argparse.Namespace) -> None:
-    from .experiment.files import write_npz
-    from .generalize import generalize
-    from .params import GeneralizeParams
+    from synergy_core.experiment.files import write_npz
+    from synergy_core.generalize import generalize
+    from synergy_core.params import GeneralizeParams
 
     refs, mats = _repertories(a.repertory)
     fields = {"task.target_set": a.target_set, "cma.generations": a.generations, "cma.repeats": a.repeats, "cma.seed": a.seed}
@@ -150,10 +146,10 @@ def cmd_generalize(a: argparse.Namespace) -> None:
 
 
 def cmd_sweep(a: argparse.Namespace) -> None:
-    from .experiment.files import read_npz, write_json
-    from .params import SweepParams
-    from .results import ExtractionResult
-    from .sweep import sweep
+    from synergy_core.experiment.files import read_npz, write_json
+    from synergy_core.params import SweepParams
+    from synergy_core.results import ExtractionResult
+    from synergy_core.sweep import sweep
 
     grid = list(range(a.grid_max + 1)) if a.grid_max is not None else None
     p = _model(SweepParams, {"sources": a.sources, "task.target_set": a.target_set, "lh_values": grid, "ls_values": grid,
@@ -172,8 +168,8 @@ def cmd_sweep(a: argparse.Namespace) -> None:
 
 
 def cmd_experiment(a: argparse.Namespace) -> None:
-    from .experiment import run_experiment
-    from .params import ExperimentParams
+    from synergy_core.experiment import run_experiment
+    from synergy_core.params import ExperimentParams
 
     p = _model(ExperimentParams, {"preset": a.preset, "seed": a.seed, "horizontal_policy": a.horizontal_policy,
                                   "sagittal_policy": a.sagittal_policy}, a.params)
@@ -186,15 +182,15 @@ def cmd_experiment(a: argparse.Namespace) -> None:
 
 
 def cmd_bench(a: argparse.Namespace) -> None:
-    from .bench import run_benchmarks
+    from synergy_core.bench import run_benchmarks
 
     result = run_benchmarks(quick=a.quick)
     print(json.dumps(result, indent=None if a.json else 2))
 
 
 def cmd_arm(a: argparse.Namespace) -> None:
-    from .arm import ASSET_PATH, ArmSpec, arm_mjcf, write_asset
-    from .params import ArmParams
+    from synergy_core.arm import ASSET_PATH, ArmSpec, arm_mjcf, write_asset
+    from synergy_core.params import ArmParams
 
     spec = ArmSpec.from_params(
         ArmParams(
@@ -302,28 +298,3 @@ def build_parser() -> argparse.ArgumentParser:
         s = sub.add_parser(name, help=help_, add_help=False)
         s.set_defaults(fn=None)
     return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SERVICE_COMMANDS:
-        from synergy_api.commands import main as service_main  # lazily: science commands never load it
-
-        return int(service_main(argv) or 0)
-    if argv and argv[0] == "jobs":
-        from synergy_client.cli import main as client_main  # lazily, like the service commands
-
-        return client_main(argv, prog="synergy")
-    args = build_parser().parse_args(argv)
-    try:
-        args.fn(args)
-    except ValidationError as e:
-        for err in e.errors():
-            loc = ".".join(str(x) for x in err["loc"])
-            print(f"synergy: invalid parameter {loc}: {err['msg']}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,6 @@
-"""``synergy serve | worker | db``: the service side of the one front door.
+"""``synergy serve | worker | db | keys``: the service side of the one front door.
 
-``synergy_core.cli`` hands these sub-commands here lazily, so science commands never
+``synergy_cli.main`` hands these sub-commands here lazily, so science commands never
 import web or queue code. Each command says where it listens and which store and broker
 it uses (passwords redacted).
 """
@@ -15,7 +15,7 @@ import subprocess
 import sys
 from collections.abc import Sequence
 
-from synergy_store.jobs import QUEUES
+from synergy_store.kinds import QUEUES
 from synergy_store.settings import Settings, get_settings, redact
 
 
@@ -67,7 +67,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from synergy_store import migrate
 
-    from .main import create_app
+    from synergy_api.main import create_app
 
     settings = _settings(args)
     try:
@@ -83,7 +83,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return 2
     child = None
     if settings.runs_embedded_worker and not args.no_worker:
-        cmd = [sys.executable, "-m", "synergy_api.commands", "worker", "--concurrency", str(settings.worker_concurrency)]
+        cmd = [sys.executable, "-m", "synergy_cli", "worker", "--concurrency", str(settings.worker_concurrency)]
         child = subprocess.Popen(cmd, preexec_fn=_die_with_parent)
 
     def stop(signum: int, _frame: object) -> None:
@@ -225,7 +225,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "action", None) == "downgrade" and args.revision is None:
         parser.error("db downgrade needs a revision (e.g. base)")
     return int(args.fn(args) or 0)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

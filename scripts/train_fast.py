@@ -1,7 +1,7 @@
 """Train one policy with a preset (optionally overriding hyperparameters) and record it.
 
-    .venv/bin/python bench/train_fast.py --preset fast --seed 0 --out results/fast_preset
-    .venv/bin/python bench/train_fast.py --set n_epochs=10 --set learning_rate=5e-4 --out /tmp/run
+    .venv/bin/python scripts/train_fast.py --preset fast --seed 0 --out results/fast_preset
+    .venv/bin/python scripts/train_fast.py --set n_epochs=10 --set learning_rate=5e-4 --out /tmp/run
 
 Writes to --out: learning_curve.json, evaluation.json (per-target errors of the
 deterministic policy on the training targets), policy.zip, config.json, summary.json.

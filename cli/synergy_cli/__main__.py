@@ -1,0 +1,5 @@
+import sys
+
+from synergy_cli import main
+
+sys.exit(main())
