@@ -84,7 +84,7 @@ def test_dockerfile_builds_what_compose_runs(compose: dict) -> None:
     assert f"pip install {torch_pin} --index-url https://download.pytorch.org/whl/cpu" in dockerfile
     for path in re.findall(r"^COPY (\S+)", dockerfile, flags=re.M):
         assert (ROOT / path).exists(), path
-    assert "pip install -e ." in dockerfile and "EXPOSE 8000" in dockerfile
+    assert "pip install . --no-deps" in dockerfile and "EXPOSE 8000" in dockerfile  # not editable: assets are package data
 
 
 def test_docs_list_every_setting() -> None:
