@@ -78,3 +78,22 @@ def test_importing_all_of_the_core_loads_no_layer_above_it() -> None:
     loaded = set(json.loads(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd="/").stdout))
     assert len(modules) > 20
     assert loaded & OURS <= {"synergy_core", "synergy_assets"}, loaded & OURS
+
+
+SQL_BUILDERS = {"select", "update", "insert", "delete", "text", "exists", "literal", "bindparam", "union_all", "func", "and_", "or_"}
+
+
+@pytest.mark.parametrize("package", ["synergy_api", "synergy_worker", "synergy_cli"])
+def test_all_sql_lives_in_the_store(package: str) -> None:
+    """The services call the store's repository functions; none builds a statement."""
+    found: dict[str, list[str]] = {}
+    for path in sorted(PACKAGES[package].rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            names: list[str] = []
+            if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "sqlalchemy":
+                names = [a.name for a in node.names if a.name in SQL_BUILDERS]
+            elif isinstance(node, ast.Attribute) and node.attr == "query" and isinstance(node.ctx, ast.Load):
+                names = ["Session.query"]
+            if names:
+                found.setdefault(str(path.relative_to(ROOT)), []).extend(names)
+    assert not found, found

@@ -235,6 +235,27 @@ def finish(
     return res.rowcount == 1
 
 
+def take_for_advance(s: Session, job_id: uuid.UUID, owner: str, stage: str, lease_seconds: float) -> bool:
+    """Lease a waiting orchestrator to move it on from ``stage``; False if another advance
+    holds it, or it moved on, or ended."""
+    now = db_now(s)
+    return bool(s.execute(
+        update(Job)
+        .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
+        .values(lease_owner=owner, lease_expires_at=now + timedelta(seconds=lease_seconds), updated_at=now)
+        .execution_options(synchronize_session=False)
+    ).rowcount)
+
+
+def set_progress(s: Session, job_id: uuid.UUID, progress: float) -> None:
+    s.execute(update(Job).where(Job.id == job_id).values(progress=progress).execution_options(synchronize_session=False))
+
+
+def ping(s: Session) -> None:
+    """A round trip to the database (readiness)."""
+    s.execute(select(1)).scalar()
+
+
 def release_to_parent(s: Session, job_id: uuid.UUID, owner: str, stage: str, state: dict[str, Any] | None, message: str) -> bool:
     """The worker that started an orchestrating job lets go of it: its children now run,
     and the job waits (running, no lease) for them to finish. False if the job is no

@@ -30,7 +30,7 @@ from synergy_core.params import (
     TrainParams,
 )
 
-from .models import Evaluation, Experiment, Generalization, Policy, Sweep, SynergySetRow
+from .models import OUTPUT_TABLES
 
 TRAIN_QUEUE = "train"
 COMPUTE_QUEUE = "compute"
@@ -39,12 +39,16 @@ QUEUES = (TRAIN_QUEUE, COMPUTE_QUEUE)
 
 @dataclass(frozen=True)
 class Output:
-    """A stored result: its type in ``job_outputs``, its table and its URL segment."""
+    """A stored result: its type (``models.OUTPUT_TABLES``, whose table holds it) and its
+    URL segment."""
 
     type: str
-    table: type
     segment: str
     noun: str  # in messages: "no synergy set with id ..."
+
+    @property
+    def table(self) -> type:
+        return OUTPUT_TABLES[self.type]
 
     def url(self, output_id: Any) -> str:
         return f"/{self.segment}/{output_id}"
@@ -53,12 +57,12 @@ class Output:
 OUTPUTS: dict[str, Output] = {
     o.type: o
     for o in (
-        Output("policy", Policy, "policies", "policy"),
-        Output("evaluation", Evaluation, "evaluations", "evaluation"),
-        Output("synergy_set", SynergySetRow, "synergies", "synergy set"),
-        Output("generalization", Generalization, "generalizations", "generalization"),
-        Output("sweep", Sweep, "sweeps", "sweep"),
-        Output("experiment", Experiment, "experiments", "experiment"),
+        Output("policy", "policies", "policy"),
+        Output("evaluation", "evaluations", "evaluation"),
+        Output("synergy_set", "synergies", "synergy set"),
+        Output("generalization", "generalizations", "generalization"),
+        Output("sweep", "sweeps", "sweep"),
+        Output("experiment", "experiments", "experiment"),
     )
 }
 BY_SEGMENT: dict[str, Output] = {o.segment: o for o in OUTPUTS.values()}

@@ -7,10 +7,10 @@ import uuid
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import Float, String, and_, bindparam, cast, literal, null, or_, select, union_all
+from sqlalchemy import Connection, Float, Row, String, and_, bindparam, cast, literal, null, or_, select, union_all
 from sqlalchemy.orm import Session
 
-from .models import OUTPUT_TABLES, Job
+from .models import OUTPUT_TABLES, ApiKey, Job
 
 
 def encode_cursor(job: Job) -> str:
@@ -58,7 +58,7 @@ def list_jobs(
     return rows, (encode_cursor(rows[-1]) if more and rows else None)
 
 
-def children_and_outputs_query() -> Any:
+def _children_and_outputs_query() -> Any:
     """A job's children (id, kind, role, status, progress; ``output`` null) and outputs
     (``output`` the type, id; the rest null) in one statement, children first in creation
     order. Bind ``job_id``."""
@@ -71,3 +71,31 @@ def children_and_outputs_query() -> Any:
     ]
     u = union_all(kids, *outs).subquery()
     return select(u.c.id, u.c.output, u.c.kind, u.c.role, u.c.status, u.c.progress).order_by(u.c.part, u.c.created_at, u.c.id)
+
+
+_J, _K = Job.__table__.c, ApiKey.__table__.c
+# GET /jobs/{id} is the hottest read: two statements built once (ids bound per call), plain
+# rows, which cost a fraction of ORM objects. The first reads the job and the presented API
+# key together: a one-row anchor, outer-joined to both, always gives one row.
+_JOB_AND_KEY = select(
+    _J.id, _J.kind, _J.params, _J.status, _J.progress, _J.message, _J.metrics, _J.error, _J.created_at, _J.updated_at,
+    _J.started_at, _J.finished_at, _J.parent_id, _J.role, _J.attempts, _J.lease_owner, _J.cancel_requested, _J.state,
+    _K.key_hash, _K.scopes.label("key_scopes"), _K.revoked_at.label("key_revoked_at"),
+).select_from(
+    select(literal(1).label("one")).subquery("anchor")
+    .outerjoin(Job.__table__, _J.id == bindparam("job_id"))
+    .outerjoin(ApiKey.__table__, _K.prefix == bindparam("prefix"))
+)
+_KIDS_AND_OUTPUTS = _children_and_outputs_query()
+
+
+def job_and_key(conn: Connection, job_id: uuid.UUID, prefix: str | None) -> Row[Any]:
+    """The job's columns (all null if there is none) and the API key of ``prefix``'s
+    ``key_hash``, ``key_scopes``, ``key_revoked_at`` (null if none), in one round trip."""
+    return conn.execute(_JOB_AND_KEY, {"job_id": job_id, "prefix": prefix}).one()
+
+
+def children_and_outputs(conn: Connection, job_id: uuid.UUID) -> list[Row[Any]]:
+    """A job's children (``output`` null) and outputs (``output`` their type), children
+    first, in creation order."""
+    return list(conn.execute(_KIDS_AND_OUTPUTS, {"job_id": job_id}).all())

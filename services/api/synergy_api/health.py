@@ -8,9 +8,8 @@ from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
-from sqlalchemy import text
-
 from synergy_store.broker import broker_reachable
+from synergy_store.jobs import ping
 
 from .deps import CeleryDep, ReadSession
 
@@ -31,7 +30,7 @@ def healthz() -> dict[str, str]:
 async def readyz(session: ReadSession, celery: CeleryDep) -> JSONResponse:
     checks: dict[str, Any] = {}
     try:
-        await run_in_threadpool(lambda: session.execute(text("SELECT 1")).scalar())
+        await run_in_threadpool(ping, session)
         checks["database"] = "ok"
     except Exception as e:
         checks["database"] = f"{type(e).__name__}"

@@ -10,15 +10,15 @@ import uuid
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import or_, update
 from sqlalchemy.orm import Session
 
 from synergy_core.progress import Cancelled
 from synergy_store import jobs as store
+from synergy_store import recovery
 from synergy_store.broker import send_advance, send_run
 from synergy_store.db import session_factory
 from synergy_store.kinds import KINDS
-from synergy_store.models import FINISHED, Job
+from synergy_store.models import FINISHED
 from synergy_store.settings import Settings
 
 from . import series
@@ -60,7 +60,7 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
     reads = session_factory(settings.database_url)
     writes = session_factory(settings.database_url, write=True)
     with reads() as s:
-        job = s.get(Job, job_id)
+        job = store.get_job(s, job_id)
         if job is None or job.status != "running" or job.stage is None or job.kind not in FLOWS:
             return "skipped"
         mine = set((job.state or {}).get("_stage_children", []))
@@ -71,16 +71,9 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
         return "waiting"
     owner = worker_id()
     with writes() as s, s.begin():
-        now = store.db_now(s)
-        got = s.execute(
-            update(Job)
-            .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
-            .values(lease_owner=owner, lease_expires_at=now + timedelta(seconds=settings.lease_seconds), updated_at=now)
-            .execution_options(synchronize_session=False)
-        ).rowcount
-        if not got:
+        if not store.take_for_advance(s, job_id, owner, stage, settings.lease_seconds):
             return "skipped"  # another advance won
-        row = s.get(Job, job_id)
+        row = store.get_job(s, job_id)
         assert row is not None
         s.refresh(row)
         ctx = JobContext(job_id, row.kind, dict(row.params), settings, owner, reads, dict(row.state or {}))
@@ -123,7 +116,7 @@ def _spawn(ctx: JobContext, nxt: Next, holder: dict[str, Any]) -> Any:
         if not store.release_to_parent(s, ctx.job_id, ctx.owner, nxt.stage, state, nxt.message):
             raise _NotReleased(ctx.job_id)
         series.append_stage(s, ctx, nxt.stage, nxt.message, [(c.role, i) for c, (i, _) in zip(nxt.children, ids)], nxt.span)
-        s.execute(update(Job).where(Job.id == ctx.job_id).values(progress=nxt.span[0]).execution_options(synchronize_session=False))
+        store.set_progress(s, ctx.job_id, nxt.span[0])
         holder["spawned"] = ids
 
     return write
@@ -213,7 +206,7 @@ def _cancel_rest(s: Session, job_id: uuid.UUID) -> None:
 
 def _notify_parent(settings: Settings, celery: Any, job_id: uuid.UUID) -> None:
     with session_factory(settings.database_url)() as s:
-        job = s.get(Job, job_id)
+        job = store.get_job(s, job_id)
         parent = job.parent_id if job is not None and job.status in FINISHED else None
     if parent is not None:
         send_advance(celery, parent)
@@ -223,8 +216,6 @@ def reap_lapsed(settings: Settings, celery: Any) -> int:
     """End the jobs past their deadline, and re-send those whose worker stopped renewing
     its lease (killed, host gone): the broker may not redeliver them for a long time
     (Redis: the visibility timeout); the run that gets one gives up on its last attempt."""
-    from sqlalchemy import select
-
     with session_factory(settings.database_url, write=True)() as s, s.begin():
         overdue = store.fail_overdue(s, settings.job_deadlines())
     for jid, parent in overdue:
@@ -232,7 +223,7 @@ def reap_lapsed(settings: Settings, celery: Any) -> int:
         if parent is not None:
             send_advance(celery, parent)
     with session_factory(settings.database_url)() as s:
-        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < store.db_now(s))))
+        lapsed = recovery.lapsed_leases(s)
     for jid, q, stage in lapsed:
         send_advance(celery, jid) if stage else send_run(celery, jid, q)
     if lapsed:
@@ -285,18 +276,10 @@ def resend_unqueued(settings: Settings, celery: Any) -> int:
     job's message must not hide another job's loss). Waiting orchestrators whose
     children all finished that long ago get their advance again. Duplicates are dropped
     by the claim, and a re-send fills the queue, so a healthy broker sees none of this."""
-    from sqlalchemy import exists, select
-
-    kid = Job.__table__.alias("kid")
     with session_factory(settings.database_url)() as s:
         old = store.db_now(s) - timedelta(seconds=settings.lease_seconds)
-        queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued", Job.updated_at < old)))
-        stuck = list(s.scalars(
-            select(Job.id).where(
-                Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None), Job.updated_at < old,
-                ~exists().where(kid.c.parent_id == Job.id, or_(kid.c.status.not_in(FINISHED), kid.c.finished_at >= old)),
-            )
-        ))
+        queued = recovery.queued_jobs(s, before=old)
+        stuck = recovery.waiting_parents(s, idle_since=old)
     sent = 0
     by_queue: dict[str, list[uuid.UUID]] = {}
     for jid, q in queued:
@@ -321,13 +304,10 @@ def resend_unqueued(settings: Settings, celery: Any) -> int:
 def recover(settings: Settings, celery: Any) -> int:
     """Re-send run messages for queued jobs and lapsed leases, and advances for waiting
     orchestrators whose children are all done. Idempotent: claims sort out duplicates."""
-    from sqlalchemy import select
-
     with session_factory(settings.database_url)() as s:
-        now = store.db_now(s)
-        queued = list(s.execute(select(Job.id, Job.queue).where(Job.status == "queued")))
-        lapsed = list(s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)))
-        waiting = list(s.scalars(select(Job.id).where(Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))))
+        queued = recovery.queued_jobs(s)
+        lapsed = recovery.lapsed_leases(s)
+        waiting = recovery.waiting_parents(s)
     for jid, q in queued:
         send_run(celery, jid, q)
     for jid, q, stage in lapsed:

@@ -18,6 +18,7 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from synergy_core.params import ArmParams, EvaluateParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
+from synergy_store import jobs as store
 from synergy_store import outputs
 from synergy_store.models import Evaluation, Generalization, Job, Policy, Sweep, SynergySetRow
 
@@ -225,7 +226,7 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
                 row = _out(s, Sweep, k)
                 cells = {
                     (int(c.params["L_h"]), int(c.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, c))
-                    for c in s.query(Job).filter(Job.parent_id == k.id)
+                    for c in store.children(s, k.id)
                 }
                 sweeps[role.split(":", 1)[1]] = (outputs.load_sweep(s, row), cells)
                 sweep_ids[role.split(":", 1)[1]] = str(row.id)

@@ -7,7 +7,7 @@ import logging
 import uuid
 from typing import TYPE_CHECKING, Any
 
-from sqlalchemy import Connection, bindparam, literal, select
+from sqlalchemy import Connection
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -15,7 +15,7 @@ from synergy_store import jobs as store
 from synergy_store import keys, listing
 from synergy_store.broker import send_run
 from synergy_store.kinds import KINDS, OUTPUTS, referenced
-from synergy_store.models import FINISHED, ApiKey, Job
+from synergy_store.models import FINISHED, Job
 from synergy_store.outputs import resolve
 
 from synergy_store.settings import Settings
@@ -125,30 +125,14 @@ def summary(job: Any) -> JobSummary:
     )
 
 
-_J, _K = Job.__table__.c, ApiKey.__table__.c
-# GET /jobs/{id} is the hottest read: two statements built once (ids bound per call), plain
-# rows, which cost a fraction of ORM objects. The first reads the job and the presented API
-# key together: a one-row anchor, outer-joined to both, always gives one row.
-_JOB_AND_KEY = select(
-    _J.id, _J.kind, _J.params, _J.status, _J.progress, _J.message, _J.metrics, _J.error, _J.created_at, _J.updated_at,
-    _J.started_at, _J.finished_at, _J.parent_id, _J.role, _J.attempts, _J.lease_owner, _J.cancel_requested, _J.state,
-    _K.key_hash, _K.scopes.label("key_scopes"), _K.revoked_at.label("key_revoked_at"),
-).select_from(
-    select(literal(1).label("one")).subquery("anchor")
-    .outerjoin(Job.__table__, _J.id == bindparam("job_id"))
-    .outerjoin(ApiKey.__table__, _K.prefix == bindparam("prefix"))
-)
-_KIDS_AND_OUTPUTS = listing.children_and_outputs_query()
-
-
 def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[JobOut | None, keys.Grant | None]:
     """The job (None if there is none) and the grant of ``key`` (None if no key was given
     or it is not a live key)."""
-    job = conn.execute(_JOB_AND_KEY, {"job_id": job_id, "prefix": keys.prefix_of(key) if key else None}).one()
+    job = listing.job_and_key(conn, job_id, keys.prefix_of(key) if key else None)
     grant = keys.judge_row(key, job.key_hash, job.key_scopes, job.key_revoked_at) if key else None
     if job.id is None:
         return None, grant
-    rows = conn.execute(_KIDS_AND_OUTPUTS, {"job_id": job_id}).all()
+    rows = listing.children_and_outputs(conn, job_id)
     kids = [r for r in rows if r.output is None]
     base = summary(job)
     span = (job.state or {}).get("span")
