@@ -6,7 +6,6 @@ The command line passes a tqdm bar, the worker a throttled database write; both 
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
@@ -56,16 +55,3 @@ class Reporter:
         """A reporter for a part of this step: fractions [0, 1] map onto [start, end] here."""
         span = self.end - self.start
         return Reporter(self._progress, self._cancel, self.start + span * start, self.start + span * end)
-
-
-def throttled(fn: ProgressFn, min_interval_s: float = 1.0) -> ProgressFn:
-    """Forward at most one report per interval (the last one, 1.0, always goes through)."""
-    last = [0.0]
-
-    def report(fraction: float, message: str, metrics: dict[str, Any] | None = None) -> None:
-        now = time.monotonic()
-        if fraction >= 1.0 or now - last[0] >= min_interval_s:
-            last[0] = now
-            fn(fraction, message, metrics)
-
-    return report

@@ -345,10 +345,3 @@ def _flag_cancelled(s: Session, ids: list[uuid.UUID], now: datetime) -> None:
         .values(status="cancelled", finished_at=now, message="cancelled")
         .execution_options(synchronize_session=False)
     )
-
-
-def expired_leases(s: Session, now: datetime | None = None) -> list[uuid.UUID]:
-    """Running jobs whose worker stopped renewing (died): for a reaper to re-enqueue."""
-    now = now or db_now(s)
-    q = select(Job.id).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now)
-    return list(s.scalars(q))

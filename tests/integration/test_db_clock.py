@@ -8,7 +8,7 @@ from datetime import timedelta
 import pytest
 from sqlalchemy import func, select
 
-from synergy_store import jobs, models
+from synergy_store import jobs, models, recovery
 from synergy_store.db import session_scope
 from synergy_store.settings import Settings
 
@@ -26,5 +26,5 @@ def test_leases_use_the_database_clock(settings: Settings, monkeypatch: pytest.M
         lease = jobs.get_job(s, jid).lease_expires_at  # type: ignore[union-attr]
     assert abs((lease - db_time).total_seconds() - 30) < 5, (lease, db_time)
     with session_scope(settings.database_url) as s:
-        assert jobs.expired_leases(s) == []
+        assert recovery.lapsed_leases(s) == []
         assert not jobs.claim(s, jid, "other-fast-clock", 30)  # the lease is live on the database's clock

@@ -13,7 +13,7 @@ import pytest
 from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError, OperationalError
 
-from synergy_store import jobs
+from synergy_store import jobs, recovery
 from synergy_store.db import session_scope
 from synergy_store.models import Job, Policy
 from synergy_store.settings import Settings
@@ -110,7 +110,7 @@ def test_the_lease_is_renewed_through_the_final_write(settings: Settings, monkey
     def slow_outputs(s: Any) -> None:  # writing the outputs takes twice the lease
         time.sleep(2.2)
         with session_scope(short.database_url, write=False) as other:
-            renewed.append(not jobs.expired_leases(other))
+            renewed.append(not recovery.lapsed_leases(other))
 
     writes = runner.session_factory(short.database_url, write=True)
     assert runner.run_claimed(ctx, writes, lambda c: slow_outputs) == "succeeded"

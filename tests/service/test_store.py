@@ -9,7 +9,7 @@ import uuid
 import numpy as np
 import pytest
 
-from synergy_store import blobs, jobs, listing
+from synergy_store import blobs, jobs, listing, recovery
 from synergy_store.db import session_scope
 from synergy_store.settings import Settings, redact
 
@@ -72,7 +72,7 @@ def test_lapsed_lease_is_taken_over_and_the_old_owner_cannot_finish(settings: Se
         assert jobs.claim(s, jid, "old", 0.05)
     time.sleep(0.1)
     with session_scope(settings.database_url) as s:
-        assert jobs.expired_leases(s) == [jid]
+        assert [j for j, _, _ in recovery.lapsed_leases(s)] == [jid]
         assert jobs.claim(s, jid, "new", 30)
     with session_scope(settings.database_url) as s:
         assert not jobs.heartbeat(s, jid, "old", 30).owned
