@@ -10,9 +10,10 @@ import pytest
 from stable_baselines3 import PPO
 
 from synergy_core.params import TrainParams
-from synergy_core.training import PRESETS, load_checkpoint, resolve, train_policy
+from synergy_core.training import PPO_PRESETS as PRESETS, load_checkpoint, resolve, train_policy
 from synergy_core.training.spinning_up import SpinningUpPPO, reward_to_go
-from synergy_core.training.train import algorithm, build_model, make_env
+from synergy_core.training.train import algorithm, make_env
+from synergy_core.training.train import build_ppo as build_model
 
 N_ENVS, T = 10, 100  # one update = 10 episodes of the paper's 100 steps
 

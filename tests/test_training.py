@@ -12,7 +12,7 @@ from stable_baselines3 import PPO
 from synergy_core import choices
 from synergy_core.params import TrainParams
 from synergy_core.progress import Cancelled, Reporter
-from synergy_core.training import PRESETS, latest_checkpoint, load_checkpoint, load_policy, resolve, train_policy
+from synergy_core.training import PPO_PRESETS as PRESETS, latest_checkpoint, load_checkpoint, load_policy, resolve, train_policy
 from synergy_core.training.checkpoint import save_checkpoint
 from synergy_core.training.policy import ObsScaler, obs_scaling
 from synergy_core.arm import ArmSpec

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from synergy_core.params import ArmParams, TaskParams, TrainParams
-from synergy_core.training import PRESETS, resolve, train_policy
+from synergy_core.training import PPO_PRESETS, resolve, train_policy
 
 STEPS = 2_000_000
 
@@ -19,7 +19,7 @@ STEPS = 2_000_000
 def main() -> None:
     params = TrainParams(preset="paper", arm=ArmParams(name="original"), task=TaskParams(target_set="sagittal"),
                          seed=1, total_steps=STEPS)
-    scaling = {k: PRESETS["fast"][k] for k in ("normalize_obs", "reward_scale")}
+    scaling = {k: PPO_PRESETS["fast"][k] for k in ("normalize_obs", "reward_scale")}
     result = train_policy(params, hyperparams=resolve(params) | scaling)
     evals = [{k: r[k] for k in ("steps", "eval_target_error_cm", "eval_home_error_cm")}
              for r in result.learning_curve if "eval_target_error_cm" in r]

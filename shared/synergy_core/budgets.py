@@ -24,7 +24,7 @@ NEW_SETS = ("frontal", "upper")
 # every preset at 500 generations, an upper bound for "converged".
 _FULL = {"generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2,
          "shipped": False, "cells": "grid", "map_rule": "paper"}
-PRESETS: dict[str, dict] = {
+EXPERIMENT_PRESETS: dict[str, dict] = {
     # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
     # torques make coordinate descent crawl); the others keep the code's 10 000.
     "smoke": _FULL | {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},

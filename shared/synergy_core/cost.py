@@ -79,7 +79,7 @@ def sweep_cost(p: SweepParams) -> Cost:
 def experiment_cost(p: ExperimentParams) -> Cost:
     """An upper bound: a policy asked for as shipped counts as trained (it is trained when
     none is shipped), and so does the arm transfer of ``demo``."""
-    preset = budgets.PRESETS[p.preset]
+    preset = budgets.EXPERIMENT_PRESETS[p.preset]
     transfer = bool(preset["arm_transfer"]) if p.arm_transfer is None else p.arm_transfer
     arms = 1 + (len(budgets.TRANSFER_ARMS) if transfer else 0)
     given = (p.horizontal_policy is not None) + (p.sagittal_policy is not None)

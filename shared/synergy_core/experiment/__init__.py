@@ -1,7 +1,7 @@
 """The paper end to end: plan, run, tabulate."""
 
-from .plan import PRESETS, ExperimentPlan, plan_experiment
+from .plan import EXPERIMENT_PRESETS, ExperimentPlan, plan_experiment
 from .run import run_experiment
 from .summary import summary_rows
 
-__all__ = ["PRESETS", "ExperimentPlan", "plan_experiment", "run_experiment", "summary_rows"]
+__all__ = ["EXPERIMENT_PRESETS", "ExperimentPlan", "plan_experiment", "run_experiment", "summary_rows"]

@@ -12,7 +12,7 @@ from ..training.shipped import shipped_policy_path
 # The presets and the paper's cells live in ..budgets (no imports, for the job service's
 # admission cost); re-exported here, where the rest of the experiment reads them.
 TRAINED_SETS, ALL_SETS, NEW_SETS = budgets.TRAINED_SETS, budgets.ALL_SETS, budgets.NEW_SETS
-PRESETS, PAPER_CELLS = budgets.PRESETS, budgets.PAPER_CELLS
+EXPERIMENT_PRESETS, PAPER_CELLS = budgets.EXPERIMENT_PRESETS, budgets.PAPER_CELLS
 TRANSFER_CELL, TRANSFER_ARMS = budgets.TRANSFER_CELL, budgets.TRANSFER_ARMS
 
 
@@ -89,7 +89,7 @@ class ExperimentPlan:
 
 
 def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
-    preset = PRESETS[params.preset]
+    preset = EXPERIMENT_PRESETS[params.preset]
     transfer = preset["arm_transfer"] if params.arm_transfer is None else params.arm_transfer
     if transfer == "if shipped":
         transfer = all(

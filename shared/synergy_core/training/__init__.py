@@ -2,7 +2,7 @@
 
 from .checkpoint import latest_checkpoint, load_checkpoint
 from .policy import PolicyHandle, load_policy
-from .presets import PRESETS, resolve
+from .presets import PPO_PRESETS, resolve
 from .train import train_policy
 
-__all__ = ["PRESETS", "PolicyHandle", "latest_checkpoint", "load_checkpoint", "load_policy", "resolve", "train_policy"]
+__all__ = ["PPO_PRESETS", "PolicyHandle", "latest_checkpoint", "load_checkpoint", "load_policy", "resolve", "train_policy"]

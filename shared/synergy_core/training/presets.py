@@ -17,7 +17,7 @@ from typing import Any
 from .. import choices
 from ..params import TrainParams
 
-PRESETS: dict[str, dict[str, Any]] = {
+PPO_PRESETS: dict[str, dict[str, Any]] = {
     # The authors' Spinning Up recipe mapped onto SB3. Where SB3 differs, the comment says how.
     "paper": {
         "total_steps": 30_000_000,  # table 2: 3000 epochs x 10 000 steps
@@ -89,16 +89,16 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 # A tiny budget for tests and demos (~30 s on 2 cores): the fast recipe at half the epochs,
 # cut short. No accuracy expected (about 5 cm).
-PRESETS["smoke"] = {**PRESETS["fast"], "total_steps": 320_000, "n_epochs": 10}
+PPO_PRESETS["smoke"] = {**PPO_PRESETS["fast"], "total_steps": 320_000, "n_epochs": 10}
 
 
 def resolve(params: TrainParams) -> dict[str, Any]:
     """The preset's hyperparameters with ``params`` overrides applied (JSON-able)."""
-    hp = dict(PRESETS[params.preset])
+    hp = dict(PPO_PRESETS[params.preset])
     if params.n_envs is not None:
         hp["n_envs"] = params.n_envs
         # Keep the preset's number of minibatches per update when the batch size changes.
-        minibatches = max(1, PRESETS[params.preset]["n_envs"] * hp["n_steps"] // hp["batch_size"])
+        minibatches = max(1, PPO_PRESETS[params.preset]["n_envs"] * hp["n_steps"] // hp["batch_size"])
         hp["batch_size"] = max(1, hp["n_envs"] * hp["n_steps"] // minibatches)
     if params.total_steps is not None:
         hp["total_steps"] = params.total_steps

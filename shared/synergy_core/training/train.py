@@ -69,7 +69,7 @@ def algorithm(hp: dict[str, Any]) -> type[PPO]:
     return {"sb3": PPO, "spinning_up": SpinningUpPPO}[hp.get("update", "sb3")]
 
 
-def build_model(params: TrainParams, hp: dict[str, Any], env) -> PPO:
+def build_ppo(params: TrainParams, hp: dict[str, Any], env) -> PPO:
     schedules = sb3_custom_objects(hp)
     return algorithm(hp)(
         ReachPolicy,
@@ -187,7 +187,7 @@ def train_policy(
             wall_offset = float(ckpt.state["wall_s"])
             _restore_rng(base, model, ckpt.state["rng"])
         else:
-            model = build_model(params, hp, env)
+            model = build_ppo(params, hp, env)
         callback = TrainingCallback(
             hp["total_steps"],
             reporter,
