@@ -36,7 +36,7 @@ variant() {  # TAG 'EXTRA ARGS': the command is run as written and recorded as r
 }
 variant seed11 "--seed 11"
 variant relu "--seed 1 --params '{\"activation\": \"relu\"}'"
-.venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
+.venv/bin/python scripts/analysis/compare_not_shipped.py > results/not_shipped/compare.json
 # The arm transfer with the 8 M-step shorter_horizontal in place of the shipped one (the
 # frontal map replayed from results/paper, the two transfer searches run; under a minute):
 # shorter arm's synergies 1.054 cm on the original arm's frontal targets (shipped: 1.398).

@@ -4,7 +4,7 @@
 # after another (two side by side on 2 cores run ~5x slower). A run whose summary.json is
 # there is skipped, so the same command resumes the search. Each run writes
 # results/recipe_search/<tag>/ (learning_curve.json, evaluation.json, config.json,
-# summary.json, log.txt; policy.zip is left out of git); table.py builds the table and the figure.
+# summary.json, log.txt; policy.zip is left out of git); scripts/analysis/recipe_table.py builds the table and the figure.
 #   sh results/recipe_search/command.sh [tag ...]
 set -e
 export OPENBLAS_NUM_THREADS=1

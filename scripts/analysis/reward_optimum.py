@@ -6,10 +6,10 @@ directly gives the reward's own optimum (up to local optima): the errors a polic
 maximised G exactly would make (a policy may beat them at a target by paying more effort).
 Gradients by forward differences in one batched rollout.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py > results/fast_preset/reward_optimum.json
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py frontal > results/paper/reward_optimum_frontal.json
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py sagittal [original|shorter|longer] > results/paper/reward_optimum_sagittal[_shorter|_longer].json
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/fast_preset/reward_optimum.py sagittal original authors > results/recipe_search/reward_optimum_sagittal.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py > results/fast_preset/reward_optimum.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py frontal > results/paper/reward_optimum_frontal.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py sagittal [original|shorter|longer] > results/paper/reward_optimum_sagittal[_shorter|_longer].json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py sagittal original authors > results/recipe_search/reward_optimum_sagittal.json
 """
 
 from __future__ import annotations

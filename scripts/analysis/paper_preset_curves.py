@@ -1,7 +1,7 @@
 """The paper preset's learning curve (deterministic error at the sagittal targets, original
 arm) beside the shipped fast-preset policy's, from their checkpoint and sidecar:
 
-    .venv/bin/python results/paper_preset/plot.py   # writes learning_curves.png here
+    .venv/bin/python scripts/analysis/paper_preset_curves.py   # writes results/paper_preset/learning_curves.png
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).resolve().parents[2] / "results" / "paper_preset"
 FAST = HERE.parents[1] / "assets" / "policies" / "original_sagittal.json"
 
 

@@ -13,7 +13,7 @@ If ``search`` ends below ``trial`` in G, the search stopped in a worse optimum; 
 above ``trial`` in G but with a larger error, the reward itself prefers a less accurate
 movement within the span (it saves more effort than the error costs).
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/span_diagnosis/diagnose.py DIR PNG > JSON
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/span_diagnosis.py DIR PNG > JSON
 
 with DIR/{horizontal,sagittal}.npz an experiment's synergies (``synergies_2m_3m``: the
 policies shipped until session 4, trained 2 and 3 M steps; ``synergies_8m``: those of

@@ -1,6 +1,6 @@
 """The recipe search's table and learning-curve figure, from the runs' own files.
 
-    .venv/bin/python results/recipe_search/table.py   # writes table.md and learning_curves.png here
+    .venv/bin/python scripts/analysis/recipe_table.py   # writes table.md and learning_curves.png here
 
 One row per line of candidates.txt that has finished (summary.json present): the change
 from the fast preset, seed, steps, wall time, and the deterministic policy's mean error
@@ -17,7 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[2] / "results" / "recipe_search"
 PAPER_CM = {"horizontal": 0.781, "sagittal": 0.863}  # the paper's own policies (table 3)
 
 

@@ -5,7 +5,7 @@ higher G and missed by more, so the shipped (shorter) run stays; the original ar
 sagittal policy from another seed (session 8, 11 instead of 1) missed by as much, and with
 ReLU in place of tanh (session 9, the authors' command's activation) by more.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/not_shipped/compare.py > results/not_shipped/compare.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/compare_not_shipped.py > results/not_shipped/compare.json
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from synergy_core.simulate import open_loop_returns
 from synergy_core.task import ReachingTask, effort_cost
 from synergy_core.training import load_policy
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).resolve().parents[2] / "results" / "not_shipped"
 SHIPPED = HERE.parents[1] / "assets" / "policies"
 # compare.json's key: (arm, target set, the not-shipped run's file name under policies/)
 RUNS = {

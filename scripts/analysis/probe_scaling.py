@@ -3,7 +3,7 @@ arm, sagittal) for 2 M steps with the fast preset's fixed observation scaling an
 x 20, everything else the paper's; its deterministic error at 2 M steps against the
 faithful run's 9.9 cm (learning curve in probe_scaling.json):
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python results/paper_preset/probe_scaling.py
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/probe_scaling.py
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def main() -> None:
     evals = [{k: r[k] for k in ("steps", "eval_target_error_cm", "eval_home_error_cm")}
              for r in result.learning_curve if "eval_target_error_cm" in r]
     out = {"changed": scaling, "steps": result.steps, "wall_time_s": round(result.wall_time_s, 1), "evaluations": evals}
-    (Path(__file__).parent / "probe_scaling.json").write_text(json.dumps(out, indent=1))
+    (Path(__file__).resolve().parents[2] / "results" / "paper_preset" / "probe_scaling.json").write_text(json.dumps(out, indent=1))
     print(json.dumps(evals[-3:]))
 
 
