@@ -1,5 +1,5 @@
 #!/bin/sh
-# PPO runs that were not shipped. Session 6's longer runs, each the shipped run's recipe and
+# PPO runs that were not shipped. The longer runs, each the shipped run's recipe and
 # seed (fast preset) on a longer schedule from scratch, 2 cores:
 #   original_sagittal 16 M steps (shipped: 8 M), 2344 s: 1.130 cm on its plane (shipped 1.065);
 #   shorter_horizontal 8 M steps (shipped: 2 M), 1097 s: 1.006 cm (shipped 0.934).
@@ -24,9 +24,9 @@ for run in original_sagittal:16000000 shorter_horizontal:8000000; do
 done
 # Variants of the shipped original_sagittal run (fast preset, 8 M steps from scratch), each
 # trained into runs/<tag>/ and kept as policies/original_sagittal_<tag> with its command:
-# - session 8, seed 11 instead of the plan's 1, to see whether its 1.065 cm was the seed's:
+# - seed 11 instead of the plan's 1, to see whether its 1.065 cm was the seed's:
 #   2527 s on 2 cores, 1.062 cm (compare.json's original_sagittal_seed11);
-# - session 9, ReLU in place of tanh, the authors' command's activation: 1169 s on 2 cores,
+# - ReLU in place of tanh, the authors' command's activation: 1169 s on 2 cores,
 #   1.699 cm and a lower G (compare.json's original_sagittal_relu).
 variant() {  # TAG 'EXTRA ARGS': the command is run as written and recorded as run
   cmd="synergy train --preset fast --arm original --target-set sagittal --steps 8000000 --resume --out runs/$1/original_sagittal $2"

@@ -1,9 +1,9 @@
 """PPO runs that were trained and not shipped, against the shipped policy of the same arm
 and plane, on its own 8 targets: deterministic error at the target and back home, the
-return G (eq. 2.15) and its effort part, per target. Each longer run (session 6) earned a
+return G (eq. 2.15) and its effort part, per target. Each longer run earned a
 higher G and missed by more, so the shipped (shorter) run stays; the original arm's
-sagittal policy from another seed (session 8, 11 instead of 1) missed by as much, and with
-ReLU in place of tanh (session 9, the authors' command's activation) by more.
+sagittal policy from another seed (11 instead of 1) missed by as much, and with ReLU in
+place of tanh (the authors' command's activation) by more.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/compare_not_shipped.py > results/not_shipped/compare.json
 """
@@ -27,8 +27,8 @@ SHIPPED = HERE.parents[1] / "assets" / "policies"
 RUNS = {
     "original_sagittal": ("original", "sagittal", "original_sagittal_16m"),
     "shorter_horizontal": ("shorter", "horizontal", "shorter_horizontal_8m"),
-    "original_sagittal_seed11": ("original", "sagittal", "original_sagittal_seed11"),  # session 8
-    "original_sagittal_relu": ("original", "sagittal", "original_sagittal_relu"),  # session 9
+    "original_sagittal_seed11": ("original", "sagittal", "original_sagittal_seed11"),
+    "original_sagittal_relu": ("original", "sagittal", "original_sagittal_relu"),
 }
 
 

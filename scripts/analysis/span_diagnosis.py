@@ -16,7 +16,7 @@ movement within the span (it saves more effort than the error costs).
     OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/span_diagnosis.py DIR PNG > JSON
 
 with DIR/{horizontal,sagittal}.npz an experiment's synergies (``synergies_2m_3m``: the
-policies shipped until session 4, trained 2 and 3 M steps; ``synergies_8m``: those of
+policies shipped before the 8 M-step ones, trained 2 and 3 M steps; ``synergies_8m``: those of
 results/longer_training_8m, shipped since), e.g. DIR = results/span_diagnosis/synergies_8m,
 PNG = results/span_diagnosis/policies_8m.png, JSON = results/span_diagnosis/policies_8m.json.
 """
