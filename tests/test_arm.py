@@ -1,4 +1,4 @@
-"""The arm matches the spec's facts (§1, §9)."""
+"""The arm matches the paper (§2.2, tables 1 and 4) and the authors' published model."""
 
 import mujoco
 import numpy as np

@@ -1,4 +1,4 @@
-"""CMA-ES over combined repertories (spec §6) and sweeps."""
+"""CMA-ES over combined repertories (paper §2.4) and sweeps."""
 
 import numpy as np
 import pytest

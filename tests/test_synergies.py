@@ -1,4 +1,4 @@
-"""Split, X, NMF, R^2 and decoding (spec §5)."""
+"""Split, X, NMF, R^2 and decoding (paper §2.3, eqs 2.11-2.14)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Targets, observation and reward (spec §2, §3)."""
+"""Targets, observation and reward (paper §2.2, eqs 2.4-2.10)."""
 
 import gymnasium as gym
 import mujoco

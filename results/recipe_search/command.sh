@@ -1,5 +1,5 @@
 #!/bin/sh
-# The PPO recipe search on the authors' arm (spec §9a), from the repository root: one run
+# The PPO recipe search on the authors' arm (the authors' published arm model), from the repository root: one run
 # per line of candidates.txt ("tag | target set | seed | steps | train_fast.py flags"), one
 # after another (two side by side on 2 cores run ~5x slower). A run whose summary.json is
 # there is skipped, so the same command resumes the search. Each run writes

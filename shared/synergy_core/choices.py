@@ -2,7 +2,7 @@
 
 Kutsuzawa & Hayashibe (2022) leave masses, damping, gears, timestep, start pose and many
 optimiser settings unspecified. Where the authors' published code fixes them we follow the
-code (spec §9); where it does not either, the choice is ours. Each constant says which.
+code (the authors' published code); where it does not either, the choice is ours. Each constant says which.
 Nothing else in the package hard-codes these numbers.
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-# --- arm geometry (spec §1, §9) -------------------------------------------------------
+# --- arm geometry (paper §2.2, tables 1 and 4; the authors' published model) -------------------------------------------------------
 SHOULDER_POS = (-0.15, 0.0, 0.6)  # code: shoulder joint in the world frame
 UPPER_ARM_LENGTH = 0.36  # paper table 4, original arm
 FOREARM_LENGTH = 0.27  # paper table 4, original arm
@@ -80,12 +80,12 @@ TIMESTEP = 0.01  # code: one Euler physics step per 10 ms control step
 GRAVITY = -9.8  # code
 N_JOINTS = 7
 
-# --- task (spec §2, §3) ----------------------------------------------------------------
+# --- task (paper §2.2, eqs 2.4-2.10) ----------------------------------------------------------------
 EPISODE_STEPS = 100  # T, t_finish
 TARGET_STEP = 50  # t_target
 CONTROL_DT = 0.01
 K1_VELOCITY = 0.002
-K2_EFFORT = 0.2  # with the code's gears and actions in control units (spec §9)
+K2_EFFORT = 0.2  # with the code's gears and actions in control units (the authors' published code)
 TARGET_RADIUS = 0.15  # l
 UPPER_RAISE = 0.05  # z
 HAND_HOME = (0.21, 0.0, 0.24)  # code: hand at the zero pose; the paper prints x and z swapped
@@ -97,7 +97,7 @@ DEFAULT_DIRECTION_CONVENTION = "code"
 # reading of xpos straight after mj_step, which lags one step (option).
 DEFAULT_HAND_READING = "after_step"
 
-# --- synergies (spec §5, §9) -------------------------------------------------------------
+# --- synergies (paper §2.3, eqs 2.11-2.14; the authors' published code) -------------------------------------------------------------
 NMF_INIT = "nndsvd"  # code
 NMF_SOLVER = "cd"  # code: coordinate descent, Frobenius loss
 NMF_MAX_ITER = 1000  # code, for the synergies used by the generalisation
@@ -107,7 +107,7 @@ NMF_MAX_ITER_R2 = 10000  # code, for the R^2 curve
 NMF_RANDOM_STATE = 0
 MAX_SYNERGIES = 8  # code: L_h and L_s range over 0..8
 
-# --- generalisation (spec §6, §9) -------------------------------------------------------
+# --- generalisation (paper §2.4, eqs 2.15-2.18; the authors' published code) -------------------------------------------------------
 CMA_SIGMA0 = 1e-3  # paper
 CMA_GENERATIONS = 500  # paper's figures and the code
 CMA_REPEATS = 3  # code: each error-map cell is 3 runs x 8 targets
@@ -126,7 +126,7 @@ def cma_population_size(n_dims: int) -> int:
     return 4 + int(math.floor(3 * math.log(max(n_dims, 1))))
 
 
-# --- PPO (spec §4, §9); the presets themselves live in training/presets.py -------------
+# --- PPO (paper §2.3, table 2; the authors' published trainer); the presets themselves live in training/presets.py -------------
 PPO_HIDDEN = (256, 256)
 # Ours: the action space's half-width when the effort term sees the raw sampled action
 # ("effort_on": "raw"); wide enough that SB3's clip to the space never binds in practice.

@@ -1,4 +1,4 @@
-"""Run a policy deterministically on a target set (paper table 3, policy rows; spec §9).
+"""Run a policy deterministically on a target set (paper table 3, policy rows; the authors' published code).
 
 The policy acts closed loop in ``ReachVecEnv(N, fixed_targets=True)`` (env i reaches target
 i), with its mean action a(s). The applied actions (clipped to [-1, 1]) are kept and

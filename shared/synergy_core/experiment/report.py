@@ -1,4 +1,4 @@
-"""The experiment's figures (spec §8), written as PNG files."""
+"""The experiment's figures (the paper's figures), written as PNG files."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Table 3 (spec §7) as ``summary.json`` rows, and the trajectories behind each row.
+"""Table 3 (the paper's table 3) as ``summary.json`` rows, and the trajectories behind each row.
 
 Row: {"target_set", "method" ("policy" | "synergies"), "source", "L_h", "L_s",
 "target_error_cm": {"mean", "std"}, "initial_error_cm": {"mean", "std"}} plus, as

@@ -1,4 +1,4 @@
-"""Figures of the paper (spec §8) as PNG bytes, from the result objects every step returns.
+"""Figures of the paper (the paper's figures) as PNG bytes, from the result objects every step returns.
 
 Pure functions: each takes arrays or result dataclasses plus a few plain arguments and
 returns the bytes of one PNG. They draw on ``matplotlib.figure.Figure`` with an Agg

@@ -1,4 +1,4 @@
-"""PPO hyperparameters per preset (paper §2.3, table 2; spec §4, §9).
+"""PPO hyperparameters per preset (paper §2.3, table 2; paper §2.3, table 2; the authors' published trainer).
 
 Each preset is a flat dict of JSON-able values; ``resolve`` merges it with the few
 ``TrainParams`` overrides (total steps, envs) into what ``train_policy`` uses and records.

@@ -1,4 +1,4 @@
-"""PPO's update as in OpenAI Spinning Up, the trainer the authors ran (spec §4, §9).
+"""PPO's update as in OpenAI Spinning Up, the trainer the authors ran (paper §2.3, table 2; the authors' published trainer).
 
 SB3's ``PPO.train`` steps actor and critic together from one summed loss, so its KL early
 stop halts the critic with the actor. Under the paper's recipe (full batch, lr 3e-4, the
