@@ -10,9 +10,13 @@ its workers for a year, and say which fields to lower.
 - ``experiment``: the trainings, evaluations, extractions, sweeps, transfer and progress
   searches its plan creates.
 
+Each cost also bounds the peak memory of the one worker process a step of the job runs in
+(``peak_bytes``): the process with the science imported, plus the step's largest batch
+(PPO's environments and minibatch, or the CMA-ES searches in flight), with constants
+measured on this project's machine (docs/service.md, "Admission control").
+
 Pure arithmetic on the parameter models (nothing is simulated or imported beyond them), so
-an API can call it on every submit. Memory is not estimated: the bounds on the models keep
-every batch within a few hundred MB.
+an API can call it on every submit.
 """
 
 from __future__ import annotations
@@ -22,16 +26,43 @@ from dataclasses import dataclass
 from . import budgets, choices
 from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
 
-# The PPO presets' step budgets (training/presets.py, which imports torch; a test checks
-# that the two agree).
+# The PPO presets' step budgets, environments and minibatch sizes (training/presets.py,
+# which imports torch; a test checks that they agree).
 TRAIN_PRESET_STEPS = {"paper": 30_000_000, "fast": 2_000_000, "smoke": 320_000}
+TRAIN_PRESET_BATCH = {"paper": (100, 10_000), "fast": (64, 1600), "smoke": (64, 1600)}  # (n_envs, batch_size)
 EVALUATE_DIRECTIONS = 32  # an experiment's evaluate32 row
+
+# Peak resident memory, measured with /usr/bin/time on 2-core x86_64 (docs/service.md): a
+# process with torch, MuJoCo, SB3 and scikit-learn imported 380 MB; a 9 x 9 sweep (256
+# searches in flight) 498 MB; PPO smoke (64 envs) 504 MB, paper (100 envs, minibatch
+# 10 000) 609 MB, fast with 256 envs 591 MB. The constants round each part up.
+MiB = 2**20
+BASE_PROCESS_BYTES = 400 * MiB
+SEARCH_BYTES = MiB // 2  # per CMA-ES search in flight: its population's rollouts and history
+PPO_BYTES = 100 * MiB  # the two networks, Adam's state, the rollout buffer's fixed part
+ENV_BYTES = MiB // 2  # per parallel environment (its MuJoCo data and buffer rows)
+SAMPLE_BYTES = 12 * 1024  # per sample of a minibatch: activations and gradients of 2 x 256 units
+ROLLOUT_BYTES = 50 * MiB  # evaluation rollouts and NMF on one target set
 
 
 @dataclass(frozen=True)
 class Cost:
     steps: int
     fields: tuple[str, ...]  # what to lower to make it cheaper
+    peak_bytes: int = BASE_PROCESS_BYTES + ROLLOUT_BYTES
+    memory_fields: tuple[str, ...] = ()  # what to lower to make it need less memory
+
+
+def train_peak_bytes(preset: str, n_envs: int | None) -> int:
+    envs, batch = TRAIN_PRESET_BATCH[preset]
+    if n_envs is not None:  # the preset's minibatches per update are kept (training.presets.resolve)
+        batch = max(1, n_envs * choices.EPISODE_STEPS // max(1, envs * choices.EPISODE_STEPS // batch))
+        envs = n_envs
+    return BASE_PROCESS_BYTES + PPO_BYTES + envs * ENV_BYTES + batch * SAMPLE_BYTES
+
+
+def search_peak_bytes(searches_at_once: int) -> int:
+    return BASE_PROCESS_BYTES + searches_at_once * SEARCH_BYTES
 
 
 def n_targets(task: TaskParams) -> int:
@@ -39,7 +70,8 @@ def n_targets(task: TaskParams) -> int:
 
 
 def train_cost(p: TrainParams) -> Cost:
-    return Cost(p.total_steps or TRAIN_PRESET_STEPS[p.preset], ("total_steps", "preset"))
+    return Cost(p.total_steps or TRAIN_PRESET_STEPS[p.preset], ("total_steps", "preset"),
+                train_peak_bytes(p.preset, p.n_envs), ("n_envs", "preset"))
 
 
 def rollout_cost(task: TaskParams | None) -> int:
@@ -64,16 +96,26 @@ CMA_FIELDS = ("cma.generations", "cma.repeats", "cma.popsize", "task.targets")
 
 
 def generalize_cost(p: GeneralizeParams) -> Cost:
-    return Cost(search_steps(sum(r.n_synergies for r in p.repertories), p.task, p.cma), CMA_FIELDS)
+    searches = p.cma.repeats * n_targets(p.task)  # all at once
+    return Cost(search_steps(sum(r.n_synergies for r in p.repertories), p.task, p.cma), CMA_FIELDS,
+                search_peak_bytes(searches), ("cma.repeats", "task.targets"))
 
 
 def sweep_cells(lh_values: list[int], ls_values: list[int]) -> list[tuple[int, int]]:
     return [(lh, ls) for lh in lh_values for ls in ls_values if lh + ls > 0]
 
 
+def sweep_searches_at_once(n_cells: int, task: TaskParams, cma: CMAParams) -> int:
+    """A map runs its cells' searches a chunk at a time, and a cell's searches together."""
+    per_cell = cma.repeats * n_targets(task)
+    return min(n_cells * per_cell, max(choices.SEARCHES_PER_CHUNK, per_cell))
+
+
 def sweep_cost(p: SweepParams) -> Cost:
-    steps = sum(search_steps(lh + ls, p.task, p.cma) for lh, ls in sweep_cells(p.lh_values, p.ls_values))
-    return Cost(steps, ("lh_values", "ls_values", *CMA_FIELDS))
+    cells = sweep_cells(p.lh_values, p.ls_values)
+    steps = sum(search_steps(lh + ls, p.task, p.cma) for lh, ls in cells)
+    return Cost(steps, ("lh_values", "ls_values", *CMA_FIELDS),
+                search_peak_bytes(sweep_searches_at_once(len(cells), p.task, p.cma)), ("cma.repeats", "task.targets"))
 
 
 def experiment_cost(p: ExperimentParams) -> Cost:
@@ -102,4 +144,7 @@ def experiment_cost(p: ExperimentParams) -> Cost:
         searches += len(budgets.TRANSFER_ARMS) * search_steps(sum(min(n, grid_max) for n in budgets.TRANSFER_CELL), frontal, cma)
     first = budgets.PAPER_CELLS["frontal"][0]
     searches += search_steps(sum(min(n, grid_max) for n in first), frontal, cma.model_copy(update={"repeats": 1}))
-    return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"))
+    peak = max(train_peak_bytes(preset["train_preset"], None),
+               search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
+    return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"),
+                peak, ("preset", "repeats"))

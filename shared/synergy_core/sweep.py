@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from . import choices
 from .arm import ArmSpec
 from .generalize import Arena, SearchGroup, WarmStart, combine, replay_searches, run_searches
 from .params import SweepParams
@@ -24,10 +25,9 @@ from .progress import Reporter
 from .results import ExtractionResult, GeneralizationResult, SweepResult
 from .task import ReachingTask
 
-# Searches running at once, all lanes together: big enough to fill the rollout threads,
-# small enough that progress and cancel checks come every few seconds and memory stays in
-# tens of MB. Results are handed to ``on_chunk`` every chunk of that many searches' cells.
-SEARCHES_PER_CHUNK = 256
+# Searches running at once, all lanes together (choices.SEARCHES_PER_CHUNK); a module
+# attribute, so a test can run another schedule.
+SEARCHES_PER_CHUNK = choices.SEARCHES_PER_CHUNK
 
 
 Cell = tuple[int, int]

@@ -55,6 +55,11 @@ class Settings(BaseSettings):
         default=10_000_000_000, ge=1,
         description="Simulated control steps one job may cost, its children included (the paper preset: 3.8e9).",
     )
+    max_job_memory: int = Field(
+        default=4 * 2**30, ge=2**20,
+        description="Bytes of memory one worker process may need for a step of a job (synergy_core.cost's estimate; "
+        "the paper preset: about 0.7 GB); past it: 422.",
+    )
     max_active_jobs_per_key: int = Field(default=20, ge=1, description="Queued and running jobs one API key may have; past it: 429.")
     cors_origins: list[str] = Field(default_factory=list, description="Origins allowed for browser dashboards (CORS).")
     allowed_hosts: list[str] = Field(

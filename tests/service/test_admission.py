@@ -54,6 +54,37 @@ def test_a_job_over_the_cost_limit_gets_422_naming_cost_limit_and_fields(small: 
     assert r.status_code == 422 and "params.cma.generations" in r.json()["message"]  # priced before its references are looked up
 
 
+def test_a_job_over_the_memory_limit_gets_422_naming_its_need_the_limit_and_fields(tmp_path: Path, celery_app: object) -> None:
+    from synergy_api.main import create_app
+
+    s = make_settings(tmp_path / "tight", max_job_memory=555 * 2**20)
+    migrate.upgrade(s.database_url)
+    with TestClient(create_app(s, celery=celery_app), base_url="http://127.0.0.1") as c:
+        assert c.post("/jobs", json={"kind": "train", "params": {"preset": "smoke"}}).status_code == 202  # about 551 MiB: admitted
+        r = c.post("/jobs", json={"kind": "train", "params": {"preset": "smoke", "n_envs": 256}})
+        assert r.status_code == 422, r.text
+        msg, ctx = r.json()["message"], r.json()["detail"][0]["ctx"]
+        assert "SYNERGY_MAX_JOB_MEMORY" in msg and "555 MiB" in msg and "params.n_envs" in msg
+        assert ctx["peak_bytes"] > ctx["limit"] == 555 * 2**20
+        r = c.post("/jobs", json={"kind": "generalize", "params": {"repertories": [{"source": "x", "n_synergies": 2}], "cma": {"repeats": 10},
+                                                                   "task": {"n_directions": 32}}})
+        assert r.status_code == 422 and "params.cma.repeats" in r.json()["message"]  # 320 searches at once
+        assert len(c.get("/jobs").json()["items"]) == 1
+    dispose_all()
+
+
+def test_memory_estimates_bound_the_measured_peaks_and_the_paper_preset_fits_the_default() -> None:
+    mib = 2**20
+    measured = {  # peak RSS (MiB) with /usr/bin/time, docs/service.md
+        "smoke": (cost.train_peak_bytes("smoke", None), 504_000 / 1024), "paper": (cost.train_peak_bytes("paper", None), 609_216 / 1024),
+        "fast_256": (cost.train_peak_bytes("fast", 256), 591_044 / 1024), "sweep": (cost.search_peak_bytes(256), 497_820 / 1024),
+    }
+    for name, (estimate, peak) in measured.items():
+        assert peak * mib <= estimate <= 1.3 * peak * mib, name
+    paper = cost.experiment_cost(ExperimentParams(preset="paper"))
+    assert paper.peak_bytes < Settings().max_job_memory
+
+
 def test_sweep_grids_have_unique_values(client: TestClient) -> None:
     r = client.post("/jobs", json={"kind": "sweep", "params": {"sources": ["a", "b"], "lh_values": [1, 1, 2], "ls_values": [0, 1]}})
     assert r.status_code == 422 and "lh_values" in r.json()["message"] and "unique" in r.json()["message"]
@@ -64,6 +95,7 @@ def test_costs_follow_the_params_and_the_experiment_plan() -> None:
     from synergy_core.training.presets import PPO_PRESETS as PRESETS
 
     assert cost.TRAIN_PRESET_STEPS == {k: v["total_steps"] for k, v in PRESETS.items()}
+    assert cost.TRAIN_PRESET_BATCH == {k: (v["n_envs"], v["batch_size"]) for k, v in PRESETS.items()}
     assert cost.train_cost(TrainParams(total_steps=5000)).steps == 5000
     g = GeneralizeParams.model_validate({"repertories": [{"source": "a", "n_synergies": 5}, {"source": "b", "n_synergies": 4}],
                                          "cma": {"generations": 10, "repeats": 2}})

@@ -1,6 +1,8 @@
 """Admission control: a job is priced before it is accepted (``synergy_core.cost``, in
-simulated control steps, children included) and refused over ``SYNERGY_MAX_JOB_COST``;
-an API key may hold ``SYNERGY_MAX_ACTIVE_JOBS_PER_KEY`` queued and running jobs."""
+simulated control steps, children included, and in the peak memory of the worker process
+a step of it runs in) and refused over ``SYNERGY_MAX_JOB_COST`` or
+``SYNERGY_MAX_JOB_MEMORY``; an API key may hold ``SYNERGY_MAX_ACTIVE_JOBS_PER_KEY`` queued
+and running jobs."""
 
 from __future__ import annotations
 
@@ -27,6 +29,14 @@ def check_cost(kind: str, params: BaseModel, settings: Settings) -> int:
                    f"over the limit of {settings.max_job_cost:,} (SYNERGY_MAX_JOB_COST); lower {fields}")
         detail = [{"loc": ["body", kind, "params"], "msg": message, "type": "cost_limit",
                    "ctx": {"cost": cost.steps, "limit": settings.max_job_cost, "fields": list(cost.fields)}}]
+        raise ApiError(422, message, detail)
+    if cost.peak_bytes > settings.max_job_memory:
+        fields = ", ".join(f"params.{f}" for f in cost.memory_fields)
+        mib = 2**20
+        message = (f"body.{kind}.params: this job needs about {cost.peak_bytes // mib:,} MiB of memory in one worker process, "
+                   f"over the limit of {settings.max_job_memory // mib:,} MiB (SYNERGY_MAX_JOB_MEMORY); lower {fields}")
+        detail = [{"loc": ["body", kind, "params"], "msg": message, "type": "memory_limit",
+                   "ctx": {"peak_bytes": cost.peak_bytes, "limit": settings.max_job_memory, "fields": list(cost.memory_fields)}}]
         raise ApiError(422, message, detail)
     return cost.steps
 
