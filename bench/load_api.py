@@ -83,7 +83,7 @@ def prepare_store(args: argparse.Namespace, data_dir: Path) -> tuple[str, Any]:
 def seed_jobs(url: str, n: int) -> list[str]:
     from synergy_store import jobs
     from synergy_store.db import session_scope
-    from synergy_store.models import Job, utcnow
+    from synergy_store.models import utcnow
 
     ids = []
     with session_scope(url) as s:

@@ -17,7 +17,6 @@ import numpy as np
 
 from . import choices
 from .arm import build_model
-from .kinematics import HandKinematics
 from .params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, TaskParams
 from .simulate import BatchSimulator, default_threads
 from .synergies import decode, extract_synergies

@@ -3,7 +3,6 @@ driven through the store, 304s, 503s and a 401."""
 
 from __future__ import annotations
 
-import io
 import os
 import re
 import time
@@ -104,7 +103,7 @@ def test_a_progress_change_shows_without_a_reload(page: Any, site: tuple[str, Se
         job = jobs.create_job(s, "train", {})
         jobs.claim(s, job.id, "test", 60)
     rendered = (f'tr.job[data-job-id="{job.id}"]', '#job[data-status="running"]')
-    for path, selector, shown in zip((f"/ui/?kind=train&status=running", f"/ui/jobs/{job.id}"), (f'tr.job[data-job-id="{job.id}"] progress', "#progress"), rendered):
+    for path, selector, shown in zip(("/ui/?kind=train&status=running", f"/ui/jobs/{job.id}"), (f'tr.job[data-job-id="{job.id}"] progress', "#progress"), rendered):
         page.goto(base + path)
         page.wait_for_selector(shown)
         page.evaluate("window.__same_document = true")

@@ -7,7 +7,6 @@ long-poll, the Idempotency-Key replay, the key made before the restart, the outp
 from __future__ import annotations
 
 import os
-import signal
 import socket
 import subprocess
 import sys

@@ -124,7 +124,7 @@ def test_generalize_and_sweep_append_generations_and_cells(client: TestClient, c
         assert g["job_id"] == c["job_id"] and g["n_synergies"] == [c["L_h"], c["L_s"]]
 
 
-def test_series_needs_the_same_key_as_the_job_and_the_pages_need_none(secured: TestClient, auth_settings: Settings) -> None:
+def test_series_needs_the_same_key_as_the_job_and_the_pages_need_none(secured: TestClient, auth_settings: Settings) -> None:  # noqa: F811  (pytest fixtures)
     jid = a_job(auth_settings)
     assert secured.get(f"/jobs/{jid}/series").status_code == 401
     assert secured.get(f"/jobs/{jid}/series", headers=bearer("syn_nope_nope")).status_code == 401

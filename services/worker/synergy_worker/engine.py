@@ -169,7 +169,8 @@ def _drive_and_record(ctx: JobContext, writes: Any, celery: Any, step: Any, hold
         return "cancelled" if ended[-1] else "lost"
     except Exception as e:
         log.exception("job %s: storing the orchestration step failed", ctx.job_id)
-        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", error=f"storing results failed: {describe(e)}"))
+        error = f"storing results failed: {describe(e)}"
+        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", error=error))
         _notify_parent(ctx.settings, celery, ctx.job_id)
         return "failed"
     if isinstance(result, Next) and "spawned" in holder:

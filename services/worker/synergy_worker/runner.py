@@ -200,7 +200,8 @@ def _record(ctx: JobContext, writes: sessionmaker[Session], status: str, error: 
         return "lost"
     except Exception as e:  # writing the outputs failed for good: record that, readable
         log.error("job %s: storing results failed:\n%s", ctx.job_id, traceback.format_exc())
-        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", message="failed", error=f"storing results failed: {describe(e)}"))
+        error = f"storing results failed: {describe(e)}"
+        commit_retrying(writes, lambda s: store.finish(s, ctx.job_id, ctx.owner, "failed", message="failed", error=error))
         return "failed"
     for hook in ctx.after_commit:  # e.g. deleting the checkpoints the outputs replace
         hook()
