@@ -59,3 +59,41 @@ def test_the_shipped_sums_are_current() -> None:
     for path in sorted(SHIPPED_POLICY_DIR.glob("*.zip")) + sorted(SHIPPED_POLICY_DIR.glob("*.json")):
         load_shipped_policy(path.with_suffix(".zip"))  # raises on a stale or missing line
         assert path.name in listed
+
+
+def test_the_store_keeps_weights_and_the_download_is_made_on_demand(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A policy row holds the network's state_dict (no pickle) beside its JSON config; the
+    worker's handle acts like the trained policy without a pickle, and the SB3 zip made
+    for a download loads with ``PPO.load`` and acts the same."""
+    from stable_baselines3 import PPO
+
+    from synergy_core.results import weights_of
+    from synergy_core.training.policy import load_policy, sb3_zip
+    from synergy_store import migrate, outputs
+    from synergy_store.db import dispose_all, session_scope
+    from synergy_store.models import Policy
+    from synergy_worker.steps import policy_handle
+
+    shipped = load_shipped_policy(SHIPPED_POLICY_DIR / f"{NAME}.zip")
+    obs = np.random.default_rng(1).normal(size=(64, 18)).astype(np.float32)
+    expected = load_policy(shipped.policy_zip, shipped.config).predict(obs)
+    url = f"sqlite:///{tmp_path / 's.sqlite'}"
+    try:
+        migrate.upgrade(url)
+        with session_scope(url) as s:
+            from synergy_store import jobs
+
+            job = jobs.create_job(s, "train", {})
+            pid = outputs.save_policy(s, job.id, shipped, {"name": "original"}, "horizontal").id
+        with session_scope(url) as s:
+            row = s.get(Policy, pid)
+            assert row.weights == weights_of(shipped.policy_zip) and not hasattr(row, "policy_zip")
+            weights, config = row.weights, row.config
+            for target, name in [(pickle, "loads"), (pickle, "load"), (pickle, "Unpickler")]:
+                monkeypatch.setattr(target, name, _refuse)
+            np.testing.assert_array_equal(policy_handle(row).predict(obs), expected)
+        monkeypatch.undo()
+        downloaded = PPO.load(io.BytesIO(sb3_zip(weights, config)), device="cpu")
+        np.testing.assert_array_equal(np.clip(downloaded.predict(obs, deterministic=True)[0], -1.0, 1.0), expected)
+    finally:
+        dispose_all()

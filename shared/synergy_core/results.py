@@ -6,6 +6,8 @@ neither needs pickles. ``arrays()`` gives the numeric part, ``meta()`` the rest.
 
 from __future__ import annotations
 
+import io
+import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -28,6 +30,17 @@ class _Arrays:
     def save_npz(self, path: Path) -> Path:
         np.savez_compressed(path, **self.arrays())
         return path
+
+
+WEIGHTS_ENTRY = "policy.pth"  # the SB3 zip's state_dict of the policy, saved by torch.save
+
+
+def weights_of(policy_zip: bytes) -> bytes:
+    """A trained policy as it is stored: the SB3 zip's ``policy.pth``, the network's
+    ``state_dict`` as ``torch.save`` wrote it (tensors only; the zip's other entries are
+    pickles). Read with ``training.policy.load_weights``."""
+    with zipfile.ZipFile(io.BytesIO(policy_zip)) as z:
+        return z.read(WEIGHTS_ENTRY)
 
 
 @dataclass

@@ -117,7 +117,10 @@ class _Output:
 class Policy(_Output, Base):
     __tablename__ = "policies"
 
-    policy_zip: Mapped[bytes] = mapped_column(LargeBinary)
+    # The network's state_dict (torch.save; read with weights_only=True) beside the JSON
+    # config that rebuilds the model: no pickle is stored. The SB3 zip is made on demand.
+    weights: Mapped[bytes] = mapped_column(LargeBinary)
+    download_bytes: Mapped[int] = mapped_column(Integer)  # the size of the SB3 zip a download makes
     config: Mapped[dict[str, Any]] = mapped_column(JSON)
     arm: Mapped[dict[str, Any]] = mapped_column(JSON)
     target_set: Mapped[str] = mapped_column(String(32))

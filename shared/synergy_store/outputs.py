@@ -14,6 +14,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from synergy_core.results import weights_of
 from synergy_core.results import (
     EvaluationResult,
     ExtractionResult,
@@ -52,10 +53,16 @@ def _rebuild(cls: type, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> 
 
 
 def save_policy(s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str) -> Policy:
+    """The policy as its weights and config (no pickle is stored), and the size of the SB3
+    zip a download makes from them (made once here, where torch is loaded anyway)."""
+    from synergy_core.training.policy import sb3_zip
+
+    weights = weights_of(result.policy_zip)
     row = Policy(
         id=uuid.uuid4(),
         job_id=job_id,
-        policy_zip=result.policy_zip,
+        weights=weights,
+        download_bytes=len(sb3_zip(weights, result.config)),
         config=_jsonable(result.config),
         arm=arm,
         target_set=target_set,

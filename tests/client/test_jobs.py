@@ -157,7 +157,7 @@ def test_wait_times_out_with_the_last_state(api: Client) -> None:
 @pytest.mark.slow
 def test_wait_across_a_failing_job_and_a_succeeding_one(api: Client, settings: Settings, celery_worker: Any) -> None:
     with session_scope(settings.database_url) as s:
-        broken = str(add_policy(s))  # its zip is no policy: the evaluation fails
+        broken = str(add_policy(s, junk=True))  # its weights are no policy: the evaluation fails
     seen: list[str] = []
     with pytest.raises(JobFailed) as e:
         api.wait(api.submit("evaluate", {"policy": broken}).id, timeout=120, on_change=lambda j: seen.append(j.status))

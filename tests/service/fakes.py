@@ -9,7 +9,9 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from synergy_core.results import EvaluationResult, ExtractionResult, SynergySet, TrainResult
+from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy
 from synergy_store import jobs, outputs
+from synergy_store.models import Policy
 
 ROWS = 1400  # 2 x 7 joints x 100 steps
 
@@ -41,7 +43,16 @@ def add_synergy_set(s: Session, seed: int = 0, max_l: int = 3) -> uuid.UUID:
     return outputs.save_extraction(s, jid, extraction(seed, max_l=max_l), None, None).id
 
 
-def add_policy(s: Session) -> uuid.UUID:
+def add_policy(s: Session, junk: bool = False) -> uuid.UUID:
+    """A policy row holding a real network (the shipped horizontal one's weights and
+    config), or with ``junk`` weights that are no state_dict and a config that builds nothing."""
     jid = finished_job(s, "train")
-    tr = TrainResult(policy_zip=b"PK\x05\x06" + b"\0" * 18, config={"params": {}}, learning_curve=[{"steps": 1.0}], steps=1000, wall_time_s=1.0)
+    if junk:
+        row = Policy(id=uuid.uuid4(), job_id=jid, weights=b"not a state_dict", download_bytes=0, config={"params": {}}, arm={"name": "original"},
+                     target_set="horizontal", learning_curve=[], steps=0, wall_time_s=0.0)
+        s.add(row)
+        s.flush()
+        return row.id
+    shipped = load_shipped_policy(SHIPPED_POLICY_DIR / "original_horizontal.zip")
+    tr = TrainResult(policy_zip=shipped.policy_zip, config=shipped.config, learning_curve=[{"steps": 1.0}], steps=1000, wall_time_s=1.0)
     return outputs.save_policy(s, jid, tr, {"name": "original"}, "horizontal").id

@@ -14,7 +14,7 @@ from synergy_store.db import dispose_all, get_engine
 from synergy_store.models import Base
 
 TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series"}
-HEAD = "0003"
+HEAD = "0004"
 
 
 def _tables(url: str) -> set[str]:
@@ -49,5 +49,36 @@ def check_round_trip(url: str) -> None:
 def test_sqlite_upgrade_downgrade_upgrade(tmp_path: Path) -> None:
     try:
         check_round_trip(f"sqlite:///{tmp_path / 'm.sqlite'}")
+    finally:
+        dispose_all()
+
+
+def test_a_stored_policy_keeps_its_weights_down_to_the_zip_and_back(tmp_path: Path) -> None:
+    """0004 stores weights; downgrading makes each policy's SB3 zip from them, and upgrading
+    takes the zip's policy.pth again: the same tensors both ways."""
+    import torch as th
+    from sqlalchemy import text
+
+    from synergy_core.results import weights_of
+    from synergy_core.training.policy import load_weights
+    from synergy_store.db import session_scope
+
+    from .fakes import add_policy
+
+    url = f"sqlite:///{tmp_path / 'p.sqlite'}"
+    try:
+        migrate.upgrade(url)
+        with session_scope(url) as s:
+            add_policy(s)
+        with get_engine(url).connect() as conn:
+            before = load_weights(conn.execute(text("SELECT weights FROM policies")).scalar_one())
+        migrate.downgrade(url, "0003")
+        with get_engine(url).connect() as conn:
+            zipped = load_weights(weights_of(conn.execute(text("SELECT policy_zip FROM policies")).scalar_one()))
+        migrate.upgrade(url)
+        with get_engine(url).connect() as conn:
+            after = load_weights(conn.execute(text("SELECT weights FROM policies")).scalar_one())
+        for state in (zipped, after):
+            assert state.keys() == before.keys() and all(th.equal(state[k], before[k]) for k in before)
     finally:
         dispose_all()

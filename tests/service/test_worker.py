@@ -56,7 +56,7 @@ def test_sweep_fans_cells_out_as_child_jobs(client: TestClient, celery_worker: A
 
 def test_a_failing_job_is_readable_and_the_worker_lives_on(client: TestClient, celery_worker: Any, settings: Settings, synergies: list[str]) -> None:
     with session_scope(settings.database_url) as s:
-        junk = str(add_policy(s))  # a "zip" that is not one
+        junk = str(add_policy(s, junk=True))  # weights that are no state_dict
     bad = wait_for(client, client.post("/jobs", json={"kind": "evaluate", "params": {"policy": junk}}).json()["id"])
     assert bad["status"] == "failed" and bad["error"] and "Traceback" not in bad["error"]
     body = {"kind": "generalize", "params": {"repertories": [{"source": synergies[0], "n_synergies": 1}], "cma": CMA}}

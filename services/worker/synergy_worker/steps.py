@@ -37,10 +37,9 @@ def load_synergy_row(s: Session, ref: str) -> SynergySetRow:
 
 
 def policy_handle(row: Policy) -> Any:
-    from synergy_core.training import load_policy
+    from synergy_core.training.policy import load_policy_weights
 
-    # The zip came from our own training step, never from a client (it holds pickles).
-    return load_policy(row.policy_zip, row.config)
+    return load_policy_weights(row.weights, row.config)  # no pickle: weights_only, config from JSON
 
 
 def train(ctx: JobContext) -> Writer:

@@ -14,7 +14,6 @@ additions to SB3's ``ActorCriticPolicy``:
 from __future__ import annotations
 
 import io
-import zipfile
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +26,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from .. import choices
 from ..arm import ArmSpec
 from ..params import TrainParams
+from ..results import weights_of
 
 # Ours: typical joint speed (rad/s) of reaching movements, the unit theta_dot is scaled to.
 QVEL_SCALE = 2.0
@@ -149,21 +149,15 @@ class PolicyHandle:
         return TrainParams.model_validate(self.config["params"])
 
 
-WEIGHTS_ENTRY = "policy.pth"  # the SB3 zip's state_dict of the policy, saved by torch.save
+def load_weights(weights: bytes) -> dict[str, th.Tensor]:
+    """A ``state_dict`` read with ``weights_only=True``: tensors and plain containers only,
+    so a crafted file cannot run code. (``PPO.load`` would also unpickle the zip's ``data``
+    entry: spaces, schedules, classes.)"""
+    return th.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
 
 
-def policy_weights(policy_zip: bytes) -> dict[str, th.Tensor]:
-    """The policy's ``state_dict`` out of an SB3 zip, read with ``weights_only=True``:
-    tensors and plain containers only, so a crafted file cannot run code. (``PPO.load``
-    would also unpickle the zip's ``data`` entry: spaces, schedules, classes.)"""
-    with zipfile.ZipFile(io.BytesIO(policy_zip)) as z:
-        raw = z.read(WEIGHTS_ENTRY)
-    return th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
-
-
-def build_policy(config: dict[str, Any]) -> ReachPolicy:
-    """The untrained network a config describes (its hyperparameters and observation
-    scaling), on CPU, to load weights into."""
+def _network(config: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box, dict[str, Any]]:
+    """The observation and action spaces and the SB3 ``policy_kwargs`` a config describes."""
     hp, scaling = config["hyperparams"], config["obs_scaling"]
     n_obs = len(scaling["offset"]) if scaling else 2 * choices.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
     kwargs: dict[str, Any] = {
@@ -180,13 +174,51 @@ def build_policy(config: dict[str, Any]) -> ReachPolicy:
     # space was, so the space here only has to hold that range.
     obs_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float32)
     act_space = gym.spaces.Box(-1.0, 1.0, (choices.N_JOINTS,), dtype=np.float32)
+    return obs_space, act_space, kwargs
+
+
+def build_policy(config: dict[str, Any]) -> ReachPolicy:
+    """The untrained network a config describes (its hyperparameters and observation
+    scaling), on CPU, to load weights into."""
+    obs_space, act_space, kwargs = _network(config)
     return ReachPolicy(obs_space, act_space, LinearSchedule(0.0), **kwargs)
 
 
-def load_policy(policy_zip: bytes, config: dict[str, Any]) -> PolicyHandle:
-    """A ``PolicyHandle`` from ``TrainResult.policy_zip`` and ``TrainResult.config``, with
-    no pickle: the network is rebuilt from the JSON config and given the zip's weights."""
+def load_policy_weights(weights: bytes, config: dict[str, Any]) -> PolicyHandle:
+    """A ``PolicyHandle`` from stored weights (``weights_of``) and ``TrainResult.config``,
+    with no pickle: the network is rebuilt from the JSON config and given the weights."""
     policy = build_policy(config)
-    policy.load_state_dict(policy_weights(policy_zip))
+    policy.load_state_dict(load_weights(weights))
     policy.set_training_mode(False)
     return PolicyHandle(model=policy, config=config)
+
+
+def load_policy(policy_zip: bytes, config: dict[str, Any]) -> PolicyHandle:
+    """A ``PolicyHandle`` from an SB3 zip (``TrainResult.policy_zip``), with no pickle."""
+    return load_policy_weights(weights_of(policy_zip), config)
+
+
+class _Spaces(gym.Env):
+    """An environment that only has spaces: what SB3 needs to build a model to save."""
+
+    def __init__(self, observation_space: gym.spaces.Box, action_space: gym.spaces.Box):
+        self.observation_space, self.action_space = observation_space, action_space
+
+
+def sb3_zip(weights: bytes, config: dict[str, Any]) -> bytes:
+    """An SB3 zip of stored weights, made on demand for users who want ``PPO.load``: the
+    model is built from the JSON config (its pickled parts are made here, by us) and given
+    the weights; Adam's state starts fresh."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    obs_space, act_space, kwargs = _network(config)
+    hp = config["hyperparams"]
+    env = DummyVecEnv([lambda: _Spaces(obs_space, act_space)])
+    model = PPO(ReachPolicy, env, policy_kwargs=kwargs, n_steps=hp["n_steps"], batch_size=min(hp["batch_size"], hp["n_steps"]),
+                learning_rate=LinearSchedule(hp["learning_rate"], hp["lr_final_fraction"]), clip_range=LinearSchedule(hp["clip_range"]),
+                device="cpu", verbose=0)
+    model.policy.load_state_dict(load_weights(weights))
+    out = io.BytesIO()
+    model.save(out)
+    return out.getvalue()

@@ -60,9 +60,13 @@ def get_policy(policy_id: uuid.UUID, session: ReadSession) -> dict[str, Any]:
 @router.get("/policies/{policy_id}/download", response_class=Response,
             responses={200: {"description": "The policy's zip", "content": {"application/zip": BINARY}}, **_errors("policies")})
 def download_policy(policy_id: uuid.UUID, session: ReadSession) -> Response:
-    """The stable-baselines3 zip. It holds pickled objects: load only zips you trust (ours)."""
+    """The stable-baselines3 zip, made now from the stored weights and config (the store
+    keeps no pickle). ``PPO.load`` reads it; like any SB3 zip it holds pickled objects, so
+    load only zips you trust."""
+    from synergy_core.training.policy import sb3_zip  # torch and SB3, loaded on the first download only
+
     row = service.get_row(session, "policies", policy_id)
-    return Response(row.policy_zip, media_type="application/zip", headers={"Content-Disposition": f'attachment; filename="policy-{row.id}.zip"'})
+    return Response(sb3_zip(row.weights, row.config), media_type="application/zip", headers={"Content-Disposition": f'attachment; filename="policy-{row.id}.zip"'})
 
 
 @router.get("/evaluations/{evaluation_id}", response_model=EvaluationOut, responses=_answer("evaluations", "The evaluation"))

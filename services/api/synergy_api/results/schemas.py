@@ -34,8 +34,8 @@ class ResultOut(BaseModel):
 
 
 class PolicyOut(ResultOut):
-    download_url: str = Field(description="The stable-baselines3 zip.")
-    size_bytes: int = Field(ge=0)
+    download_url: str = Field(description="The stable-baselines3 zip, made on demand from the stored weights.")
+    size_bytes: int = Field(ge=0, description="The size of the zip a download makes.")
     config: dict[str, Any] = Field(description="The resolved training parameters.")
     arm: dict[str, Any]
     target_set: str

@@ -53,7 +53,7 @@ def policy(s: Session, row: Policy) -> dict[str, Any]:
     return {
         **_common(s, "policies", row),
         "download_url": f"/policies/{row.id}/download",
-        "size_bytes": len(row.policy_zip),
+        "size_bytes": row.download_bytes,
         "config": row.config,
         "arm": row.arm,
         "target_set": row.target_set,
