@@ -123,7 +123,8 @@ def soak(page, server: subprocess.Popen, port: int, base: str, minutes: float) -
         samples.append(sample)
         if len(samples) % 6 == 1 or len(samples) <= 3:
             print(f"{sample[0]:6.0f}  {sample[1]:<10} {sample[2]:11.1f}  {sample[3]:13d}")
-    for phase, rows in (("running", [s for s in samples if s[1] == "running"]), ("finished", [s for s in samples if s[1] != "running"])):
+    for phase in ("queued", "running", "finished"):
+        rows = [s for s in samples if (s[1] if s[1] in ("queued", "running") else "finished") == phase]
         if rows:
             rss = [r[2] for r in rows]
             print(f"{phase}: {len(rows)} samples over {rows[-1][0] - rows[0][0]:.0f} s; API RSS first {rss[0]:.1f} MiB, last {rss[-1]:.1f}, max {max(rss):.1f}; "
@@ -162,7 +163,11 @@ def main() -> None:
     finally:
         for proc in processes:
             os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(30)
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:  # a niced worker busy in a step: stop it
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(30)
 
 
 if __name__ == "__main__":
