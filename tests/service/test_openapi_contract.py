@@ -130,7 +130,10 @@ class Server:
     def __init__(self, store: Store, auth: str, log: Path):
         self.port, self.log = free_port(), log
         env = {k: v for k, v in os.environ.items() if not k.startswith("SYNERGY_")}
-        env |= {"SYNERGY_DATA_DIR": str(store.data_dir), "SYNERGY_AUTH": auth, "SYNERGY_MAX_WAIT_SECONDS": "1"}
+        # Admission limits refuse schema-valid requests by price, which no schema can say
+        # (test_admission covers them): set beyond any request the bounds allow.
+        env |= {"SYNERGY_DATA_DIR": str(store.data_dir), "SYNERGY_AUTH": auth, "SYNERGY_MAX_WAIT_SECONDS": "1",
+                "SYNERGY_MAX_JOB_COST": str(10**16), "SYNERGY_MAX_JOB_MEMORY": str(2**50)}
         self.proc = subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--port", str(self.port)],
                                      env=env, cwd=ROOT, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
         self.url = f"http://127.0.0.1:{self.port}"
