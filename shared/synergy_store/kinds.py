@@ -91,29 +91,29 @@ class Kind:
     output: str | None
     references: tuple[Reference, ...] = ()
     params_optional: bool = False  # a request may leave ``params`` out: every default applies
-    cost: Callable[[Any], cost.Cost] | None = None  # its price before it runs, children included (public kinds)
+    price: Callable[[Any], cost.Cost] | None = None  # its cost before it runs, children included (public kinds)
     summary: str = ""
 
 
 KINDS: dict[str, Kind] = {
     k.name: k
     for k in (
-        Kind("train", TrainParams, TRAIN_QUEUE, "step", "policy", params_optional=True, cost=cost.train_cost,
+        Kind("train", TrainParams, TRAIN_QUEUE, "step", "policy", params_optional=True, price=cost.train_cost,
              summary="Train a PPO reaching policy (or take the shipped one)."),
-        Kind("evaluate", EvaluateParams, COMPUTE_QUEUE, "step", "evaluation", (Reference(("policy",), "policy"),), cost=cost.evaluate_cost,
+        Kind("evaluate", EvaluateParams, COMPUTE_QUEUE, "step", "evaluation", (Reference(("policy",), "policy"),), price=cost.evaluate_cost,
              summary="Run a policy deterministically on a target set."),
-        Kind("extract", ExtractParams, COMPUTE_QUEUE, "step", "synergy_set", (Reference(("policy",), "policy"),), cost=cost.extract_cost,
+        Kind("extract", ExtractParams, COMPUTE_QUEUE, "step", "synergy_set", (Reference(("policy",), "policy"),), price=cost.extract_cost,
              summary="Extract NMF synergies from a policy's torques."),
         Kind("generalize", GeneralizeParams, COMPUTE_QUEUE, "step", "generalization",
-             (Reference(("repertories", "*", "source"), "synergy_set", ("repertories", "*", "n_synergies")),), cost=cost.generalize_cost,
+             (Reference(("repertories", "*", "source"), "synergy_set", ("repertories", "*", "n_synergies")),), price=cost.generalize_cost,
              summary="Combine synergy repertories; CMA-ES tunes their activations per target."),
         Kind("sweep", SweepParams, COMPUTE_QUEUE, "graph", "sweep",
              (Reference(("sources", 0), "synergy_set", ("lh_values",)), Reference(("sources", 1), "synergy_set", ("ls_values",))),
-             cost=cost.sweep_cost,
+             price=cost.sweep_cost,
              summary="An error map over (L_h, L_s), one generalisation per cell."),
         Kind("experiment", ExperimentParams, COMPUTE_QUEUE, "graph", "experiment",
              (Reference(("horizontal_policy",), "policy"), Reference(("sagittal_policy",), "policy")), params_optional=True,
-             cost=cost.experiment_cost,
+             price=cost.experiment_cost,
              summary="The paper end to end: policies, synergies, maps, table 3, figures."),
         Kind("sweep_cell", None, COMPUTE_QUEUE, "step", "generalization", summary="One cell of a sweep's map."),
     )

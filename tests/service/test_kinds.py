@@ -19,7 +19,7 @@ def test_the_worker_runs_every_kind_one_way() -> None:
 
 
 def test_every_public_kind_is_accepted_priced_and_routed() -> None:
-    assert set(SUBMIT_MODELS) == set(PUBLIC_KINDS) == {k for k, v in KINDS.items() if v.cost is not None}
+    assert set(SUBMIT_MODELS) == set(PUBLIC_KINDS) == {k for k, v in KINDS.items() if v.price is not None}
     for name in PUBLIC_KINDS:
         schema = SUBMIT_MODELS[name].model_json_schema()
         assert schema["properties"]["kind"]["const"] == name

@@ -20,7 +20,7 @@ RETRY_AFTER_S = 60  # jobs take minutes to hours; a client polling faster learns
 
 def check_cost(kind: str, params: BaseModel, settings: Settings) -> int:
     """The job's cost; 422 naming it, the limit and the fields to lower when over."""
-    price = KINDS[kind].cost
+    price = KINDS[kind].price
     assert price is not None, f"{kind} is not a kind clients submit"
     cost = price(params)
     if cost.steps > settings.max_job_cost:
