@@ -10,9 +10,12 @@ then holds ``--rate`` requests/s for ``--duration`` s from a bounded async clien
 (one request scheduled every 1/rate s, at most ``--inflight`` outstanding on as many
 keep-alive connections, timeouts 5 s; a plain asyncio HTTP/1.1 client, see ``Conn``)
 and prints one JSON report (also written to ``--out``). The same load then runs through
-FastAPI's own route (``?wait=0``: no fast path) and against ``baseline_app.py``, a bare
-ASGI app answering a constant JSON under the same server settings and client; the report
-gives our p50 and p99 as ratios to the baseline's (target: p99 at most 1.5 x).
+FastAPI's own route (``?wait=0``: no fast path), against the service as it was at
+``--before`` (before its hardening: its own source tree from git and its own database,
+filled the same way) and against ``baseline_app.py``, a bare ASGI app answering a constant
+JSON under the same server settings and client. The report gives our p50 and p99 as
+ratios to both (target: p99 at most 1.5 x the service's before the hardening; the bare
+app is the floor the server, client and machine set).
 
 Latency is measured from the moment a request was sent, and also from the moment it was
 *scheduled* (``from_schedule``: counts the client's own lag, so a stalled server cannot
@@ -43,6 +46,9 @@ import httpx
 from load_client import hammer  # this folder: python bench/load_api.py puts it on the path
 
 ROOT = Path(__file__).resolve().parents[1]
+# The service before its hardening (admission control, streamed body caps, the request
+# gate, bounded retries): the baseline the hardening's load target is a ratio to.
+BEFORE = "7c17624"
 
 
 def free_port() -> int:
@@ -102,6 +108,61 @@ def make_key(url: str) -> str:
 
     with session_scope(url) as s:
         return keys.create_key(s, ["read"], name="load bench")[1]
+
+
+# The service as it was before a change, served from its own source tree beside this one
+# (``--before REV``): its own database, migrated, filled and keyed by its own code.
+SEED_BEFORE = """
+import json, sys
+sys.path.insert(0, sys.argv[3])
+from load_api import make_key, seed_jobs
+from synergy_store import migrate
+migrate.upgrade(sys.argv[1])
+ids = seed_jobs(sys.argv[1], int(sys.argv[2]))
+print(json.dumps({"ids": ids, "key": make_key(sys.argv[1])}))
+"""
+
+
+def tree_of(rev: str, into: Path) -> tuple[Path, str]:
+    """``rev``'s files (git archive) under ``into``, and the PYTHONPATH that imports its
+    packages instead of this checkout's."""
+    into.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into, os.pathsep.join(str(into / d) for d in ("shared", "services/api", "services/worker", "cli"))
+
+
+def run_before(args: argparse.Namespace, run: Any, data_dir: Path, env: dict[str, str]) -> dict[str, Any]:
+    """The same load on ``synergy serve`` as it was at ``args.before``, in the same run."""
+    from sqlalchemy import create_engine, text
+    from sqlalchemy.engine import make_url
+
+    tree, path = tree_of(args.before, data_dir / "before")
+    name = f"synergy_bench_before_{uuid.uuid4().hex[:8]}"
+    admin = create_engine(args.pg, isolation_level="AUTOCOMMIT")
+    with admin.connect() as c:
+        c.execute(text(f'CREATE DATABASE "{name}"'))
+    url = make_url(args.pg).set(database=name).render_as_string(hide_password=False)
+    port = free_port()
+    old_env = {**env, "PYTHONPATH": path, "SYNERGY_DATABASE_URL": url, "SYNERGY_PORT": str(port), "SYNERGY_DATA_DIR": str(data_dir / "before-data")}
+    proc = None
+    try:
+        seeded = json.loads(subprocess.run([sys.executable, "-c", SEED_BEFORE, url, str(args.jobs), str(ROOT / "bench")], env=old_env,
+                                           cwd=tree, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
+        log = (data_dir / "before.log").open("wb")
+        proc = subprocess.Popen([sys.executable, "-m", args.before_serve, "serve", "--no-worker", "--loglevel", "warning",
+                                 "--workers", str(args.api_workers)], env=old_env, cwd=tree, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        wait_http(f"http://127.0.0.1:{port}/healthz", 60)
+        headers = {"Authorization": f"Bearer {seeded['key']}"}
+        return run(hammer(f"http://127.0.0.1:{port}", seeded["ids"], seeded["ids"][0], args.rate, args.duration, args.inflight, headers))
+    finally:
+        if proc is not None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=20)
+        with admin.connect() as c:
+            c.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        admin.dispose()
 
 
 def _cpu_s(match: Any) -> float:
@@ -213,6 +274,9 @@ def main() -> int:
     ap.add_argument("--api-workers", type=int, default=1, help="API processes (synergy serve --workers)")
     ap.add_argument("--pause", type=int, nargs="*", default=[], metavar="PID",
                     help="on a shared machine: SIGSTOP these processes for the measured window only (SIGCONT after, always)")
+    ap.add_argument("--before", default=BEFORE, metavar="REV",
+                    help="also serve the same load from the service as it was at REV (its own tree and database); '' to skip")
+    ap.add_argument("--before-serve", default="synergy_api.commands", help="the module whose 'serve' command REV runs")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     assert 0 < args.rate <= 2000 and 0 < args.duration <= 120 and 0 < args.jobs <= 100_000, "bounded runs only"
@@ -269,6 +333,7 @@ def main() -> int:
             # The same requests through FastAPI's route (a query string skips the fast path),
             # then the bare baseline under the same server settings and client.
             route = run(hammer(base, ids, hot, args.rate, args.duration, args.inflight, headers, query="?wait=0"))
+            before = run_before(args, run, data_dir, env) if args.before else None
             baseline = run_baseline(args, ids, hot, headers, run, data_dir)
         finally:
             signal_all(args.pause, signal.SIGCONT)
@@ -294,14 +359,18 @@ def main() -> int:
             **result,
             "plain_route": {"path": "GET /jobs/{id}?wait=0 (FastAPI routing, dependencies, validation)", **route},
             "baseline": {"app": "bench/baseline_app.py: bare ASGI, one constant JSON", **baseline},
+            **({"before": {"rev": args.before, "server": f"python -m {args.before_serve} serve --no-worker --workers {args.api_workers}, "
+                           "from that revision's own tree and database", **before}} if before else {}),
             "ratios": {
+                **({"p50_vs_before": ratio(result, before, "p50"), "p99_vs_before": ratio(result, before, "p99")} if before else {}),
                 "p50_vs_baseline": ratio(result, baseline, "p50"), "p99_vs_baseline": ratio(result, baseline, "p99"),
                 "route_p50_vs_baseline": ratio(route, baseline, "p50"), "route_p99_vs_baseline": ratio(route, baseline, "p99"),
                 "route_p50_vs_fast": ratio(route, result, "p50"), "route_p99_vs_fast": ratio(route, result, "p99"),
             },
-            "target": {"rate": args.rate, "errors": 0, "p99_vs_baseline_at_most": 1.5},
+            "target": {"rate": args.rate, "errors": 0, "p99_vs_before_at_most": 1.5},
             "meets_target": result["errors"] == 0 and result["achieved_rate"] >= 0.95 * args.rate
-            and ratio(result, baseline, "p99") <= 1.5,
+            and before is not None and ratio(result, before, "p99") <= 1.5,
+            "meets_target_vs_bare_baseline": result["errors"] == 0 and ratio(result, baseline, "p99") <= 1.5,
         }
         text = json.dumps(report, indent=2)
         print(text)

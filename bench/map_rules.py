@@ -17,7 +17,8 @@ after another, each into bench/results/map_rules/<set>.json; a map cut short res
 its ``<set>_partial.json``, its seconds summed over the stretches). ``report`` compares them cell
 by cell with results/paper and checks the issue's bounds (map_rules/report.json, the figure
 docs/figures/map_rules.png). Control steps are exact: each search runs generations x
-popsize rollouts of T = 100 steps, and its answer one more.
+popsize rollouts of T = 100 steps, one more for each start it scores (a warm-started
+search with two neighbours scores both) and one for its answer.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from synergy_core import choices
 from synergy_core.experiment.files import environment_record, read_npz
 from synergy_core.params import CMAParams, SweepParams, TaskParams
 from synergy_core.results import ExtractionResult
-from synergy_core.sweep import cells, sweep, sweep_cell
+from synergy_core.sweep import cells, neighbours, sweep, sweep_cell
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "results" / "paper"
@@ -55,10 +56,18 @@ def sweep_params(target_set: str, cma: CMAParams) -> SweepParams:
     return SweepParams(sources=["horizontal", "sagittal"], task=TaskParams(target_set=target_set), cma=cma)
 
 
-def control_steps(lh: int, ls: int, generations: np.ndarray) -> int:
-    """Steps simulated by a cell's searches: generations x popsize rollouts, plus the answer."""
+def control_steps(lh: int, ls: int, generations: np.ndarray, scored_starts: int = 0) -> int:
+    """Steps simulated by a cell's searches: generations x popsize rollouts, the starts each
+    search scores to pick one (``scored_starts``), and the answer."""
     lam = choices.cma_population_size(lh + ls)
-    return int(np.sum(generations) * lam * choices.EPISODE_STEPS + generations.size * choices.EPISODE_STEPS)
+    return int(np.sum(generations) * lam * choices.EPISODE_STEPS + generations.size * (1 + scored_starts) * choices.EPISODE_STEPS)
+
+
+def scored_starts(lh: int, ls: int, params: SweepParams) -> int:
+    """Rollouts a warm-started search spends choosing its start: one per neighbour when it
+    has two, none when it has one (or starts from 0)."""
+    n = len(neighbours(lh, ls, params))
+    return n if n > 1 else 0
 
 
 def paper_cells(specs: list[str]) -> dict:
@@ -114,7 +123,7 @@ def one_map(target_set: str) -> dict:
     result, by_cell = sweep(sources(), params, done=done, on_chunk=save)
     save(by_cell)
     wall = spent + time.monotonic() - t0
-    steps = sum(control_steps(lh, ls, np.array(gens[f"{lh},{ls}"])) for lh, ls in by_cell)
+    steps = sum(control_steps(lh, ls, np.array(gens[f"{lh},{ls}"]), scored_starts(lh, ls, params)) for lh, ls in by_cell)
     return {"set": target_set, "cma": FAST.model_dump(), "wall_s": wall, "control_steps": steps,
             "target_error_mean": result.target_error_mean.tolist(), "search_generations": gens,
             "h": {f"{lh},{ls}": r.h.tolist() for (lh, ls), r in by_cell.items()}}
@@ -155,9 +164,10 @@ def converged_side(target_set: str) -> dict | None:
         return None
     partial = json.loads(partial_path.read_text())
     done = {_cell(k): np.array(v["h"]) for k, v in partial["cells"].items()}
-    result, _ = sweep(sources(), sweep_params(target_set, FAST), done=done, search=False)
+    params = sweep_params(target_set, FAST)
+    result, _ = sweep(sources(), params, done=done, search=False)
     gens = {k: v["generations"] for k, v in partial["cells"].items()}
-    steps = sum(control_steps(*_cell(k), np.array(g)) for k, g in gens.items())
+    steps = sum(control_steps(*_cell(k), np.array(g), scored_starts(*_cell(k), params)) for k, g in gens.items())
     return {"wall_s": partial["wall_s"], "control_steps": steps, "target_error_mean": result.target_error_mean.tolist(),
             "search_generations": gens, "complete": False}
 

@@ -1,7 +1,7 @@
 #!/bin/sh
 # Trains policies to ship with the `fast` preset, one after another, from the
 # repository root. Each run checkpoints under runs/policies/<arm>_<set>/ and `--resume`
-# continues an interrupted one; the finished policy is shipped (slim zip + sidecar with
+# continues an interrupted one; the finished policy is shipped (its weights, .pt, + sidecar with
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
 # are the experiment plan's (2 * arm index + target-set index), so with the same step budget
 # `synergy experiment run --preset fast` trains the same policies. The shipped six and

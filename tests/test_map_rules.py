@@ -17,7 +17,8 @@ from synergy_core.experiment.run import sweep_fingerprint
 from synergy_core.params import CMAParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
 from synergy_core.results import ExtractionResult
 from synergy_core.search_pool import WarmStart
-from synergy_core.synergies import extract_synergies
+from synergy_core.simulate import open_loop_returns
+from synergy_core.synergies import decode, extract_synergies
 from synergy_core.task import ReachingTask
 
 PAPER = files.Path(__file__).resolve().parent.parent / "results" / "paper"
@@ -148,16 +149,18 @@ def _arena(nthread=None):
     return generalize.Arena.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=nthread)
 
 
-def _group(extractions, lh, ls, start=None):
+def _group(extractions, lh, ls, *starts):
     W = generalize.combine([extractions[0].repertory(lh), extractions[1].repertory(ls)])
-    return generalize.SearchGroup(W, ReachingTask.from_params(TaskParams(target_set="frontal"), ArmSpec()).targets, 2, start)
+    return generalize.SearchGroup(W, ReachingTask.from_params(TaskParams(target_set="frontal"), ArmSpec()).targets, 2, starts)
 
 
-def test_neighbour_cells_run_in_order_and_start_from_their_neighbour():
+def test_neighbour_cells_run_in_order_and_start_from_their_neighbours():
     p = _params([0, 1, 3], [0, 2], init="neighbour")
     assert sweep.cells(p) == [(1, 0), (0, 2), (1, 2), (3, 0), (3, 2)]
-    assert sweep.neighbour(1, 0, p) is None and sweep.neighbour(0, 2, p) is None
-    assert sweep.neighbour(3, 2, p) == (1, 2) and sweep.neighbour(1, 2, p) == (0, 2) and sweep.neighbour(3, 0, p) == (1, 0)
+    assert sweep.neighbours(1, 0, p) == [] and sweep.neighbours(0, 2, p) == []
+    assert sweep.neighbours(3, 2, p) == [(1, 2), (3, 0)] and sweep.neighbours(1, 2, p) == [(0, 2), (1, 0)]
+    assert sweep.neighbours(3, 0, p) == [(1, 0)]
+    assert all(sweep.cells(p).index(n) < sweep.cells(p).index(c) for c in sweep.cells(p) for n in sweep.neighbours(*c, p))
     assert sweep.warm_start(3, 2, (1, 2)) == WarmStart(insert_at=1, n_new=2)
     assert sweep.warm_start(1, 2, (1, 0)) == WarmStart(insert_at=1, n_new=2)
 
@@ -170,11 +173,11 @@ def test_a_neighbour_map_is_deterministic_and_each_cell_reproducible_alone(extra
     again, by_cell_again = sweep.sweep(extractions, p)
     np.testing.assert_array_equal(again.cell_errors_cm, result.cell_errors_cm)
     np.testing.assert_array_equal(again.cell_generations, result.cell_generations)
-    alone = sweep.sweep_cell(extractions, 2, 2, p, neighbour_h=by_cell[(1, 2)].h)
+    alone = sweep.sweep_cell(extractions, 2, 2, p, neighbour_h={c: by_cell[c].h for c in [(1, 2), (2, 1)]})
     np.testing.assert_array_equal(alone.h, by_cell[(2, 2)].h)
     np.testing.assert_array_equal(alone.search_generations, by_cell[(2, 2)].search_generations)
-    with pytest.raises(ValueError, match=r"starts from cell \(1, 2\)"):
-        sweep.sweep_cell(extractions, 2, 2, p)
+    with pytest.raises(ValueError, match=r"cells \[\(1, 2\), \(2, 1\)\].*h of \[\(2, 1\)\]"):
+        sweep.sweep_cell(extractions, 2, 2, p, neighbour_h={(1, 2): by_cell[(1, 2)].h})
     # Resumed from saved answers, the warm-started cells after them come out the same.
     done = {c: by_cell[c].h for c in [(1, 0), (0, 1), (1, 1)]}
     resumed, _ = sweep.sweep(extractions, p, done=done)
@@ -196,6 +199,30 @@ def test_a_warm_start_begins_at_the_neighbours_answer(extractions):
         # its first snapshot (generation 1) is one step from the padded answer
         first = outside.mean_snapshots[:, :, 0]
         assert np.max(np.abs(first - WarmStart(1, 1).mean(h[0], 3)[None, None])) < 1
+    finally:
+        arena.close()
+
+
+def test_a_search_with_two_neighbours_starts_from_the_one_that_scores_best(extractions):
+    """Each search of (2, 2) begins at whichever neighbour's padded answer scores the higher
+    G in (2, 2)'s own repertory: the same numbers as started from that neighbour alone."""
+    cma_params = CMAParams(generations=20, repeats=2, **LOOSE)
+    arena = _arena()
+    try:
+        found = generalize.run_searches([_group(extractions, 1, 2), _group(extractions, 2, 1)], arena, cma_params)
+        starts = tuple(sweep.warm_start(2, 2, c, h=r.h.reshape(-1, 3)) for c, r in zip([(1, 2), (2, 1)], found))
+        child = _group(extractions, 2, 2, *starts)
+        both = generalize.run_searches([child], arena, cma_params, keep_history=False)[0].h.reshape(-1, 4)
+        goals = np.tile(child.targets, (2, 1))
+        G = [
+            open_loop_returns(arena.sim, arena.kin, decode(child.W, np.array([s.mean(x, 4) for x in s.h])), goals, arena.task)[0]
+            for s in starts
+        ]
+        second = G[1] > G[0]
+        assert second.any() and not second.all()  # each neighbour is the better start somewhere
+        for k, rows in enumerate([~second, second]):
+            alone = generalize.run_searches([_group(extractions, 2, 2, starts[k])], arena, cma_params, keep_history=False)[0]
+            np.testing.assert_array_equal(both[rows], alone.h.reshape(-1, 4)[rows])
     finally:
         arena.close()
 

@@ -11,33 +11,36 @@ from synergy_core.experiment import files
 from synergy_core.experiment.plan import NEW_SETS, PAPER_CELLS, plan_experiment
 from synergy_core.params import ArmParams, ExperimentParams, TaskParams, TrainParams
 from synergy_core.training import load_policy
-from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, main, ship_policy, shipped_policy_path, slim_policy_zip
+from synergy_core.results import weights_of
+from synergy_core.training.policy import load_policy_weights
+from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, main, ship_policy, shipped_policy_path
 
 ROOT = Path(__file__).resolve().parents[1]
 ORIGINAL_HORIZONTAL = TrainParams(arm=ArmParams(name="original"), task=TaskParams(target_set="horizontal"))
 
 
 def test_every_shipped_policy_has_its_record():
-    zips = sorted(SHIPPED_POLICY_DIR.glob("*.zip"))
-    assert zips, "assets/policies holds no policy"
-    for path in zips:
+    shipped = sorted(SHIPPED_POLICY_DIR.glob("*.pt"))
+    assert shipped, "assets/policies holds no policy"
+    assert not list(SHIPPED_POLICY_DIR.glob("*.zip"))  # weights only: no SB3 zip (pickles) is shipped
+    for path in shipped:
         sidecar = json.loads(path.with_suffix(".json").read_text())
-        assert sidecar["commands"][-1] == sidecar["command"]
+        assert sidecar["weights"] == path.name and sidecar["commands"][-1] == sidecar["command"]
         params = sidecar["config"]["params"]
         assert path.stem == f"{params['arm']['name']}_{params['task']['target_set']}"
         assert sidecar["command"] and sidecar["learning_curve"] and sidecar["wall_time_s"] > 0
         assert params["preset"] == "fast" and isinstance(params["seed"], int)
 
 
-def test_slim_zip_keeps_the_weights_and_the_actions(tmp_path):
+def test_shipping_writes_the_weights_and_keeps_the_actions(tmp_path):
     fat = ROOT / "results" / "fast_preset" / "policy.zip"  # the training run's own zip, Adam state and all
-    slim = slim_policy_zip(fat.read_bytes())
-    assert len(slim) < len(fat.read_bytes()) / 2
     config = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL)).config
-    a = evaluate_policy(load_policy(fat.read_bytes(), config)).actions
-    b = evaluate_policy(load_policy(slim, config)).actions
-    np.testing.assert_array_equal(a, b)
     shipped = ship_policy(fat, {"config": config, "learning_curve": [{}], "steps": 1, "wall_time_s": 1.0}, "x_y", "cmd", tmp_path / "out")
+    assert shipped.suffix == ".pt" and shipped.read_bytes() == weights_of(fat.read_bytes())
+    a = evaluate_policy(load_policy(fat.read_bytes(), config)).actions
+    weights, config_again, _ = files.load_policy_file(shipped)  # checked against the SHA256SUMS written beside it
+    np.testing.assert_array_equal(evaluate_policy(load_policy_weights(weights, config_again)).actions, a)
+    np.testing.assert_array_equal(evaluate_policy(load_policy(load_shipped_policy(shipped).policy_zip, config)).actions, a)
     assert shipped_policy_path(TrainParams(arm=ArmParams(name="original")), tmp_path / "out") is None
     assert load_shipped_policy(shipped).steps == 1 and json.loads(shipped.with_suffix(".json").read_text())["command"] == "cmd"
     # The same run extended (more steps, --resume) keeps the earlier stage's command first.
@@ -59,8 +62,8 @@ def test_the_command_line_ships_into_another_folder(tmp_path):
     (run / "policy.json").write_text(json.dumps(sidecar))
     main([str(run), "kept_run", "cmd", str(tmp_path / "kept")])
     record = json.loads((tmp_path / "kept" / "kept_run.json").read_text())
-    assert record["policy_zip"] == "kept_run.zip" and record["commands"] == ["cmd"]
-    assert (tmp_path / "kept" / "kept_run.zip").is_file()
+    assert record["weights"] == "kept_run.pt" and record["commands"] == ["cmd"]
+    assert (tmp_path / "kept" / "kept_run.pt").is_file()
 
 
 def test_the_shipped_horizontal_policy_reaches_its_targets():

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import io
+import pickle
 
+import cloudpickle
 import numpy as np
 import pytest
 import torch as th
@@ -105,7 +107,11 @@ def test_policy_handle_predicts_clipped_mean_actions():
     assert handle.train_params.preset == "smoke"
 
 
-def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_run(tmp_path):
+def _refuse(*_a, **_k):
+    raise AssertionError("a pickle was loaded")
+
+
+def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_run(tmp_path, monkeypatch):
     full = train_policy(tiny(4))
     # An interrupted run: the same job, checkpointing every update, cancelled during its
     # third rollout; the latest checkpoint then holds two updates.
@@ -116,11 +122,15 @@ def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_r
         train_policy(tiny(4, checkpoint_every=1), stop_at_third, checkpoint_dir=ckpt_dir)
     latest = latest_checkpoint(ckpt_dir)
     assert latest is not None and load_checkpoint(latest).steps == 2 * UPDATE
-    saved = PPO.load(latest / "model.zip", device="cpu")
-    assert saved.num_timesteps == 2 * UPDATE
+    saved = th.load(latest / "model.pt", weights_only=True)  # tensors and plain containers only
+    assert set(saved) == {"policy", "policy.optimizer"} and load_checkpoint(latest).state["n_updates"] == 2 * 10
 
     reports: list[float] = []
-    resumed = train_policy(tiny(4), Reporter(lambda f, m, x=None: reports.append(f)), resume_from=ckpt_dir)
+    with monkeypatch.context() as no_pickles:  # the resume reads no pickle
+        for target, name in [(pickle, "loads"), (pickle, "load"), (pickle, "Unpickler"), (cloudpickle, "loads"), (cloudpickle, "load")]:
+            no_pickles.setattr(target, name, _refuse)
+        no_pickles.setattr(PPO, "load", _refuse)
+        resumed = train_policy(tiny(4), Reporter(lambda f, m, x=None: reports.append(f)), resume_from=ckpt_dir)
     assert reports[0] == pytest.approx(3 / 4)  # step count restored: the first report is update 3
     assert resumed.steps == full.steps == 4 * UPDATE
     assert [r["steps"] for r in resumed.learning_curve] == [UPDATE * k for k in (1, 2, 3, 4)]

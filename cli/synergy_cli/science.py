@@ -86,11 +86,11 @@ def cmd_evaluate(a: argparse.Namespace) -> None:
     from synergy_core.evaluation import evaluate_policy
     from synergy_core.experiment.files import load_policy_file, write_npz
     from synergy_core.params import EvaluateParams
-    from synergy_core.training import load_policy
+    from synergy_core.training.policy import load_policy_weights
 
     p = _model(EvaluateParams, {"policy": a.policy, "task.target_set": a.target_set, "task.n_directions": a.n_directions}, a.params)
-    zip_bytes, config, _ = load_policy_file(Path(p.policy))
-    result = evaluate_policy(load_policy(zip_bytes, config), p.task, p.arm)
+    weights, config, _ = load_policy_file(Path(p.policy))
+    result = evaluate_policy(load_policy_weights(weights, config), p.task, p.arm)
     for i, (t, h) in enumerate(zip(result.target_error_cm, result.home_error_cm)):
         print(f"target {i:2d}: {t:7.3f} cm at the target, {h:7.3f} cm at home")
     _print_errors(result.summary())
@@ -103,11 +103,11 @@ def cmd_extract(a: argparse.Namespace) -> None:
     from synergy_core.experiment.files import load_policy_file, write_npz
     from synergy_core.params import ExtractParams
     from synergy_core.synergies import extract_synergies
-    from synergy_core.training import load_policy
+    from synergy_core.training.policy import load_policy_weights
 
     p = _model(ExtractParams, {"policy": a.policy, "max_synergies": a.max_synergies}, a.params)
-    zip_bytes, config, _ = load_policy_file(Path(p.policy))
-    ev = evaluate_policy(load_policy(zip_bytes, config), p.task)
+    weights, config, _ = load_policy_file(Path(p.policy))
+    ev = evaluate_policy(load_policy_weights(weights, config), p.task)
     result = extract_synergies(ev.actions, p)
     for n, r2 in enumerate(result.r2_curve, start=1):
         print(f"L = {n}: R^2 = {r2:.4f}")
@@ -231,7 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help=params_help)
 
     p = add("evaluate", cmd_evaluate, "Run a policy deterministically on a target set and print the errors (cm).")
-    p.add_argument("policy", help="a policy .zip written by 'synergy train' or 'synergy experiment'")
+    p.add_argument("policy", help="a policy .zip written by 'synergy train' or 'synergy experiment', or a shipped .pt (assets/policies)")
     p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
     p.add_argument("--n-directions", type=int, choices=[8, 32], default=None)
     p.add_argument("--out", help="save actions, hand trajectories and errors as .npz")

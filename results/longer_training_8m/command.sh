@@ -3,7 +3,7 @@
 # seeds 0 and 1 as the plan's: the same runs as results/longer_training's 4 M, on a schedule
 # twice as long), then the full 9 x 9 error maps of the two new planes (3 repeats x 8 targets
 # x 500 generations per cell). Output: summary.json, r2_curves.json, maps/, run.json,
-# trajectories/; the two policies, slimmed, are shipped as assets/policies/original_*.zip,
+# trajectories/; the two policies are shipped as their weights, assets/policies/original_*.pt,
 # and results/paper replays these maps. Rerunning resumes: training from
 # runs/long8m/checkpoints, the maps from maps/*_activations.npz (copy them into
 # runs/long8m/maps/ on a fresh checkout).

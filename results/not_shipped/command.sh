@@ -10,15 +10,16 @@
 # so that a later train_policies.sh <name> does not resume (and ship) it.
 set -e
 export OPENBLAS_NUM_THREADS=1
-restore() { git checkout -- "assets/policies/$1.zip" "assets/policies/$1.json"; }
+restore() { git checkout -- "assets/policies/$1.pt" "assets/policies/$1.json" assets/policies/SHA256SUMS; }
 for run in original_sagittal:16000000 shorter_horizontal:8000000; do
   name=${run%%:*}; tag=$(( ${run#*:} / 1000000 ))m
   [ ! -e "runs/policies/$name" ] || { echo "runs/policies/$name exists: move it aside first"; exit 2; }
   trap "restore $name" EXIT
   sh scripts/train_policies.sh "$run"
-  cp "assets/policies/$name.zip" "results/not_shipped/policies/${name}_$tag.zip"
-  sed "s/\"policy_zip\": \"$name.zip\"/\"policy_zip\": \"${name}_$tag.zip\"/" \
+  cp "assets/policies/$name.pt" "results/not_shipped/policies/${name}_$tag.pt"
+  sed "s/\"weights\": \"$name.pt\"/\"weights\": \"${name}_$tag.pt\"/" \
     "assets/policies/$name.json" > "results/not_shipped/policies/${name}_$tag.json"
+  .venv/bin/python -m synergy_core.training.shipped --sums results/not_shipped/policies
   restore "$name"; trap - EXIT
   mv "runs/policies/$name" "runs/policies/${name}_$tag"
 done
@@ -43,8 +44,10 @@ variant relu "--seed 1 --params '{\"activation\": \"relu\"}'"
 mkdir -p runs/transfer_8m/maps
 cp results/paper/maps/frontal_activations.npz runs/transfer_8m/maps/
 trap "restore shorter_horizontal" EXIT
-cp results/not_shipped/policies/shorter_horizontal_8m.zip assets/policies/shorter_horizontal.zip
-cp results/not_shipped/policies/shorter_horizontal_8m.json assets/policies/shorter_horizontal.json
+cp results/not_shipped/policies/shorter_horizontal_8m.pt assets/policies/shorter_horizontal.pt
+sed 's/"weights": "shorter_horizontal_8m.pt"/"weights": "shorter_horizontal.pt"/' \
+  results/not_shipped/policies/shorter_horizontal_8m.json > assets/policies/shorter_horizontal.json
+.venv/bin/python -m synergy_core.training.shipped --sums
 .venv/bin/synergy experiment run --preset fast --seed 0 --out runs/transfer_8m \
   --params '{"shipped_policies": true, "sweep_sets": ["frontal"], "arm_transfer": true}'
 cp runs/transfer_8m/summary.json runs/transfer_8m/r2_curves.json runs/transfer_8m/run.json \

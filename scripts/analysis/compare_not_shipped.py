@@ -19,7 +19,7 @@ from synergy_core.generalize import Arena
 from synergy_core.params import ArmParams, TaskParams
 from synergy_core.simulate import open_loop_returns
 from synergy_core.task import ReachingTask, effort_cost
-from synergy_core.training import load_policy
+from synergy_core.training.policy import load_policy_weights
 
 HERE = Path(__file__).resolve().parents[2] / "results" / "not_shipped"
 SHIPPED = HERE.parents[1] / "assets" / "policies"
@@ -33,8 +33,8 @@ RUNS = {
 
 
 def scores(path: Path, task: TaskParams, arm: ArmParams) -> dict[str, float | int | list[float]]:
-    zip_bytes, config, sidecar = load_policy_file(path)
-    actions = evaluate_policy(load_policy(zip_bytes, config), task, arm).actions
+    weights, config, sidecar = load_policy_file(path)
+    actions = evaluate_policy(load_policy_weights(weights, config), task, arm).actions
     spec = ArmSpec.from_params(arm)
     arena = Arena.build(spec, ReachingTask.from_params(task, spec), nthread=1)
     g, target_cm, home_cm = open_loop_returns(arena.sim, arena.kin, actions, arena.task.targets, arena.task)
@@ -48,8 +48,8 @@ def scores(path: Path, task: TaskParams, arm: ArmParams) -> dict[str, float | in
 
 def compare(arm: str, target_set: str, longer_run: str) -> dict[str, dict]:
     task, arm_p = TaskParams(target_set=target_set), ArmParams(name=arm)
-    return {"shipped": scores(SHIPPED / f"{arm}_{target_set}.zip", task, arm_p),
-            "not_shipped": scores(HERE / "policies" / f"{longer_run}.zip", task, arm_p)}
+    return {"shipped": scores(SHIPPED / f"{arm}_{target_set}.pt", task, arm_p),
+            "not_shipped": scores(HERE / "policies" / f"{longer_run}.pt", task, arm_p)}
 
 
 if __name__ == "__main__":

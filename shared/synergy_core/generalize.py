@@ -8,7 +8,7 @@ pycma itself with ``engine="pycma"`` and for populations below 6). The searches 
 core its searches advance one generation together, their candidates in one native rollout.
 A search runs ``generations`` generations (``stop="paper"``) or ends once converged
 (``stop="converged"``, pycma's tolfun/tolfunhist/tolx), from mean 0 or from a warm start
-(``search_pool.WarmStart``); ``search_pool`` schedules them.
+(``search_pool.WarmStart``, the best-scoring of several); ``search_pool`` schedules them.
 """
 
 from __future__ import annotations
@@ -40,12 +40,12 @@ SNAPSHOT_GENERATIONS = (1, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
 @dataclass
 class SearchGroup:
-    """Searches sharing one W': R repeats x N targets, from 0 or from ``start``."""
+    """Searches sharing one W': R repeats x N targets, from 0 or from the best of ``starts``."""
 
     W: np.ndarray
     targets: np.ndarray
     repeats: int
-    start: WarmStart | None = None
+    starts: tuple[WarmStart, ...] = ()
 
     @property
     def n_synergies(self) -> int:
@@ -95,8 +95,8 @@ def run_searches(
     Searches sharing (dimension, popsize) advance as one stacked CMA-ES
     (``cma_batch.BatchedCMA``, pycma's numbers to the bit) unless ``params.engine`` is
     "pycma" or the population is below 6 (pycma then mirrors): those run pycma itself.
-    Each search draws from its own stream (seed, repeat, target) and starts at 0 or at its
-    group's ``start`` (``search_pool.WarmStart``), so a search gives the same numbers
+    Each search draws from its own stream (seed, repeat, target) and starts at 0 or at the
+    best of its group's ``starts`` (``search_pool.WarmStart``), so a search gives the same numbers
     whatever runs beside it; the lanes hold at most ``capacity`` searches each (default:
     an equal share of all) and take ready ones as theirs end (``_search_in_lanes``).
     ``on_result(k, result)`` receives each group's result as soon as its searches ended.
@@ -104,7 +104,7 @@ def run_searches(
     reporter = reporter or Reporter()
     n_gen = params.generations
     snapshots = [s for s in SNAPSHOT_GENERATIONS if s <= n_gen] or [n_gen]
-    jobs = [Job(g.W, g.targets, g.repeats, g.start) for g in groups]
+    jobs = [Job(g.W, g.targets, g.repeats, g.starts) for g in groups]
     n_searches = sum(g.n_searches for g in groups)
     n_lanes = max(1, min(len(arena.lanes), n_searches))
     capacity = capacity or math.ceil(n_searches / n_lanes)
@@ -155,7 +155,7 @@ def _search_in_lanes(ledger: Ledger, arena: Arena, reporter: Reporter, finalize:
             taken = ledger.take(i, block=population.live == 0, stop=stop)
             if taken is None:
                 return
-            population.admit(taken)
+            population.admit(taken, lane, arena)
             if population.live:
                 ended, answers = population.step(lane, arena)
                 ledger.finish(i, ended, answers)

@@ -148,8 +148,9 @@ class CMAParams(StrictModel):
     init: Literal["zero", "neighbour"] = Field(
         default="zero",
         description="zero: every search starts at mean 0 with sigma0; neighbour (error maps): a cell's "
-        "searches start from the answers of an already finished neighbouring cell, (L_h - 1, L_s) or else "
-        "(L_h, L_s - 1), zeros for the new synergy, with step size neighbour_sigma0.",
+        "searches start from the answers of its finished neighbouring cells, (L_h - 1, L_s) and (L_h, L_s - 1), "
+        "zeros for the new synergy, each search from the one whose torques score best in the cell's own "
+        "repertory, with step size neighbour_sigma0.",
     )
     neighbour_sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
         default=NEIGHBOUR_SIGMA0, description="Initial step size of a warm-started search (init=neighbour)."

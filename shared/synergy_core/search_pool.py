@@ -5,8 +5,8 @@ so its numbers depend on nothing that runs beside it. That lets the scheduler tr
 searches as units of work: each core (lane) holds a population of searches that advance
 one generation together (stacked engines, one rollout per generation), a search leaves the
 population as soon as it ends (``CMAParams.stop``) and the lane takes ready searches from
-a shared queue to keep its share of the work. A search warm-started from another's answer
-(``WarmStart``) becomes ready when that one ends.
+a shared queue to keep its share of the work. A search warm-started from others' answers
+(``WarmStart``) becomes ready when they have ended, and begins at the one that scores best.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 
 from . import choices, cma_batch
 from .params import CMAParams
-from .simulate import BatchSimulator, score_open_loop
+from .simulate import BatchSimulator, open_loop_returns, score_open_loop
 from .synergies import decode
 
 
@@ -116,12 +116,13 @@ class WarmStart:
 
 @dataclass(frozen=True)
 class Job:
-    """What a search needs from its group: the repertory W', its targets, its start."""
+    """What a search needs from its group: the repertory W', its targets, its starts (none:
+    from 0; several: from the one whose answer scores best in W')."""
 
     W: np.ndarray
     targets: np.ndarray
     repeats: int
-    start: WarmStart | None
+    starts: tuple[WarmStart, ...] = ()
 
     @property
     def n_synergies(self) -> int:
@@ -158,8 +159,11 @@ class Ledger:
             [np.zeros((len(snapshots), jobs[k].n_synergies)) for k, _, _ in self.searches] if keep_history else None
         )
         self.start_mean: dict[int, np.ndarray] = {}
+        # A warm-started search's candidate means, one per start (None until its parent
+        # ends); a search with more than one keeps them until a lane scores them.
+        self.start_options: dict[int, list[np.ndarray | None]] = {}
         self.start_sigma = np.full(P, params.sigma0)
-        self.children: dict[int, list[int]] = {}
+        self.children: dict[int, list[tuple[int, int]]] = {}
         self.ready: deque[int] = deque()
         self.left_in_group = [g.repeats * len(g.targets) for g in jobs]
         self.completed: deque[int] = deque()  # groups whose searches have all ended
@@ -171,16 +175,27 @@ class Ledger:
             self._plan_start(i, k, r * len(jobs[k].targets) + n)
 
     def _plan_start(self, i: int, k: int, row: int) -> None:
-        start = self.jobs[k].start
-        if start is None:
+        starts = self.jobs[k].starts
+        if not starts:
             self.ready.append(i)
             return
         self.start_sigma[i] = self.params.neighbour_sigma0
-        if start.h is not None:
-            self.start_mean[i] = start.mean(start.h[row], search_dimension(self.jobs[k].n_synergies))
-            self.ready.append(i)
-        else:
-            self.children.setdefault(int(self.first[start.group]) + row, []).append(i)
+        dim = search_dimension(self.jobs[k].n_synergies)
+        self.start_options[i] = [s.mean(s.h[row], dim) if s.h is not None else None for s in starts]
+        for j, s in enumerate(starts):
+            if s.h is None:
+                self.children.setdefault(int(self.first[s.group]) + row, []).append((i, j))
+        self._release(i)
+
+    def _release(self, i: int) -> None:
+        """Make search ``i`` ready once every start it has is known."""
+        options = self.start_options[i]
+        if any(o is None for o in options):
+            return
+        if len(options) == 1:
+            self.start_mean[i] = options[0]
+            del self.start_options[i]
+        self.ready.append(i)
 
     @property
     def n_searches(self) -> int:
@@ -207,10 +222,10 @@ class Ledger:
             for i, x in zip(ended, answers):
                 k = self.searches[i][0]
                 self.answers[i] = activations(x, self.jobs[k].n_synergies)
-                for child in self.children.get(i, []):
-                    ck = self.searches[child][0]
-                    self.start_mean[child] = self.jobs[ck].start.mean(self.answers[i], search_dimension(self.jobs[ck].n_synergies))
-                    self.ready.append(child)
+                for child, j in self.children.get(i, []):
+                    job = self.jobs[self.searches[child][0]]
+                    self.start_options[child][j] = job.starts[j].mean(self.answers[i], search_dimension(job.n_synergies))
+                    self._release(child)
                 self.left_in_group[k] -= 1
                 if self.left_in_group[k] == 0:
                     self.completed.append(k)
@@ -244,9 +259,10 @@ class Population:
     def live(self) -> int:
         return sum(len(m) for m in self.members.values())
 
-    def admit(self, positions: list[int]) -> None:
+    def admit(self, positions: list[int], lane: BatchSimulator, arena) -> None:
         """Start the searches ``positions`` (grouped by engine) in this population."""
         L, params = self.ledger, self.ledger.params
+        self._choose_starts([i for i in positions if i in L.start_options], lane, arena)
         by_key: dict[tuple[int, int], list[int]] = {}
         for i in positions:
             n_syn = L.jobs[L.searches[i][0]].n_synergies
@@ -261,6 +277,25 @@ class Population:
             else:
                 self.engines[key], self.members[key] = engine, list(idx)
         self._segment()
+
+    def _choose_starts(self, positions: list[int], lane: BatchSimulator, arena) -> None:
+        """A search with several starts begins at the one whose torques score the highest
+        return G for its target in its own W' (the first on ties): one rollout a start."""
+        if not positions:
+            return
+        L = self.ledger
+        with L.cond:
+            options = {i: np.array(L.start_options.pop(i)) for i in positions}
+        controls, goals = [], []
+        for i, X in options.items():
+            k, _, n = L.searches[i]
+            controls.append(decode(L.jobs[k].W, activations(X, L.jobs[k].n_synergies)))
+            goals.append(np.repeat(L.jobs[k].targets[n][None], len(X), axis=0))
+        G, _, _ = open_loop_returns(lane, arena.kin, np.concatenate(controls), np.concatenate(goals), arena.task)
+        offset = 0
+        for i, X in options.items():
+            L.start_mean[i] = X[int(np.argmax(G[offset : offset + len(X)]))]
+            offset += len(X)
 
     def _segment(self) -> None:
         self.segments = []

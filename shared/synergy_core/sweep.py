@@ -6,8 +6,9 @@ cores, each generation's candidates of many cells in one batched rollout, a lane
 new searches as its own end. Seeds depend only on (seed, repeat, target), so with searches
 from 0 a cell gives the same numbers alone (``sweep_cell``, as the service fans cells out)
 as inside a whole sweep. With ``init="neighbour"`` a cell's searches start from the
-answers of its neighbour (``neighbour``), one synergy fewer: cells then run in order of
-L' and a cell alone needs its neighbour's answers.
+answers of its neighbours (``neighbours``: one synergy fewer of either kind), each search
+from the one that scores best in the cell's own repertory: cells then run in order of L'
+and a cell alone needs its neighbours' answers.
 """
 
 from __future__ import annotations
@@ -40,15 +41,13 @@ def cells(params: SweepParams) -> list[Cell]:
     return sorted(grid, key=lambda c: (c[0] + c[1], c[0])) if params.cma.init == "neighbour" else grid
 
 
-def neighbour(lh: int, ls: int, params: SweepParams) -> Cell | None:
-    """The cell a warm-started (lh, ls) starts from: the next smaller L_h of the grid with
-    this L_s, else the next smaller L_s with this L_h (at least one synergy); None for the
-    cells that start from 0."""
+def neighbours(lh: int, ls: int, params: SweepParams) -> list[Cell]:
+    """The cells a warm-started (lh, ls) starts from: the next smaller L_h of the grid with
+    this L_s and the next smaller L_s with this L_h (each with at least one synergy); none
+    for the cells that start from 0."""
     smaller_h = [v for v in params.lh_values if v < lh and v + ls > 0]
-    if smaller_h:
-        return max(smaller_h), ls
     smaller_s = [v for v in params.ls_values if v < ls and lh + v > 0]
-    return (lh, max(smaller_s)) if smaller_s else None
+    return ([(max(smaller_h), ls)] if smaller_h else []) + ([(lh, max(smaller_s))] if smaller_s else [])
 
 
 def warm_start(lh: int, ls: int, parent: Cell, h: np.ndarray | None = None, group: int | None = None) -> WarmStart:
@@ -60,9 +59,11 @@ def warm_start(lh: int, ls: int, parent: Cell, h: np.ndarray | None = None, grou
     return WarmStart(insert_at=lh + pls, n_new=ls - pls, h=h, group=group)
 
 
-def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.ndarray, repeats: int, start: WarmStart | None = None) -> SearchGroup:
+def cell_group(
+    sources: list[ExtractionResult], lh: int, ls: int, targets: np.ndarray, repeats: int, starts: tuple[WarmStart, ...] = ()
+) -> SearchGroup:
     W = combine([sources[0].repertory(lh), sources[1].repertory(ls)])
-    return SearchGroup(W=W, targets=targets, repeats=repeats, start=start)
+    return SearchGroup(W=W, targets=targets, repeats=repeats, starts=starts)
 
 
 def _arena(params: SweepParams) -> Arena:
@@ -76,20 +77,21 @@ def sweep_cell(
     ls: int,
     params: SweepParams,
     reporter: Reporter | None = None,
-    neighbour_h: np.ndarray | None = None,
+    neighbour_h: dict[Cell, np.ndarray] | None = None,
 ) -> GeneralizationResult:
     """One cell of the map on its own; with ``init="neighbour"`` it needs the answers h
-    (R, N, L') of its ``neighbour`` cell, unless it has none."""
-    parent = neighbour(lh, ls, params) if params.cma.init == "neighbour" else None
-    if parent is not None and neighbour_h is None:
+    (R, N, L') of each of its ``neighbours``, unless it has none."""
+    parents = neighbours(lh, ls, params) if params.cma.init == "neighbour" else []
+    missing = [c for c in parents if c not in (neighbour_h or {})]
+    if missing:
         raise ValueError(
-            f"cma.init='neighbour': cell ({lh}, {ls}) starts from cell {parent}'s answers; "
-            "sweep the map as a whole or pass that cell's h"
+            f"cma.init='neighbour': cell ({lh}, {ls}) starts from the answers of cells {parents}; "
+            f"sweep the map as a whole or pass the h of {missing}"
         )
-    start = warm_start(lh, ls, parent, h=np.reshape(neighbour_h, (-1, sum(parent)))) if parent is not None else None
+    starts = tuple(warm_start(lh, ls, c, h=np.reshape(neighbour_h[c], (-1, sum(c)))) for c in parents)
     arena = _arena(params)
     try:
-        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats, start)
+        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats, starts)
         result = run_searches([group], arena, params.cma, reporter, keep_history=False)[0]
     finally:
         arena.close()
@@ -165,13 +167,12 @@ def sweep(
     index = {c: k for k, c in enumerate(grid)}
     groups = []
     for lh, ls in grid:
-        parent = neighbour(lh, ls, params) if params.cma.init == "neighbour" else None
-        start = None
-        if parent in results:
-            start = warm_start(lh, ls, parent, h=np.reshape(results[parent].h, (-1, sum(parent))))
-        elif parent is not None:
-            start = warm_start(lh, ls, parent, group=index[parent])
-        groups.append(cell_group(sources, lh, ls, targets, repeats, start))
+        parents = neighbours(lh, ls, params) if params.cma.init == "neighbour" else []
+        starts = tuple(
+            warm_start(lh, ls, c, h=np.reshape(results[c].h, (-1, sum(c)))) if c in results else warm_start(lh, ls, c, group=index[c])
+            for c in parents
+        )
+        groups.append(cell_group(sources, lh, ls, targets, repeats, starts))
     unsaved: list[Cell] = []
 
     def cell_done(k: int, r: GeneralizationResult) -> None:

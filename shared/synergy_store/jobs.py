@@ -235,14 +235,18 @@ def finish(
     return res.rowcount == 1
 
 
-def take_for_advance(s: Session, job_id: uuid.UUID, owner: str, stage: str, lease_seconds: float) -> bool:
-    """Lease a waiting orchestrator to move it on from ``stage``; False if another advance
-    holds it, or it moved on, or ended."""
+def take_for_advance(s: Session, job_id: uuid.UUID, owner: str, stage: str, lease_seconds: float, progress: float | None = None) -> bool:
+    """Lease a waiting orchestrator to move it on from ``stage`` (and set its ``progress``:
+    the finished stage's end, where readers saw it while its children ran); False if
+    another advance holds it, or it moved on, or ended."""
     now = db_now(s)
+    values: dict[str, Any] = {"lease_owner": owner, "lease_expires_at": now + timedelta(seconds=lease_seconds), "updated_at": now}
+    if progress is not None:
+        values["progress"] = progress
     return bool(s.execute(
         update(Job)
         .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
-        .values(lease_owner=owner, lease_expires_at=now + timedelta(seconds=lease_seconds), updated_at=now)
+        .values(**values)
         .execution_options(synchronize_session=False)
     ).rowcount)
 

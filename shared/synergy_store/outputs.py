@@ -7,7 +7,7 @@ parts go to ``arrays`` as .npy blobs, the rest to JSON columns.
 from __future__ import annotations
 
 import uuid
-from dataclasses import MISSING, fields
+from dataclasses import MISSING, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -52,17 +52,35 @@ def _rebuild(cls: type, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> 
     return cls(**values)
 
 
-def save_policy(s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str) -> Policy:
-    """The policy as its weights and config (no pickle is stored), and the size of the SB3
-    zip a download makes from them (made once here, where torch is loaded anyway)."""
+@dataclass(frozen=True)
+class StoredPolicy:
+    """What the store keeps of a trained policy: its weights (no pickle) and the size of the
+    SB3 zip a download makes from them."""
+
+    weights: bytes
+    download_bytes: int
+
+
+def stored_policy(result: TrainResult) -> StoredPolicy:
+    """The weights out of the training's SB3 zip and its download's size: torch work, done
+    before the final transaction rather than inside it."""
     from synergy_core.training.policy import sb3_zip
 
     weights = weights_of(result.policy_zip)
+    return StoredPolicy(weights=weights, download_bytes=len(sb3_zip(weights, result.config)))
+
+
+def save_policy(
+    s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str, stored: StoredPolicy | None = None
+) -> Policy:
+    """The policy as its weights and config (no pickle is stored); ``stored`` as made by
+    ``stored_policy`` beforehand (made here when not given)."""
+    stored = stored or stored_policy(result)
     row = Policy(
         id=uuid.uuid4(),
         job_id=job_id,
-        weights=weights,
-        download_bytes=len(sb3_zip(weights, result.config)),
+        weights=stored.weights,
+        download_bytes=stored.download_bytes,
         config=_jsonable(result.config),
         arm=arm,
         target_set=target_set,

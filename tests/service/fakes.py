@@ -53,6 +53,6 @@ def add_policy(s: Session, junk: bool = False) -> uuid.UUID:
         s.add(row)
         s.flush()
         return row.id
-    shipped = load_shipped_policy(SHIPPED_POLICY_DIR / "original_horizontal.zip")
+    shipped = load_shipped_policy(SHIPPED_POLICY_DIR / "original_horizontal.pt")
     tr = TrainResult(policy_zip=shipped.policy_zip, config=shipped.config, learning_curve=[{"steps": 1.0}], steps=1000, wall_time_s=1.0)
     return outputs.save_policy(s, jid, tr, {"name": "original"}, "horizontal").id

@@ -129,3 +129,18 @@ def test_children_are_keyed_by_id_not_role(settings: Settings, celery_app: Any) 
         s.get(Job, b).status = "succeeded"  # type: ignore[union-attr]
         s.get(Job, a).status = "running"  # type: ignore[union-attr]
     assert engine.advance_job(settings, celery_app, parent) == "waiting"  # one of the two is still running
+
+
+def test_a_parent_moving_on_from_a_stage_keeps_the_progress_its_readers_saw(settings: Settings) -> None:
+    """While its children run, a reader sees the stage's span fill up; the advance that
+    takes the parent on sets the span's end, so the progress never drops back to its start."""
+    with session_scope(settings.database_url) as s:
+        parent = jobs.create_job(s, "experiment", {"preset": "smoke"}).id
+        assert jobs.claim(s, parent, "orch", 30)
+        kid = jobs.create_job(s, "train", {"preset": "smoke"}, parent_id=parent, role="train:horizontal").id
+        assert jobs.release_to_parent(s, parent, "orch", "train", {"_stage_children": [str(kid)], "span": [0.0, 0.55]}, "training")
+        jobs.set_progress(s, parent, 0.0)
+    with session_scope(settings.database_url) as s:
+        assert jobs.take_for_advance(s, parent, "next", "train", 30, progress=0.55)
+    with session_scope(settings.database_url) as s:
+        assert s.get(Job, parent).progress == 0.55  # type: ignore[union-attr]

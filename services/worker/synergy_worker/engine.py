@@ -65,13 +65,16 @@ def advance_job(settings: Settings, celery: Any, job_id: uuid.UUID) -> str:
             return "skipped"
         mine = set((job.state or {}).get("_stage_children", []))
         stage_kids = {str(k.id): k for k in store.children(s, job_id) if str(k.id) in mine}
-        stage = job.stage
+        stage, span = job.stage, (job.state or {}).get("span")
     bad = [k for k in stage_kids.values() if k.status in ("failed", "cancelled")]
     if not bad and any(k.status not in FINISHED for k in stage_kids.values()):
         return "waiting"
     owner = worker_id()
+    # Readers showed the stage's span filling as its children ran (jobs.service.read), so
+    # the job moves on from the span's end, not back to the start it was released at.
+    done_at = float(span[1]) if span and not bad else None
     with writes() as s, s.begin():
-        if not store.take_for_advance(s, job_id, owner, stage, settings.lease_seconds):
+        if not store.take_for_advance(s, job_id, owner, stage, settings.lease_seconds, progress=done_at):
             return "skipped"  # another advance won
         row = store.get_job(s, job_id)
         assert row is not None

@@ -55,9 +55,10 @@ def train(ctx: JobContext) -> Writer:
     else:
         ckpt.mkdir(parents=True, exist_ok=True)
         result = train_policy(p, ctx.reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt))
+    stored = outputs.stored_policy(result)
 
     def write(s: Session) -> None:
-        outputs.save_policy(s, ctx.job_id, result, p.arm.model_dump(mode="json"), p.task.target_set)
+        outputs.save_policy(s, ctx.job_id, result, p.arm.model_dump(mode="json"), p.task.target_set, stored)
         _learning_curve_figure(s, ctx.job_id, result)
 
     # Only once the policy is in the store: a final write that fails keeps what resumes it.

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..params import TrainParams
-from ..results import TrainResult
+from ..results import TrainResult, weights_of
 
 
 def write_json(path: Path, obj: Any) -> Path:
@@ -125,12 +125,20 @@ def save_policy(directory: Path, key: str, result: TrainResult) -> Path:
 
 
 def load_policy_file(path: Path, default_params: TrainParams | None = None) -> tuple[bytes, dict[str, Any], dict[str, Any]]:
-    """(zip bytes, config, sidecar) of a policy saved by ``save_policy`` or a bare SB3 zip."""
+    """(weights, config, sidecar) of a policy file: shipped weights (``.pt``) with their
+    sidecar, an SB3 zip saved by ``save_policy``, or a bare SB3 zip. Files listed in a
+    ``SHA256SUMS`` beside them (the shipped ones) are checked against it."""
+    from ..training.shipped import SUMS, WEIGHTS_SUFFIX, verified_bytes
+
     path = Path(path)
+    read = verified_bytes if (path.parent / SUMS).is_file() else Path.read_bytes
     sidecar_path = path.with_suffix(".json")
-    sidecar = json.loads(sidecar_path.read_text()) if sidecar_path.exists() else {}
+    sidecar = json.loads(read(sidecar_path)) if sidecar_path.exists() else {}
+    if path.suffix == WEIGHTS_SUFFIX and "config" not in sidecar:
+        raise ValueError(f"{path} holds weights only; the network is rebuilt from the config in {sidecar_path}, which is missing")
     config = sidecar.get("config") or {"params": (default_params or TrainParams()).model_dump()}
-    return path.read_bytes(), config, sidecar
+    data = read(path)
+    return (data if path.suffix == WEIGHTS_SUFFIX else weights_of(data)), config, sidecar
 
 
 def environment_record() -> dict[str, Any]:

@@ -23,6 +23,7 @@ from ..results import ExtractionResult
 from ..sweep import cells, sweep
 from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
+from ..training.policy import load_policy_weights
 from . import files
 from .plan import ALL_SETS, TRAINED_SETS, ExperimentPlan, plan_experiment
 from .report import make_figures, write_figures
@@ -36,8 +37,8 @@ def obtain_policy(plan: ExperimentPlan, key: str, out: Path, reporter: Reporter)
     """Load the given or shipped policy, or train it (resuming from this folder's checkpoints)."""
     given = {"horizontal": plan.params.horizontal_policy, "sagittal": plan.params.sagittal_policy}.get(key)
     if given or key in plan.shipped:
-        zip_bytes, config, sidecar = files.load_policy_file(Path(given or plan.shipped[key]), plan.train[key])
-        return load_policy(zip_bytes, config), sidecar
+        weights, config, sidecar = files.load_policy_file(Path(given or plan.shipped[key]), plan.train[key])
+        return load_policy_weights(weights, config), sidecar
     checkpoints = out / "checkpoints" / files.file_stem(key)
     result = train_policy(plan.train[key], reporter, checkpoint_dir=checkpoints, resume_from=latest_checkpoint(checkpoints))
     files.save_policy(out / "policies", key, result)

@@ -1,10 +1,13 @@
-"""Checkpoints: one folder per save, ``step-<num_timesteps>/`` with ``model.zip`` and
+"""Checkpoints: one folder per save, ``step-<num_timesteps>/`` with ``model.pt`` and
 ``state.json``, written under a temporary name and renamed into place (atomic on POSIX),
 so a crash mid-save never leaves a half checkpoint that ``latest_checkpoint`` would pick.
 
-``model.zip`` is SB3's own save (weights, Adam state, num_timesteps); ``state.json`` holds
-what SB3 does not keep: the learning curve so far, the wall time spent, the resolved
-config and the RNG states.
+``model.pt`` holds the algorithm's torch state (the policy's and its optimizer's
+``state_dict``s, SB3's ``get_parameters``), read back with ``weights_only=True``: a
+checkpoint is tensors and plain containers, never a pickle, so resuming one runs no code
+from the file. ``state.json`` holds the rest: the step and update counts, the learning
+curve so far, the wall time spent, the resolved config and the RNG states. The model
+itself is rebuilt from that config.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-MODEL_FILE = "model.zip"
+MODEL_FILE = "model.pt"
 STATE_FILE = "state.json"
 _NAME = re.compile(r"^step-(\d+)$")
 KEEP_LAST = 3  # older checkpoints are pruned; a few MB each
@@ -51,15 +54,19 @@ def latest_checkpoint(directory: Path | str) -> Path | None:
 
 
 def save_checkpoint(directory: Path, model, state: dict[str, Any], keep_last: int = KEEP_LAST) -> Path:
-    """Write ``model`` (an SB3 algorithm) and ``state`` as ``directory/step-N``; prune old ones."""
+    """Write ``model``'s torch state (an SB3 algorithm) and ``state`` as ``directory/step-N``;
+    prune old ones."""
+    import torch as th
+
+
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     steps = int(model.num_timesteps)
     final = directory / f"step-{steps:012d}"
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=directory))
     try:
-        model.save(tmp / MODEL_FILE)
-        (tmp / STATE_FILE).write_text(json.dumps({**state, "steps": steps}))
+        th.save(model.get_parameters(), tmp / MODEL_FILE)
+        (tmp / STATE_FILE).write_text(json.dumps({**state, "steps": steps, "n_updates": int(model._n_updates)}))
         if final.exists():  # the same step saved twice (e.g. periodic then final)
             shutil.rmtree(final)
         os.replace(tmp, final)
@@ -81,3 +88,13 @@ def load_checkpoint(path: Path | str) -> Checkpoint:
         path = latest
     state = json.loads((path / STATE_FILE).read_text())
     return Checkpoint(path=path, steps=int(state["steps"]), state=state)
+
+
+def restore_model(model, ckpt: Checkpoint) -> None:
+    """Give a freshly built ``model`` (the checkpoint's recipe) the checkpoint's weights,
+    optimizer state and counters."""
+    import torch as th
+
+    model.set_parameters(th.load(ckpt.model_path, map_location="cpu", weights_only=True), exact_match=True, device="cpu")
+    model.num_timesteps = ckpt.steps
+    model._n_updates = int(ckpt.state["n_updates"])

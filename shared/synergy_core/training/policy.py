@@ -108,19 +108,23 @@ class LinearSchedule:
         return self.start * (f + (1.0 - f) * progress_remaining)
 
 
-def policy_kwargs(hp: dict[str, Any], arm: ArmSpec) -> dict[str, Any]:
-    """SB3 ``policy_kwargs`` for the resolved hyperparameters."""
+def _policy_kwargs(hp: dict[str, Any], scaling: dict[str, list[float]] | None, ortho_init: bool) -> dict[str, Any]:
     kwargs: dict[str, Any] = {
         "net_arch": dict(hp["net_arch"]),
         "activation_fn": {"tanh": th.nn.Tanh, "relu": th.nn.ReLU}[hp["activation"]],
         "log_std_init": hp["log_std_init"],
-        "ortho_init": hp["ortho_init"],
+        "ortho_init": ortho_init,
         "vf_lr_scale": hp["vf_lr_scale"],
     }
     if hp["normalize_obs"]:
         kwargs["features_extractor_class"] = ObsScaler
-        kwargs["features_extractor_kwargs"] = obs_scaling(arm)
+        kwargs["features_extractor_kwargs"] = scaling
     return kwargs
+
+
+def policy_kwargs(hp: dict[str, Any], arm: ArmSpec) -> dict[str, Any]:
+    """SB3 ``policy_kwargs`` for the resolved hyperparameters."""
+    return _policy_kwargs(hp, obs_scaling(arm), hp["ortho_init"])
 
 
 def sb3_custom_objects(hp: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -160,16 +164,8 @@ def _network(config: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box, di
     """The observation and action spaces and the SB3 ``policy_kwargs`` a config describes."""
     hp, scaling = config["hyperparams"], config["obs_scaling"]
     n_obs = len(scaling["offset"]) if scaling else 2 * choices.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
-    kwargs: dict[str, Any] = {
-        "net_arch": dict(hp["net_arch"]),
-        "activation_fn": {"tanh": th.nn.Tanh, "relu": th.nn.ReLU}[hp["activation"]],
-        "log_std_init": hp["log_std_init"],
-        "ortho_init": False,  # the weights are loaded next
-        "vf_lr_scale": hp["vf_lr_scale"],
-    }
-    if hp["normalize_obs"]:
-        kwargs["features_extractor_class"] = ObsScaler
-        kwargs["features_extractor_kwargs"] = {"offset": scaling["offset"], "scale": scaling["scale"]}
+    scaling = {"offset": scaling["offset"], "scale": scaling["scale"]} if scaling else None
+    kwargs = _policy_kwargs(hp, scaling, ortho_init=False)  # no init: the weights are loaded next
     # Actions leave predict() clipped to [-1, 1] (the control range) whatever the training
     # space was, so the space here only has to hold that range.
     obs_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float32)

@@ -1,28 +1,26 @@
 """The policies shipped with the product, so nobody waits for PPO to see the paper.
 
-``assets/policies/<arm>_<target set>.zip`` is an SB3 zip trained by
-``scripts/train_policies.sh`` (the ``fast`` preset); ``<name>.json`` beside it is its
-sidecar: config (params, seed, hyperparameters, package versions), learning curve, steps,
-wall time and the command that made it.
+``assets/policies/<arm>_<target set>.pt`` is a trained policy's weights, the network's
+``state_dict`` as ``torch.save`` writes it (read with ``weights_only=True``: no pickle);
+``<name>.json`` beside it is its sidecar: the config that rebuilds the network (params,
+seed, hyperparameters, observation scaling, package versions), learning curve, steps,
+wall time and the commands that made it. ``SHA256SUMS`` lists both, and every load checks
+them.
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
-import torch as th
-
 from ..arm import ASSET_DIR
 from ..params import TrainParams
-from ..results import TrainResult
+from ..results import TrainResult, weights_of
 
 SHIPPED_POLICY_DIR = ASSET_DIR / "policies"
-_OPTIMIZER_ENTRY = "policy.optimizer.pth"
+WEIGHTS_SUFFIX = ".pt"
 
 
 def shipped_name(params: TrainParams) -> str:
@@ -30,8 +28,8 @@ def shipped_name(params: TrainParams) -> str:
 
 
 def shipped_policy_path(params: TrainParams, directory: Path | None = None) -> Path | None:
-    """The shipped zip for this arm and target set, if there is one."""
-    path = (directory or SHIPPED_POLICY_DIR) / f"{shipped_name(params)}.zip"
+    """The shipped weights for this arm and target set, if there are any."""
+    path = (directory or SHIPPED_POLICY_DIR) / f"{shipped_name(params)}{WEIGHTS_SUFFIX}"
     return path if path.is_file() else None
 
 
@@ -39,9 +37,9 @@ SUMS = "SHA256SUMS"  # `sha256sum -c` reads it: "<hex>  <file name>" per shipped
 
 
 def write_sums(directory: Path | None = None) -> Path:
-    """(Re)write ``SHA256SUMS`` over every shipped zip and sidecar of ``directory``."""
+    """(Re)write ``SHA256SUMS`` over every shipped weights file and sidecar of ``directory``."""
     directory = directory or SHIPPED_POLICY_DIR
-    names = sorted(p.name for p in directory.iterdir() if p.suffix in (".zip", ".json"))
+    names = sorted(p.name for p in directory.iterdir() if p.suffix in (WEIGHTS_SUFFIX, ".json"))
     out = directory / SUMS
     out.write_text("".join(f"{hashlib.sha256((directory / n).read_bytes()).hexdigest()}  {n}\n" for n in names))
     return out
@@ -62,10 +60,12 @@ def verified_bytes(path: Path) -> bytes:
 
 def load_shipped_policy(path: Path) -> TrainResult:
     """A shipped policy as the training step would have returned it, its files checked
-    against ``SHA256SUMS``."""
+    against ``SHA256SUMS``; its SB3 zip is made from the weights, as a download's is."""
+    from .policy import sb3_zip
+
     sidecar = json.loads(verified_bytes(Path(path).with_suffix(".json")))
     return TrainResult(
-        policy_zip=verified_bytes(Path(path)),
+        policy_zip=sb3_zip(verified_bytes(Path(path)), sidecar["config"]),
         config=sidecar["config"],
         learning_curve=sidecar["learning_curve"],
         steps=int(sidecar["steps"]),
@@ -73,37 +73,15 @@ def load_shipped_policy(path: Path) -> TrainResult:
     )
 
 
-def slim_policy_zip(zip_bytes: bytes) -> bytes:
-    """The same SB3 zip with Adam's moment estimates zeroed, so it deflates to a third.
-
-    The weights, and so every action and evaluation, are untouched; only a training run
-    resumed from the slim zip would restart Adam's moments (checkpoints keep them).
-    """
-    out = io.BytesIO()
-    with zipfile.ZipFile(io.BytesIO(zip_bytes)) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
-        for info in src.infolist():
-            data = src.read(info)
-            if info.filename == _OPTIMIZER_ENTRY:
-                state = th.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-                for moments in state["state"].values():
-                    for name, value in moments.items():
-                        if name != "step" and isinstance(value, th.Tensor):
-                            value.zero_()
-                buffer = io.BytesIO()
-                th.save(state, buffer)
-                data = buffer.getvalue()
-            dst.writestr(info.filename, data, compress_type=zipfile.ZIP_DEFLATED, compresslevel=9)
-    return out.getvalue()
-
-
 def ship_policy(policy_zip: Path, sidecar: dict[str, Any], name: str, command: str, directory: Path | None = None) -> Path:
-    """Write ``<directory>/<name>.zip`` (slimmed) and its sidecar, recording ``command``."""
+    """Write the weights of a training run's SB3 zip as ``<directory>/<name>.pt`` and its
+    sidecar, recording ``command``; rewrite ``SHA256SUMS``."""
     directory = directory or SHIPPED_POLICY_DIR
     directory.mkdir(parents=True, exist_ok=True)
-    path = directory / f"{name}.zip"
+    path = directory / f"{name}{WEIGHTS_SUFFIX}"
     commands = _earlier_stages(path.with_suffix(".json"), sidecar) + [command]
-    path.write_bytes(slim_policy_zip(Path(policy_zip).read_bytes()))
-    meta = sidecar | {"policy_zip": path.name, "command": command, "commands": commands, "adam_moments": "zeroed (see slim_policy_zip)"}
+    path.write_bytes(weights_of(Path(policy_zip).read_bytes()))
+    meta = {k: v for k, v in sidecar.items() if k != "policy_zip"} | {"weights": path.name, "command": command, "commands": commands}
     path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
     write_sums(directory)
     return path
@@ -128,8 +106,8 @@ def _earlier_stages(old_sidecar: Path, sidecar: dict[str, Any]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """python -m synergy_core.training.shipped RUN_DIR NAME COMMAND [DIR]: ship
-    RUN_DIR/policy.zip as DIR/NAME.zip (DIR: assets/policies); ``--sums [DIR]``: rewrite
+    """python -m synergy_core.training.shipped RUN_DIR NAME COMMAND [DIR]: ship the weights
+    of RUN_DIR/policy.zip as DIR/NAME.pt (DIR: assets/policies); ``--sums [DIR]``: rewrite
     DIR/SHA256SUMS."""
     import sys
 

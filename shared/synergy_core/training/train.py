@@ -27,7 +27,7 @@ from ..progress import Reporter
 from ..results import TrainResult
 from ..vecenv import ReachVecEnv
 from .callbacks import TrainingCallback
-from .checkpoint import Checkpoint, load_checkpoint
+from .checkpoint import Checkpoint, load_checkpoint, restore_model
 from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
 from .presets import resolve
 from .spinning_up import SpinningUpPPO
@@ -181,13 +181,12 @@ def train_policy(
     curve: list[dict[str, float]] = []
     wall_offset = 0.0
     try:
+        model = build_ppo(params, hp, env)
         if ckpt is not None:
-            model = algorithm(hp).load(ckpt.model_path, env=env, device="cpu", custom_objects=sb3_custom_objects(hp))
+            restore_model(model, ckpt)
             curve = list(ckpt.state["learning_curve"])
             wall_offset = float(ckpt.state["wall_s"])
             _restore_rng(base, model, ckpt.state["rng"])
-        else:
-            model = build_ppo(params, hp, env)
         callback = TrainingCallback(
             hp["total_steps"],
             reporter,
