@@ -4,6 +4,7 @@
     .venv/bin/python bench/map_rules.py paper-block frontal 4,5 2,3,4,5,6
     .venv/bin/python bench/map_rules.py maps frontal upper horizontal sagittal
     .venv/bin/python bench/map_rules.py report
+    .venv/bin/python bench/map_rules.py cell horizontal 4 7
 
 Every map uses the synergies results/paper's maps were searched with
 (results/paper/synergies/*.npz), the default (simplified) arm, 3 repeats x 8 targets and
@@ -16,7 +17,8 @@ rule's maps in the same run as the converged ones. ``maps`` sweeps whole maps un
 after another, each into bench/results/map_rules/<set>.json; a map cut short resumes from
 its ``<set>_partial.json``, its seconds summed over the stretches). ``report`` compares them cell
 by cell with results/paper and checks the issue's bounds (map_rules/report.json, the figure
-docs/figures/map_rules.png). Control steps are exact: each search runs generations x
+docs/figures/map_rules.png). ``cell SET L_h L_s`` replays one cell's saved answers under
+both rules and prints each search's target error and return G. Control steps are exact: each search runs generations x
 popsize rollouts of T = 100 steps, one more for each start it scores (a warm-started
 search with two neighbours scores both) and one for its answer.
 """
@@ -253,9 +255,36 @@ def figure(rows: dict) -> None:
     fig.savefig(path, dpi=90)
 
 
+def cell_both_ways(target_set: str, lh: int, ls: int) -> dict:
+    """One cell's searches under both rules, replayed from their saved h: each search's
+    target error (cm) and return G of its torques, (R, N) each."""
+    from synergy_core.generalize import Arena
+    from synergy_core.arm import ArmSpec
+    from synergy_core.task import ReachingTask
+    from synergy_core.simulate import open_loop_returns
+
+    saved = json.loads((OUT / f"{target_set}.json").read_text())["h"][f"{lh},{ls}"]
+    paper_h = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")[f"h__Lh{lh}_Ls{ls}"]
+    out = {}
+    for rule, cma, h in (("paper", CMAParams(repeats=choices.CMA_REPEATS), paper_h), ("converged", FAST, np.array(saved))):
+        params = sweep_params(target_set, cma)
+        _, by_cell = sweep(sources(), params, done={(lh, ls): h}, search=False)
+        r = by_cell[(lh, ls)]
+        arm = ArmSpec.from_params(params.arm)
+        arena = Arena.build(arm, ReachingTask.from_params(params.task, arm))
+        try:
+            torques = r.torques.reshape(-1, *r.torques.shape[2:])
+            G, _, _ = open_loop_returns(arena.sim, arena.kin, torques, np.tile(r.targets, (r.h.shape[0], 1)), arena.task)
+        finally:
+            arena.close()
+        out[rule] = {"target_error_cm": np.round(r.target_error_cm, 4).tolist(), "G": G.reshape(r.h.shape[:2]).tolist(),
+                     "mean_target_error_cm": float(r.target_error_cm.mean())}
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("what", choices=["paper-cells", "paper-block", "maps", "report"])
+    parser.add_argument("what", choices=["paper-cells", "paper-block", "maps", "report", "cell"])
     parser.add_argument("args", nargs="*")
     a = parser.parse_args()
     if a.what == "paper-cells":
@@ -268,6 +297,9 @@ def main() -> None:
         (OUT / "paper_block.json").write_text(json.dumps(record, indent=1))
     elif a.what == "maps":
         run_maps(a.args or list(SETS))
+    elif a.what == "cell":
+        target_set, lh, ls = a.args
+        json.dump(cell_both_ways(target_set, int(lh), int(ls)), sys.stdout, indent=1)
     else:
         out = report()
         json.dump({"total": out["total"], "sets": {k: {q: v for q, v in r.items() if q != "per_cell"} for k, r in out["sets"].items()}},

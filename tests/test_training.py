@@ -183,7 +183,7 @@ def test_save_checkpoint_is_atomic_on_failure(tmp_path):
     class Broken:
         num_timesteps = 100
 
-        def save(self, path):
+        def get_parameters(self):
             raise OSError("disk full")
 
     with pytest.raises(OSError):

@@ -58,7 +58,6 @@ def save_checkpoint(directory: Path, model, state: dict[str, Any], keep_last: in
     prune old ones."""
     import torch as th
 
-
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     steps = int(model.num_timesteps)
