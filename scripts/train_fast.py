@@ -17,7 +17,7 @@ from pathlib import Path
 from synergy_core.evaluation import evaluate_policy
 from synergy_core.params import TrainParams
 from synergy_core.progress import Reporter
-from synergy_core.training import load_policy, resolve, train_policy
+from synergy_core.training import PPOHyperparams, load_policy, resolve, train_policy
 
 
 def parse_value(text: str):
@@ -46,10 +46,10 @@ def main() -> None:
     hp = resolve(params)
     for item in args.set:
         key, value = item.split("=", 1)
-        if key not in hp:
+        if key not in PPOHyperparams.model_fields:
             raise SystemExit(f"unknown hyperparameter {key}")
-        hp[key] = parse_value(value)
-    print(json.dumps(hp), flush=True)
+        hp = hp | {key: parse_value(value)}
+    print(json.dumps(hp.record()), flush=True)
 
     def progress(fraction, message, metrics=None):
         ev = ""

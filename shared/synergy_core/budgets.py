@@ -5,33 +5,54 @@ from the same numbers."""
 
 from __future__ import annotations
 
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
 from . import choices
 
 TRAINED_SETS = ("horizontal", "sagittal")
 ALL_SETS = ("horizontal", "sagittal", "frontal", "upper")
 NEW_SETS = ("frontal", "upper")
 
-# Per experiment preset: the training preset and the CMA-ES / sweep budgets. "smoke" is
-# sized to finish in minutes on 2 cores; "fast" and "paper" run the paper's full budgets
-# (500 generations, 3 repeats, L_h, L_s = 0..8) and differ in how the policies are trained.
-# "demo" loads the shipped policies and searches only the paper's cells of the new planes
-# (500 generations, one repeat): the paper's headline in minutes.
-# ``cells``: "grid" sweeps every set over 0..grid_max; "paper" sweeps the new sets over the
-# L_h and L_s values of the paper's cells (and 0) only.
-# ``map_rule``: "paper" runs every search 500 generations from 0; "converged" (fast) ends a
-# search once it has converged and starts a map's cells from their neighbours' answers
-# (CMAParams.stop / init; docs/performance.md measures it). The admission cost prices
-# every preset at 500 generations, an upper bound for "converged".
-_FULL = {"generations": 500, "repeats": 3, "grid_max": 8, "arm_transfer": True, "nmf_max_iter_r2": choices.NMF_MAX_ITER_R2,
-         "shipped": False, "cells": "grid", "map_rule": "paper"}
-EXPERIMENT_PRESETS: dict[str, dict] = {
+
+class ExperimentPreset(BaseModel):
+    """What one experiment preset spends and sweeps."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    train_preset: Literal["fast", "paper", "smoke"] = Field(description="The PPO recipe its policies train with (ppo_presets).")
+    generations: int = Field(default=500, description="CMA-ES generations per search (the most, under the converged rule).")
+    repeats: int = Field(default=3, description="CMA-ES runs per target.")
+    grid_max: int = Field(default=8, description="The maps sweep L_h, L_s over 0..grid_max.")
+    arm_transfer: bool | Literal["if shipped"] = Field(
+        default=True, description="Figure 7's arm transfer; 'if shipped': only when those arms' policies are shipped."
+    )
+    nmf_max_iter_r2: int = Field(default=choices.NMF_MAX_ITER_R2, description="NMF iterations per fit of the R^2 curve.")
+    shipped: bool = Field(default=False, description="Load the shipped policies instead of training them.")
+    cells: Literal["grid", "paper"] = Field(
+        default="grid", description="grid: every set over 0..grid_max; paper: the new sets at the L_h and L_s of the paper's cells (and 0)."
+    )
+    map_rule: Literal["paper", "converged"] = Field(
+        default="paper",
+        description="paper: every search 500 generations from 0; converged: a search ends once it has converged and a map's "
+        "cells start from their neighbours' answers (CMAParams.stop, init; docs/performance.md measures it).",
+    )
+
+
+# "smoke" is sized to finish in minutes on 2 cores; "fast" and "paper" run the paper's full
+# budgets and differ in how the policies are trained (and "fast" in its map rule). The
+# admission cost prices every preset at its full generations, an upper bound for "converged".
+EXPERIMENT_PRESETS: dict[str, ExperimentPreset] = {
     # smoke also fits its R^2 curve with fewer NMF iterations (its barely trained policies'
     # torques make coordinate descent crawl); the others keep the code's 10 000.
-    "smoke": _FULL | {"train_preset": "smoke", "generations": 40, "repeats": 1, "grid_max": 2, "arm_transfer": False, "nmf_max_iter_r2": 1000},
-    # demo never trains: it runs the arm transfer only when those arms' policies are shipped.
-    "demo": _FULL | {"train_preset": "fast", "repeats": 1, "shipped": True, "cells": "paper", "arm_transfer": "if shipped"},
-    "fast": _FULL | {"train_preset": "fast", "map_rule": "converged"},
-    "paper": _FULL | {"train_preset": "paper"},
+    "smoke": ExperimentPreset(train_preset="smoke", generations=40, repeats=1, grid_max=2, arm_transfer=False, nmf_max_iter_r2=1000),
+    # demo never trains: it loads the shipped policies and searches only the paper's cells of
+    # the new planes, one repeat each (the paper's headline in minutes), with the arm
+    # transfer only when those arms' policies are shipped.
+    "demo": ExperimentPreset(train_preset="fast", repeats=1, shipped=True, cells="paper", arm_transfer="if shipped"),
+    "fast": ExperimentPreset(train_preset="fast", map_rule="converged"),
+    "paper": ExperimentPreset(train_preset="paper"),
 }
 
 # Table 3's synergy rows: the paper's (L_h, L_s) cells on each new target set.

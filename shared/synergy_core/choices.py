@@ -130,7 +130,7 @@ def cma_population_size(n_dims: int) -> int:
     return 4 + int(math.floor(3 * math.log(max(n_dims, 1))))
 
 
-# --- PPO (paper §2.3, table 2; the authors' published trainer); the presets themselves live in training/presets.py -------------
+# --- PPO (paper §2.3, table 2; the authors' published trainer); the presets themselves live in ppo_presets.py -------------
 PPO_HIDDEN = (256, 256)
 # Ours: the action space's half-width when the effort term sees the raw sampled action
 # ("effort_on": "raw"); wide enough that SB3's clip to the space never binds in practice.

@@ -25,11 +25,11 @@ from dataclasses import dataclass
 
 from . import budgets, choices
 from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
+from .ppo_presets import PPO_PRESETS
 
-# The PPO presets' step budgets, environments and minibatch sizes (training/presets.py,
-# which imports torch; a test checks that they agree).
-TRAIN_PRESET_STEPS = {"paper": 30_000_000, "fast": 2_000_000, "smoke": 320_000}
-TRAIN_PRESET_BATCH = {"paper": (100, 10_000), "fast": (64, 1600), "smoke": (64, 1600)}  # (n_envs, batch_size)
+# The PPO presets' step budgets, environments and minibatch sizes.
+TRAIN_PRESET_STEPS = {name: hp.total_steps for name, hp in PPO_PRESETS.items()}
+TRAIN_PRESET_BATCH = {name: (hp.n_envs, hp.batch_size) for name, hp in PPO_PRESETS.items()}
 EVALUATE_DIRECTIONS = 32  # an experiment's evaluate32 row
 
 # Peak resident memory, measured with /usr/bin/time on 2-core x86_64 (docs/service.md): a
@@ -55,7 +55,7 @@ class Cost:
 
 def train_peak_bytes(preset: str, n_envs: int | None) -> int:
     envs, batch = TRAIN_PRESET_BATCH[preset]
-    if n_envs is not None:  # the preset's minibatches per update are kept (training.presets.resolve)
+    if n_envs is not None:  # the preset's minibatches per update are kept (ppo_presets.resolve)
         batch = max(1, n_envs * choices.EPISODE_STEPS // max(1, envs * choices.EPISODE_STEPS // batch))
         envs = n_envs
     return BASE_PROCESS_BYTES + PPO_BYTES + envs * ENV_BYTES + batch * SAMPLE_BYTES
@@ -122,29 +122,29 @@ def experiment_cost(p: ExperimentParams) -> Cost:
     """An upper bound: a policy asked for as shipped counts as trained (it is trained when
     none is shipped), and so does the arm transfer of ``demo``."""
     preset = budgets.EXPERIMENT_PRESETS[p.preset]
-    transfer = bool(preset["arm_transfer"]) if p.arm_transfer is None else p.arm_transfer
+    transfer = bool(preset.arm_transfer) if p.arm_transfer is None else p.arm_transfer
     arms = 1 + (len(budgets.TRANSFER_ARMS) if transfer else 0)
     given = (p.horizontal_policy is not None) + (p.sagittal_policy is not None)
-    per_policy = p.train_steps or TRAIN_PRESET_STEPS[preset["train_preset"]]
+    per_policy = p.train_steps or TRAIN_PRESET_STEPS[preset.train_preset]
     train = (arms * len(budgets.TRAINED_SETS) - given) * per_policy
     analyze = len(budgets.TRAINED_SETS) * (
         len(budgets.ALL_SETS) * 8 * choices.EPISODE_STEPS + EVALUATE_DIRECTIONS * choices.EPISODE_STEPS
     ) + arms * len(budgets.TRAINED_SETS) * 8 * choices.EPISODE_STEPS
-    cma = CMAParams(generations=p.generations or preset["generations"], repeats=p.repeats or preset["repeats"])
-    grid_max = p.grid_max if p.grid_max is not None else min(preset["grid_max"], choices.MAX_SYNERGIES)
+    cma = CMAParams(generations=p.generations or preset.generations, repeats=p.repeats or preset.repeats)
+    grid_max = p.grid_max if p.grid_max is not None else min(preset.grid_max, choices.MAX_SYNERGIES)
     sweep_sets = tuple(dict.fromkeys(p.sweep_sets)) if p.sweep_sets else (
-        budgets.NEW_SETS + budgets.TRAINED_SETS if preset["cells"] == "grid" else budgets.NEW_SETS
+        budgets.NEW_SETS + budgets.TRAINED_SETS if preset.cells == "grid" else budgets.NEW_SETS
     )
     searches = 0
     for ts in sweep_sets:
-        lh_values, ls_values = budgets.sweep_values(ts, grid_max, preset["cells"])
+        lh_values, ls_values = budgets.sweep_values(ts, grid_max, preset.cells)
         searches += sum(search_steps(lh + ls, TaskParams(target_set=ts), cma) for lh, ls in sweep_cells(lh_values, ls_values))
     frontal = TaskParams(target_set="frontal")
     if transfer:
         searches += len(budgets.TRANSFER_ARMS) * search_steps(sum(min(n, grid_max) for n in budgets.TRANSFER_CELL), frontal, cma)
     first = budgets.PAPER_CELLS["frontal"][0]
     searches += search_steps(sum(min(n, grid_max) for n in first), frontal, cma.model_copy(update={"repeats": 1}))
-    peak = max(train_peak_bytes(preset["train_preset"], None),
+    peak = max(train_peak_bytes(preset.train_preset, None),
                search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
     return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"),
                 peak, ("preset", "repeats"))

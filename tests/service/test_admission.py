@@ -92,7 +92,7 @@ def test_sweep_grids_have_unique_values(client: TestClient) -> None:
 
 def test_costs_follow_the_params_and_the_experiment_plan() -> None:
     from synergy_core.experiment.plan import plan_experiment
-    from synergy_core.training.presets import PPO_PRESETS as PRESETS
+    from synergy_core.ppo_presets import PPO_PRESETS as PRESETS
 
     assert cost.TRAIN_PRESET_STEPS == {k: v["total_steps"] for k, v in PRESETS.items()}
     assert cost.TRAIN_PRESET_BATCH == {k: (v["n_envs"], v["batch_size"]) for k, v in PRESETS.items()}

@@ -90,7 +90,7 @@ class ExperimentPlan:
 
 def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     preset = EXPERIMENT_PRESETS[params.preset]
-    transfer = preset["arm_transfer"] if params.arm_transfer is None else params.arm_transfer
+    transfer = preset.arm_transfer if params.arm_transfer is None else params.arm_transfer
     if transfer == "if shipped":
         transfer = all(
             shipped_policy_path(TrainParams(arm=ArmParams(name=arm), task=TaskParams(target_set=s)))
@@ -98,12 +98,12 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
             for s in TRAINED_SETS
         )
     arms = ["original"] + (list(TRANSFER_ARMS) if transfer else [])
-    shipped = preset["shipped"] if params.shipped_policies is None else params.shipped_policies
+    shipped = preset.shipped if params.shipped_policies is None else params.shipped_policies
     train = {}
     for a, arm in enumerate(arms):
         for s, target_set in enumerate(TRAINED_SETS):
             train[policy_key(arm, target_set)] = TrainParams(
-                preset=preset["train_preset"],
+                preset=preset.train_preset,
                 arm=ArmParams(name=arm),
                 task=TaskParams(target_set=target_set),
                 total_steps=params.train_steps,
@@ -113,12 +113,12 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     return ExperimentPlan(
         params=params,
         train=train,
-        generations=params.generations or preset["generations"],
-        repeats=params.repeats or preset["repeats"],
-        grid_max=params.grid_max if params.grid_max is not None else min(preset["grid_max"], choices.MAX_SYNERGIES),
+        generations=params.generations or preset.generations,
+        repeats=params.repeats or preset.repeats,
+        grid_max=params.grid_max if params.grid_max is not None else min(preset.grid_max, choices.MAX_SYNERGIES),
         arm_transfer=transfer,
-        nmf_max_iter_r2=preset["nmf_max_iter_r2"],
-        cells_mode=preset["cells"],
-        map_rule=params.map_rule or preset["map_rule"],
+        nmf_max_iter_r2=preset.nmf_max_iter_r2,
+        cells_mode=preset.cells,
+        map_rule=params.map_rule or preset.map_rule,
         shipped={k: path for k, tp in train.items() if tp.shipped and (path := shipped_policy_path(tp))},
     )

@@ -26,6 +26,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from .. import choices
 from ..arm import ArmSpec
 from ..params import TrainParams
+from ..ppo_presets import PPOHyperparams
 from ..results import weights_of
 
 # Ours: typical joint speed (rad/s) of reaching movements, the unit theta_dot is scaled to.
@@ -108,31 +109,31 @@ class LinearSchedule:
         return self.start * (f + (1.0 - f) * progress_remaining)
 
 
-def _policy_kwargs(hp: dict[str, Any], scaling: dict[str, list[float]] | None, ortho_init: bool) -> dict[str, Any]:
+def _policy_kwargs(hp: PPOHyperparams, scaling: dict[str, list[float]] | None, ortho_init: bool) -> dict[str, Any]:
     kwargs: dict[str, Any] = {
-        "net_arch": dict(hp["net_arch"]),
-        "activation_fn": {"tanh": th.nn.Tanh, "relu": th.nn.ReLU}[hp["activation"]],
-        "log_std_init": hp["log_std_init"],
+        "net_arch": hp.net_arch.model_dump(),
+        "activation_fn": {"tanh": th.nn.Tanh, "relu": th.nn.ReLU}[hp.activation],
+        "log_std_init": hp.log_std_init,
         "ortho_init": ortho_init,
-        "vf_lr_scale": hp["vf_lr_scale"],
+        "vf_lr_scale": hp.vf_lr_scale,
     }
-    if hp["normalize_obs"]:
+    if hp.normalize_obs:
         kwargs["features_extractor_class"] = ObsScaler
         kwargs["features_extractor_kwargs"] = scaling
     return kwargs
 
 
-def policy_kwargs(hp: dict[str, Any], arm: ArmSpec) -> dict[str, Any]:
+def policy_kwargs(hp: PPOHyperparams, arm: ArmSpec) -> dict[str, Any]:
     """SB3 ``policy_kwargs`` for the resolved hyperparameters."""
-    return _policy_kwargs(hp, obs_scaling(arm), hp["ortho_init"])
+    return _policy_kwargs(hp, obs_scaling(arm), hp.ortho_init)
 
 
-def sb3_custom_objects(hp: dict[str, Any] | None = None) -> dict[str, Any]:
+def sb3_custom_objects(hp: PPOHyperparams | None = None) -> dict[str, Any]:
     """Rebuild the schedules on load instead of unpickling them (version-proof)."""
     if hp is None:  # inference only: no learning
         return {"learning_rate": 0.0, "lr_schedule": LinearSchedule(0.0), "clip_range": LinearSchedule(0.0)}
-    lr = LinearSchedule(hp["learning_rate"], hp["lr_final_fraction"])
-    return {"learning_rate": lr, "lr_schedule": lr, "clip_range": LinearSchedule(hp["clip_range"])}
+    lr = LinearSchedule(hp.learning_rate, hp.lr_final_fraction)
+    return {"learning_rate": lr, "lr_schedule": lr, "clip_range": LinearSchedule(hp.clip_range)}
 
 
 @dataclass
@@ -162,7 +163,7 @@ def load_weights(weights: bytes) -> dict[str, th.Tensor]:
 
 def _network(config: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box, dict[str, Any]]:
     """The observation and action spaces and the SB3 ``policy_kwargs`` a config describes."""
-    hp, scaling = config["hyperparams"], config["obs_scaling"]
+    hp, scaling = PPOHyperparams.from_record(config["hyperparams"]), config["obs_scaling"]
     n_obs = len(scaling["offset"]) if scaling else 2 * choices.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
     scaling = {"offset": scaling["offset"], "scale": scaling["scale"]} if scaling else None
     kwargs = _policy_kwargs(hp, scaling, ortho_init=False)  # no init: the weights are loaded next
@@ -209,10 +210,10 @@ def sb3_zip(weights: bytes, config: dict[str, Any]) -> bytes:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     obs_space, act_space, kwargs = _network(config)
-    hp = config["hyperparams"]
+    hp = PPOHyperparams.from_record(config["hyperparams"])
     env = DummyVecEnv([lambda: _Spaces(obs_space, act_space)])
-    model = PPO(ReachPolicy, env, policy_kwargs=kwargs, n_steps=hp["n_steps"], batch_size=min(hp["batch_size"], hp["n_steps"]),
-                learning_rate=LinearSchedule(hp["learning_rate"], hp["lr_final_fraction"]), clip_range=LinearSchedule(hp["clip_range"]),
+    model = PPO(ReachPolicy, env, policy_kwargs=kwargs, n_steps=hp.n_steps, batch_size=min(hp.batch_size, hp.n_steps),
+                learning_rate=LinearSchedule(hp.learning_rate, hp.lr_final_fraction), clip_range=LinearSchedule(hp.clip_range),
                 device="cpu", verbose=0)
     model.policy.load_state_dict(load_weights(weights))
     out = io.BytesIO()

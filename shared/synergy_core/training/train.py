@@ -11,6 +11,7 @@ from __future__ import annotations
 import base64
 import io
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -23,13 +24,13 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from ..arm import ArmSpec
 from ..evaluation import evaluate_policy
 from ..params import TrainParams
+from ..ppo_presets import PPOHyperparams, resolve
 from ..progress import Reporter
 from ..results import TrainResult
 from ..vecenv import ReachVecEnv
 from .callbacks import TrainingCallback
 from .checkpoint import Checkpoint, load_checkpoint, restore_model
 from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
-from .presets import resolve
 from .spinning_up import SpinningUpPPO
 
 
@@ -48,34 +49,31 @@ class ScaleReward(VecEnvWrapper):
         return obs, rewards * self.scale, dones, infos
 
 
-def make_env(params: TrainParams, hp: dict[str, Any]) -> tuple[ReachVecEnv, Any]:
+def make_env(params: TrainParams, hp: PPOHyperparams) -> tuple[ReachVecEnv, Any]:
     """The vector env (targets drawn uniformly per episode) and what PPO steps."""
-    base = ReachVecEnv(
-        hp["n_envs"], task=params.task, arm=params.arm, seed=params.seed, effort_on=hp.get("effort_on", "clipped")
-    )
-    env = ScaleReward(base, hp["reward_scale"]) if hp["reward_scale"] != 1.0 else base
+    base = ReachVecEnv(hp.n_envs, task=params.task, arm=params.arm, seed=params.seed, effort_on=hp.effort_on)
+    env = ScaleReward(base, hp.reward_scale) if hp.reward_scale != 1.0 else base
     return base, env
 
 
-def _ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+def _ppo_kwargs(hp: PPOHyperparams) -> dict[str, Any]:
     keys = ("n_steps", "batch_size", "n_epochs", "target_kl", "gamma", "gae_lambda", "vf_coef", "ent_coef")
-    kwargs = {k: hp[k] for k in keys}
-    kwargs.update(max_grad_norm=hp["max_grad_norm"], normalize_advantage=hp["normalize_advantage"])
-    return kwargs
+    return {k: hp[k] for k in keys} | {"max_grad_norm": hp.max_grad_norm, "normalize_advantage": hp.normalize_advantage}
 
 
-def algorithm(hp: dict[str, Any]) -> type[PPO]:
-    """Whose PPO update the recipe asks for; a checkpoint from before the choice is SB3's."""
+def algorithm(hp: PPOHyperparams | Mapping[str, Any]) -> type[PPO]:
+    """Whose PPO update the recipe, or a recorded one, asks for; a record from before the
+    choice is SB3's."""
     return {"sb3": PPO, "spinning_up": SpinningUpPPO}[hp.get("update", "sb3")]
 
 
-def build_ppo(params: TrainParams, hp: dict[str, Any], env) -> PPO:
+def build_ppo(params: TrainParams, hp: PPOHyperparams, env) -> PPO:
     schedules = sb3_custom_objects(hp)
     return algorithm(hp)(
         ReachPolicy,
         env,
         learning_rate=schedules["learning_rate"],
-        clip_range=LinearSchedule(hp["clip_range"]),
+        clip_range=LinearSchedule(hp.clip_range),
         policy_kwargs=policy_kwargs(hp, ArmSpec.from_params(params.arm)),
         seed=params.seed,
         device="cpu",
@@ -137,24 +135,24 @@ def _eval_fn(model: PPO, params: TrainParams):
     return run
 
 
-def train_config(params: TrainParams, hp: dict[str, Any]) -> dict[str, Any]:
+def train_config(params: TrainParams, hp: PPOHyperparams) -> dict[str, Any]:
     """What TrainResult.config records: the parameters, the hyperparameters, versions."""
     return {
         "params": params.model_dump(mode="json"),
-        "hyperparams": hp,
+        "hyperparams": hp.record(),
         "obs_scaling": policy_kwargs(hp, ArmSpec.from_params(params.arm)).get("features_extractor_kwargs"),
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
     }
 
 
-def _hyperparams(params: TrainParams, given: dict[str, Any] | None, ckpt: Checkpoint | None) -> dict[str, Any]:
+def _hyperparams(params: TrainParams, given: PPOHyperparams | None, ckpt: Checkpoint | None) -> PPOHyperparams:
     """Explicit ``given`` > the checkpoint's own (so a resumed job keeps its recipe even if
     the presets changed since) > the preset. ``params.total_steps`` may extend a resume."""
     if given is not None:
         return given
     if ckpt is None:
         return resolve(params)
-    return {**ckpt.state["config"]["hyperparams"], "total_steps": resolve(params)["total_steps"]}
+    return PPOHyperparams.from_record(ckpt.state["config"]["hyperparams"]) | {"total_steps": resolve(params).total_steps}
 
 
 def train_policy(
@@ -162,7 +160,7 @@ def train_policy(
     reporter: Reporter | None = None,
     checkpoint_dir: Path | None = None,
     resume_from: Path | None = None,
-    hyperparams: dict[str, Any] | None = None,
+    hyperparams: PPOHyperparams | None = None,
 ) -> TrainResult:
     """Train one PPO policy on ``params.task``'s targets and return it with its curve.
 
@@ -188,18 +186,18 @@ def train_policy(
             wall_offset = float(ckpt.state["wall_s"])
             _restore_rng(base, model, ckpt.state["rng"])
         callback = TrainingCallback(
-            hp["total_steps"],
+            hp.total_steps,
             reporter,
             curve,
             wall_offset_s=wall_offset,
             checkpoint_dir=Path(checkpoint_dir) if checkpoint_dir is not None else None,
             checkpoint_every=params.checkpoint_every,
             state_fn=lambda: {"config": config, "rng": _rng_state(base)},
-            eval_fn=_eval_fn(model, params) if hp["eval_every"] else None,
-            eval_every=hp["eval_every"] or 1,
+            eval_fn=_eval_fn(model, params) if hp.eval_every else None,
+            eval_every=hp.eval_every or 1,
         )
         t0 = time.monotonic()
-        remaining = max(0, hp["total_steps"] - model.num_timesteps)
+        remaining = max(0, hp.total_steps - model.num_timesteps)
         if remaining > 0:
             model.learn(remaining, callback=callback, reset_num_timesteps=False)
             if checkpoint_dir is not None:
