@@ -4,8 +4,9 @@ No task ever waits for another: a stage creates its children and lets go of the 
 child, when it ends, sends ``advance_job(parent)``; the advance that finds every child of
 the stage finished claims the parent (a conditional update) and computes the next stage,
 or the final outputs. So one worker process can run a whole experiment, and many workers
-share one. The sequence of stages follows ``synergy_core.experiment`` (plan, summary,
-figures); this module only moves ids around.
+share one. An experiment's stages and their steps are ``synergy_core.experiment.graph``'s,
+each child's role its step key's text; the plan, table and figures are the core's too, so
+this module only moves ids around.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from synergy_core.params import ArmParams, EvaluateParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
+from synergy_core.params import ArmParams, EvaluateParams, ExperimentParams, ExtractParams, SweepParams
 from synergy_store import jobs as store
 from synergy_store import outputs
 from synergy_store.models import Evaluation, Generalization, Job, Policy, Sweep, SynergySetRow
@@ -54,9 +55,12 @@ Step = Next | Done
 Kids = dict[str, Job]  # id -> child job of the stage just finished
 
 
-def roles(kids: Kids) -> list[tuple[str, Job]]:
-    """(role, child) of each child: keyed by id, two children sharing a role both count."""
-    return [(k.role or str(k.id), k) for k in kids.values()]
+def steps(kids: Kids) -> list[tuple[Any, Job]]:
+    """(experiment step key, child) of each child that is a step of the experiment's graph:
+    keyed by id, two children sharing a role both count."""
+    from synergy_core.experiment import graph
+
+    return [(key, k) for k in kids.values() if (key := graph.parse_role(k.role)) is not None]
 
 
 def _out(s: Session, table: type, job: Job) -> Any:
@@ -141,6 +145,8 @@ def _plan(ctx: JobContext) -> Any:
 
 
 def experiment_start(ctx: JobContext) -> Step:
+    from synergy_core.experiment import graph
+
     plan = _plan(ctx)
     if plan.params.saved_cells_only:
         raise ValueError("saved_cells_only reports an experiment folder of `synergy experiment run`; the service keeps none")
@@ -148,11 +154,11 @@ def experiment_start(ctx: JobContext) -> Step:
     policies: dict[str, str] = {}
     kids = []
     with ctx.reads() as s:
-        for key, tp in plan.train.items():
-            if given.get(key):
-                policies[key] = str(load_policy_row(s, given[key]).id)
+        for step in graph.train_stage(plan):
+            if ref := given.get(step.policy):
+                policies[step.policy] = str(load_policy_row(s, ref).id)
             else:
-                kids.append(Child(f"train:{key}", "train", tp.model_dump(mode="json")))
+                kids.append(Child(step.role, step.kind, plan.train[step.policy].model_dump(mode="json")))
     state = {"policies": policies}
     if not kids:
         ctx.state = state
@@ -162,32 +168,35 @@ def experiment_start(ctx: JobContext) -> Step:
 
 def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
     """Policies trained: evaluate each on every target set and extract its synergies."""
-    from synergy_core.experiment.plan import ALL_SETS, TRAINED_SETS
+    from synergy_core.experiment import graph
 
+    plan = _plan(ctx)
     state = dict(ctx.state)
     with ctx.reads() as s:
-        for role, k in roles(kids):
-            state["policies"][role.split(":", 1)[1]] = str(_out(s, Policy, k).id)
+        for step, k in steps(kids):
+            if isinstance(step, graph.Train):
+                state["policies"][step.policy] = str(_out(s, Policy, k).id)
     pol = state["policies"]
-    children = [Child(f"extract:{key}", "extract", ExtractParams(policy=pid).model_dump(mode="json")) for key, pid in pol.items()]
-    for src in TRAINED_SETS:
-        for ts in ALL_SETS:
-            ep = EvaluateParams(policy=pol[src], task=TaskParams(target_set=ts), arm=ArmParams())
-            children.append(Child(f"evaluate:{src}:{ts}", "evaluate", ep.model_dump(mode="json")))
-        ep = EvaluateParams(policy=pol[src], task=TaskParams(target_set=src, n_directions=32), arm=ArmParams())
-        children.append(Child(f"evaluate32:{src}", "evaluate", ep.model_dump(mode="json")))
+    children = []
+    for step in graph.analyze_stage(plan):
+        if isinstance(step, graph.Extract):
+            params = ExtractParams(policy=pol[step.policy]).model_dump(mode="json")
+        else:
+            params = EvaluateParams(policy=pol[step.source], task=step.task(), arm=ArmParams()).model_dump(mode="json")
+        children.append(Child(step.role, step.kind, params))
     return Next("analyze", children, (0.55, 0.6), "evaluating policies, extracting synergies", state)
 
 
 def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     """Synergies ready: sweep every target set's map, run the transfer and progress searches."""
-    from synergy_core.experiment.plan import TRANSFER_ARMS
+    from synergy_core.experiment import graph
 
     plan = _plan(ctx)
     state = dict(ctx.state)
     with ctx.reads() as s:
-        state["synergies"] = {r.split(":", 1)[1]: str(_out(s, SynergySetRow, k).id) for r, k in roles(kids) if r.startswith("extract:")}
-        state["evaluations"] = {r: str(_out(s, Evaluation, k).id) for r, k in roles(kids) if r.startswith("evaluate")}
+        done = steps(kids)
+        state["synergies"] = {key.policy: str(_out(s, SynergySetRow, k).id) for key, k in done if isinstance(key, graph.Extract)}
+        state["evaluations"] = {key.role: str(_out(s, Evaluation, k).id) for key, k in done if isinstance(key, (graph.Evaluate, graph.Evaluate32))}
     syn = state["synergies"]
 
     def pinned(gp: Any) -> dict[str, Any]:
@@ -195,51 +204,54 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
         return gp.model_copy(update={"repertories": reps}).model_dump(mode="json")
 
     children = []
-    for ts in plan.sweep_sets:
-        sp = plan.sweep_params(ts)
-        # The cells fan out as independent jobs, so a preset's neighbour warm start (fast)
-        # becomes searches from 0 here, under the same stopping rule.
-        cma = sp.cma.model_copy(update={"init": "zero"})
-        sp = sp.model_copy(update={"sources": [syn[k] for k in sp.sources], "cma": cma})
-        children.append(Child(f"sweep:{ts}", "sweep", sp.model_dump(mode="json")))
-    if plan.arm_transfer:
-        for arm in TRANSFER_ARMS:
-            children.append(Child(f"transfer:{arm}", "generalize", pinned(plan.transfer_params(arm))))
-    children.append(Child("progress", "generalize", pinned(plan.progress_params())))
+    for step in graph.sweep_stage(plan):
+        if isinstance(step, graph.Sweep):
+            sp = plan.sweep_params(step.target_set)
+            # The cells fan out as independent jobs, so a preset's neighbour warm start (fast)
+            # becomes searches from 0 here, under the same stopping rule.
+            cma = sp.cma.model_copy(update={"init": "zero"})
+            params = sp.model_copy(update={"sources": [syn[k] for k in sp.sources], "cma": cma}).model_dump(mode="json")
+        elif isinstance(step, graph.Transfer):
+            params = pinned(plan.transfer_params(step.arm))
+        else:
+            params = pinned(plan.progress_params())
+        children.append(Child(step.role, step.kind, params))
     return Next("sweep", children, (0.6, 0.95), "sweeping the error maps", state)
 
 
 def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
     """Everything ran: table 3 and the figures, from the core's own summary and report."""
+    from synergy_core.experiment import graph
     from synergy_core.experiment.report import make_figures
     from synergy_core.experiment.summary import summary_rows
 
     plan = _plan(ctx)
     st = ctx.state
     with ctx.reads() as s:
-        evs = {r: outputs.load_evaluation(s, _get(s, Evaluation, i)) for r, i in st["evaluations"].items()}
+        evs = {graph.parse_role(r): outputs.load_evaluation(s, _get(s, Evaluation, i)) for r, i in st["evaluations"].items()}
         extractions = {k: outputs.load_extraction(s, _get(s, SynergySetRow, i)) for k, i in st["synergies"].items()}
         sidecars = {k: {"learning_curve": _get(s, Policy, i).learning_curve} for k, i in st["policies"].items()}
-        sweeps, sweep_ids = {}, {}
-        for role, k in roles(kids):
-            if role.startswith("sweep:"):
+        sweeps, sweep_ids, gens = {}, {}, {}
+        for step, k in steps(kids):
+            if isinstance(step, graph.Sweep):
                 row = _out(s, Sweep, k)
                 cells = {
                     (int(c.params["L_h"]), int(c.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, c))
                     for c in store.children(s, k.id)
                 }
-                sweeps[role.split(":", 1)[1]] = (outputs.load_sweep(s, row), cells)
-                sweep_ids[role.split(":", 1)[1]] = str(row.id)
-        gens = {r: outputs.load_generalization(s, _out(s, Generalization, k)) for r, k in roles(kids) if k.kind == "generalize"}
-    evaluations = {tuple(r.split(":")[1:3]): ev for r, ev in evs.items() if r.startswith("evaluate:")}
-    directions32 = {r.split(":")[1]: ev for r, ev in evs.items() if r.startswith("evaluate32:")}
-    transfers = {r.split(":", 1)[1]: g for r, g in gens.items() if r.startswith("transfer:")}
+                sweeps[step.target_set] = (outputs.load_sweep(s, row), cells)
+                sweep_ids[step.target_set] = str(row.id)
+            elif isinstance(step, (graph.Transfer, graph.Progress)):
+                gens[step] = outputs.load_generalization(s, _out(s, Generalization, k))
+    evaluations = {(key.source, key.target_set): ev for key, ev in evs.items() if isinstance(key, graph.Evaluate)}
+    directions32 = {key.source: ev for key, ev in evs.items() if isinstance(key, graph.Evaluate32)}
+    transfers = {key.arm: g for key, g in gens.items() if isinstance(key, graph.Transfer)}
     rows, _trajectories = summary_rows(plan, evaluations, sweeps, transfers)  # type: ignore[arg-type]
     ctx.reporter.check()
     ctx.reporter(0.97, "drawing figures")
     pngs: dict[str, bytes] = {}
     try:
-        pngs = make_figures(plan, sidecars, evaluations, directions32, extractions, sweeps, gens["progress"], rows)  # type: ignore[arg-type]
+        pngs = make_figures(plan, sidecars, evaluations, directions32, extractions, sweeps, gens[graph.Progress()], rows)  # type: ignore[arg-type]
     except Exception as e:  # the table is the result; figures are best effort, but say so
         ctx.state["figure_error"] = f"{type(e).__name__}: {e}"[:500]
     meta = {

@@ -1,7 +1,7 @@
 """Run the paper end to end on this machine, one step after another, into a folder.
 
-The job service runs the same steps as child jobs on many workers; both build the plan
-with ``plan_experiment`` and the table with ``summary_rows``.
+The job service runs the same steps as child jobs on many workers; both walk the stages of
+``graph`` over the plan of ``plan_experiment`` and build the table with ``summary_rows``.
 """
 
 from __future__ import annotations
@@ -17,15 +17,15 @@ import numpy as np
 
 from ..evaluation import evaluate_policy
 from ..generalize import generalize
-from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
+from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams
 from ..progress import Reporter
-from ..results import ExtractionResult
+from ..results import EvaluationResult, ExtractionResult
 from ..sweep import cells, sweep
 from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
 from ..training.policy import load_policy_weights
-from . import files
-from .plan import ALL_SETS, TRAINED_SETS, ExperimentPlan, plan_experiment
+from . import files, graph
+from .plan import TRAINED_SETS, ExperimentPlan, plan_experiment
 from .report import make_figures, write_figures
 from .summary import summary_rows
 
@@ -109,21 +109,24 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     files.write_json(out / "run.json", record | {"status": "running", "stretches": stretches})
 
     handles, sidecars = {}, {}
-    keys = list(plan.train)
-    for i, key in enumerate(keys):
-        part = reporter.sub(STAGES["train"] * i / len(keys), STAGES["train"] * (i + 1) / len(keys))
-        part(0.0, f"policy {key}")
-        handles[key], sidecars[key] = obtain_policy(plan, key, out, part)
+    trains = graph.train_stage(plan)
+    for i, step in enumerate(trains):
+        part = reporter.sub(STAGES["train"] * i / len(trains), STAGES["train"] * (i + 1) / len(trains))
+        part(0.0, f"policy {step.policy}")
+        handles[step.policy], sidecars[step.policy] = obtain_policy(plan, step.policy, out, part)
     timings["train_s"] = time.monotonic() - t_start
 
     reporter(STAGES["train"], "evaluating policies and extracting synergies")
-    evaluations = {
-        (source, target_set): evaluate_policy(handles[source], TaskParams(target_set=target_set), ArmParams())
-        for source in TRAINED_SETS
-        for target_set in ALL_SETS
-    }
-    directions32 = {s: evaluate_policy(handles[s], TaskParams(target_set=s, n_directions=32), ArmParams()) for s in TRAINED_SETS}
-    extractions = {key: extract_from(h, plan.extract) for key, h in handles.items()}
+    evaluations: dict[tuple[str, str], EvaluationResult] = {}
+    directions32: dict[str, EvaluationResult] = {}
+    extractions: dict[str, ExtractionResult] = {}
+    for step in graph.analyze_stage(plan):
+        if isinstance(step, graph.Extract):
+            extractions[step.policy] = extract_from(handles[step.policy], plan.extract)
+        elif isinstance(step, graph.Evaluate):
+            evaluations[(step.source, step.target_set)] = evaluate_policy(handles[step.source], step.task(), ArmParams())
+        else:
+            directions32[step.source] = evaluate_policy(handles[step.source], step.task(), ArmParams())
     for key, ex in extractions.items():
         files.write_npz(out / "synergies" / f"{files.file_stem(key)}.npz", ex.arrays())
     files.write_json(out / "r2_curves.json", {k: ex.r2_curve for k, ex in extractions.items()})
@@ -131,7 +134,8 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
 
     sweeps = {}
     sources = [extractions[s] for s in TRAINED_SETS]
-    lo, sets = STAGES["evaluate"], plan.sweep_sets
+    later = graph.sweep_stage(plan)
+    lo, sets = STAGES["evaluate"], [step.target_set for step in later if isinstance(step, graph.Sweep)]
     for i, target_set in enumerate(sets):
         span = (STAGES["sweep"] - lo) / len(sets)
         result, by_cell = resumable_sweep(sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz",
@@ -144,11 +148,11 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     timings["sweep_s"] = time.monotonic() - t_start - timings["train_s"] - timings["evaluate_s"]
 
     transfers = {}
-    if plan.arm_transfer:
-        for arm in ("shorter", "longer"):
-            gp = plan.transfer_params(arm)
-            reporter(STAGES["sweep"], f"arm transfer: {arm} arm's synergies on the original arm")
-            transfers[arm] = generalize([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories], gp)
+    for step in later:
+        if isinstance(step, graph.Transfer):
+            gp = plan.transfer_params(step.arm)
+            reporter(STAGES["sweep"], f"arm transfer: {step.arm} arm's synergies on the original arm")
+            transfers[step.arm] = generalize([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories], gp)
 
     # One search with its history, for the CMA-ES progress figure.
     progress_params = plan.progress_params()
