@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from importlib import resources
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Literal
 
@@ -48,7 +49,7 @@ class ArmSpec:
         return np.array([sx + self.fore + choices.HAND_OFFSET, sy, sz - self.upper])
 
 
-def _vec(v) -> str:
+def _vec(v: Iterable[float]) -> str:
     return " ".join(f"{x:.6g}" for x in v)
 
 
@@ -60,7 +61,7 @@ def _joint(i: int) -> str:
     )
 
 
-def _capsule(name: str, a, b, radius: float) -> str:
+def _capsule(name: str, a: Iterable[float], b: Iterable[float], radius: float) -> str:
     return f'<geom name="{name}" type="capsule" fromto="{_vec(a)} {_vec(b)}" size="{radius:g}"/>'
 
 
@@ -157,7 +158,8 @@ def build_model(spec: ArmSpec = ArmSpec()) -> mujoco.MjModel:
 
 
 def hand_site_id(model: mujoco.MjModel) -> int:
-    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HAND_SITE)
+    out: int = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HAND_SITE)
+    return out
 
 
 def write_asset(path: Path = ASSET_PATH, spec: ArmSpec = ArmSpec()) -> Path:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -20,6 +21,9 @@ from .arm import build_model
 from .params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, TaskParams
 from .simulate import BatchSimulator, default_threads
 from .synergies import decode, extract_synergies
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.vec_env import VecEnv
 
 T = choices.EPISODE_STEPS
 
@@ -50,7 +54,8 @@ def bench_synergies(seed: int = 0) -> list[np.ndarray]:
 def visited_torques(mats: list[np.ndarray], n: int, seed: int = 1) -> np.ndarray:
     W = np.concatenate(mats, axis=1)
     h = np.abs(np.random.default_rng(seed).normal(0.0, 0.5, (n, W.shape[1])))
-    return np.clip(decode(W, h), -1, 1)
+    out: np.ndarray = np.clip(decode(W, h), -1, 1)
+    return out
 
 
 def bench_physics(controls: np.ndarray, repeats: int) -> dict[str, float]:
@@ -64,7 +69,8 @@ def bench_physics(controls: np.ndarray, repeats: int) -> dict[str, float]:
             for k in range(T):
                 data.ctrl[:] = controls[i, k]
                 mujoco.mj_step(model, data)
-        return min(b, 40) * T
+        steps: int = min(b, 40) * T
+        return steps
 
     out = {"python_loop_control_steps_per_s": _best_rate(python_loop, repeats)}
     with BatchSimulator(model, 1) as one:
@@ -90,7 +96,7 @@ def bench_envs(n_steps: int, repeats: int) -> dict[str, float]:
 
     rng = np.random.default_rng(0)
 
-    def run(env, n: int) -> Callable[[], int]:
+    def run(env: VecEnv, n: int) -> Callable[[], int]:
         actions = rng.uniform(-1, 1, (n_steps, n, 7)).astype(np.float32)
 
         def go() -> int:

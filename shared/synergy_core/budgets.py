@@ -5,15 +5,18 @@ from the same numbers."""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from . import choices
 
-TRAINED_SETS = ("horizontal", "sagittal")
-ALL_SETS = ("horizontal", "sagittal", "frontal", "upper")
-NEW_SETS = ("frontal", "upper")
+if TYPE_CHECKING:
+    from .params import ArmName, TargetSetName
+
+TRAINED_SETS: tuple[TargetSetName, ...] = ("horizontal", "sagittal")
+ALL_SETS: tuple[TargetSetName, ...] = ("horizontal", "sagittal", "frontal", "upper")
+NEW_SETS: tuple[TargetSetName, ...] = ("frontal", "upper")
 
 
 class ExperimentPreset(BaseModel):
@@ -59,7 +62,7 @@ EXPERIMENT_PRESETS: dict[str, ExperimentPreset] = {
 PAPER_CELLS = {"frontal": [(5, 4), (5, 0), (0, 8)], "upper": [(5, 5), (8, 0), (0, 6)]}
 # Figure 7: synergies of the shorter and longer arms on the original arm, frontal targets.
 TRANSFER_CELL = (4, 4)
-TRANSFER_ARMS = ("shorter", "longer")
+TRANSFER_ARMS: tuple[ArmName, ...] = ("shorter", "longer")
 
 
 def reported_cells(target_set: str, grid_max: int) -> list[tuple[int, int]]:

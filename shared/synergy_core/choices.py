@@ -9,6 +9,7 @@ Nothing else in the package hard-codes these numbers.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 # --- arm geometry (paper §2.2, tables 1 and 4; the authors' published model) -------------------------------------------------------
 SHOULDER_POS = (-0.15, 0.0, 0.6)  # code: shoulder joint in the world frame
@@ -52,7 +53,7 @@ SIMPLIFIED_FINGER_RADIUS = 0.012
 SIMPLIFIED_FINGER_LENGTH = 0.0725
 # Ours, for now: the shipped policies and results/paper were made on the simplified hand;
 # the default moves to "authors" with the policies and results recomputed on it.
-DEFAULT_ARM_GEOMETRY = "simplified"
+DEFAULT_ARM_GEOMETRY: Final = "simplified"
 
 JOINT_NAMES = (
     "shoulder_abduction",
@@ -90,12 +91,12 @@ TARGET_RADIUS = 0.15  # l
 UPPER_RAISE = 0.05  # z
 HAND_HOME = (0.21, 0.0, 0.24)  # code: hand at the zero pose; the paper prints x and z swapped
 # Code: the k1 term uses the 7 joint velocities; "hand" is the paper's text (option).
-DEFAULT_VELOCITY_TERM = "joint"
+DEFAULT_VELOCITY_TERM: Final = "joint"
 # Code: the targets run clockwise from -y; "paper" is the text's eqs. 2.4-2.10 (option).
-DEFAULT_DIRECTION_CONVENTION = "code"
+DEFAULT_DIRECTION_CONVENTION: Final = "code"
 # Ours: the hand is read at the state after each step. "authors" reproduces mujoco-py's
 # reading of xpos straight after mj_step, which lags one step (option).
-DEFAULT_HAND_READING = "after_step"
+DEFAULT_HAND_READING: Final = "after_step"
 
 # --- synergies (paper §2.3, eqs 2.11-2.14; the authors' published code) -------------------------------------------------------------
 NMF_INIT = "nndsvd"  # code
@@ -122,7 +123,7 @@ CMA_MIN_DIMENSION = 2
 # pycma 4.6.0's default CMA-ES numbers bit for bit (tests/test_cma_engine.py) at a small
 # fraction of pycma's Python cost; "pycma" runs pycma itself (the reference). Populations
 # below 6 always run pycma (its default mirrored sampling is not reproduced).
-CMA_ENGINE = "batched"
+CMA_ENGINE: Final = "batched"
 
 
 def cma_population_size(n_dims: int) -> int:
@@ -136,4 +137,4 @@ PPO_HIDDEN = (256, 256)
 # ("effort_on": "raw"); wide enough that SB3's clip to the space never binds in practice.
 RAW_ACTION_BOUND = 10.0
 PPO_LOG_STD_INIT = -0.5  # code
-DEFAULT_ACTIVATION = "tanh"  # paper's text; the authors' command ran "relu" (option)
+DEFAULT_ACTIVATION: Final = "tanh"  # paper's text; the authors' command ran "relu" (option)

@@ -44,14 +44,14 @@ import numpy as np
 # The engine's public face includes what it reads from pycma (cma_reference), so callers
 # and tests ask one module: which population sizes it reproduces and with which options.
 from .cma_reference import (  # noqa: F401  (re-exported)
-    _CONDITION,
-    _COORDINATE_CONDITION,
-    MIN_POPSIZE,
-    StrategyParameters,
-    pycma_defaults_hold,
-    reference_options,
-    strategy_parameters,
-    supports,
+    _CONDITION as _CONDITION,
+    _COORDINATE_CONDITION as _COORDINATE_CONDITION,
+    MIN_POPSIZE as MIN_POPSIZE,
+    StrategyParameters as StrategyParameters,
+    pycma_defaults_hold as pycma_defaults_hold,
+    reference_options as reference_options,
+    strategy_parameters as strategy_parameters,
+    supports as supports,
 )
 
 @dataclass(frozen=True)
@@ -99,7 +99,8 @@ def _pow(x: np.ndarray, exponent: float | np.ndarray) -> np.ndarray:
     own SIMD pow; they differ from libm's pow in the last bit for ~0.1 % of inputs.
     ``np.float_power`` on float64 calls libm's pow (checked in tests/test_cma_engine.py).
     """
-    return np.float_power(x, exponent)
+    out: np.ndarray = np.float_power(x, exponent)
+    return out
 
 
 def _mT(a: np.ndarray) -> np.ndarray:
@@ -109,7 +110,8 @@ def _mT(a: np.ndarray) -> np.ndarray:
 
 def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     """(S, N, N) @ (S, N) -> (S, N); each product is a gemv, as pycma's ``np.dot(A, x)``."""
-    return np.matmul(A, x[..., None])[..., 0]
+    out: np.ndarray = np.matmul(A, x[..., None])[..., 0]
+    return out
 
 
 class BatchedCMA:
@@ -189,7 +191,8 @@ class BatchedCMA:
         sigma_scaling = self.sigma[:, None] * self.scaling
         tolx = np.all(sigma_scaling * np.sqrt(np.diagonal(self.C, axis1=1, axis2=2)) < tol.tolx, axis=1)
         tolx &= np.all(sigma_scaling * self.pc < tol.tolx, axis=1)
-        return told & (tolfun | tolfunhist | tolx)
+        out: np.ndarray = told & (tolfun | tolfunhist | tolx)
+        return out
 
     @property
     def B(self) -> np.ndarray:
@@ -325,7 +328,8 @@ class BatchedCMA:
         self.ps += np.sqrt(p.cs * (2 - p.cs)) * z
         # pycma raises a Python float to an int power: libm pow, as np.float_power does.
         squared_sum = np.sum(self.ps**2, axis=1) / (1 - _pow(np.full(len(self.countiter), 1 - p.cs), 2.0 * self.countiter))
-        return (squared_sum / p.dim - 1 < 1 + 4.0 / (p.dim + 1)).astype(float)
+        out: np.ndarray = (squared_sum / p.dim - 1 < 1 + 4.0 / (p.dim + 1)).astype(float)
+        return out
 
     def _update_C(self, pop: np.ndarray, mold: np.ndarray, c1a: np.ndarray) -> None:
         """GaussFullSampler.update with the rank-one vector and the sorted steps."""
@@ -357,7 +361,8 @@ class BatchedCMA:
         s *= p.cs / p.damps
         s /= p.dampfac
         s = np.where(s < 0, s / p.dampdown_fac, s)
-        return np.exp(np.clip(s, -p.max_delta_log_sigma, p.max_delta_log_sigma))
+        out: np.ndarray = np.exp(np.clip(s, -p.max_delta_log_sigma, p.max_delta_log_sigma))
+        return out
 
 
 def _median_for_nan(f: np.ndarray) -> None:

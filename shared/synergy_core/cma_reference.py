@@ -11,6 +11,7 @@ import math
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import cma
 import numpy as np
@@ -49,7 +50,7 @@ class StrategyParameters:
     D0: np.ndarray
 
 
-def reference_options(popsize: int, rng: np.random.Generator) -> dict:
+def reference_options(popsize: int, rng: np.random.Generator) -> dict[str, Any]:
     """The options ``generalize.make_strategy`` passes; the engine assumes exactly these."""
     return {
         "popsize": popsize,

@@ -9,7 +9,7 @@ errors |q_target - q(t_target)| and |q_initial - q(t_finish)| are read (in cm).
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -27,7 +27,7 @@ class Actor(Protocol):
     def predict(self, obs: np.ndarray) -> np.ndarray: ...
 
 
-def _actions(policy, obs: np.ndarray) -> np.ndarray:
+def _actions(policy: Actor, obs: np.ndarray) -> np.ndarray:
     out = policy.predict(obs)
     if isinstance(out, tuple):  # an SB3 model or policy: (actions, state)
         raise TypeError("pass a PolicyHandle (training.load_policy) or an object whose predict returns actions")
@@ -42,7 +42,7 @@ def rollout_actions(policy: Actor, env: ReachVecEnv) -> np.ndarray:
     for t in range(steps):
         a = np.clip(_actions(policy, obs), -1.0, 1.0)
         actions[:, t] = a
-        obs, _, _, _ = env.step(a)
+        obs, _, _, _ = cast("tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]", env.step(a))  # ReachVecEnv's obs: an array
     return actions
 
 

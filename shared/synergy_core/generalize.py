@@ -18,6 +18,7 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -203,7 +204,10 @@ def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
     return a.reshape(repeats, -1, *a.shape[1:])
 
 
-def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history, gens) -> GeneralizationResult:
+def _final_result(
+    g: SearchGroup, h: np.ndarray, arena: Arena, fitness: np.ndarray, errors: np.ndarray, means: np.ndarray | None, snapshots: list[int],
+    keep_history: bool, gens: np.ndarray,
+) -> GeneralizationResult:
     """Decode the answers, simulate them once more and package them per repeat; ``gens``
     holds each search's generation count (NaN where not known)."""
     r, n = g.repeats, len(g.targets)
@@ -212,7 +216,7 @@ def _final_result(g, h, arena, fitness, errors, means, snapshots, keep_history, 
     target_err, home_err = reach_errors_cm(traj.hand, np.tile(g.targets, (r, 1)), arena.task)
     if keep_history:
         history = [np.swapaxes(_per_repeat(a, r), 1, 2) for a in (fitness, errors)]
-        snaps = _per_repeat(means, r)
+        snaps = _per_repeat(cast("np.ndarray", means), r)  # kept with the history
     else:
         history = [np.zeros((r, 0, n))] * 2
         snaps, snapshots = np.zeros((r, n, 0, g.n_synergies)), []

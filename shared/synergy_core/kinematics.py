@@ -80,8 +80,10 @@ class HandKinematics:
                 r = _axis_rotations(rot @ jaxis, qpos[:, adr])
                 pos = anchor + np.einsum("bij,bj->bi", r, pos - anchor)
                 rot = r @ rot
-        return pos + rot @ self.site_pos
+        out: np.ndarray = pos + rot @ self.site_pos
+        return out
 
     def hand_velocity(self, qpos: np.ndarray, qvel: np.ndarray, eps: float = 1e-6) -> np.ndarray:
         """Hand velocity J(q) qdot by a central difference along qdot (hinges only: nq == nv)."""
-        return (self.hand_position(qpos + eps * qvel) - self.hand_position(qpos - eps * qvel)) / (2 * eps)
+        out: np.ndarray = (self.hand_position(qpos + eps * qvel) - self.hand_position(qpos - eps * qvel)) / (2 * eps)
+        return out

@@ -4,6 +4,7 @@ every comparison reads: the report scripts, the API's ``GET /paper`` and the das
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from .budgets import PAPER_CELLS
 
@@ -27,7 +28,7 @@ class PaperRow:
     def key(self) -> tuple[str, str, str, int | None, int | None, str]:
         return self.target_set, self.method, self.source, self.L_h, self.L_s, self.arm
 
-    def as_summary_row(self) -> dict:
+    def as_summary_row(self) -> dict[str, Any]:
         """In the shape of a row of an experiment's summary.json."""
         return {"target_set": self.target_set, "method": self.method, "source": self.source, "L_h": self.L_h,
                 "L_s": self.L_s, "arm": self.arm,

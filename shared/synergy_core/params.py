@@ -8,11 +8,14 @@ Bounds are there so no request can ask for a year of compute.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from . import choices
+
+if TYPE_CHECKING:
+    from .cma_batch import Tolerances
 
 TargetSetName = Literal["horizontal", "sagittal", "frontal", "upper"]
 ArmName = Literal["original", "shorter", "longer"]
@@ -156,7 +159,7 @@ class CMAParams(StrictModel):
         default=NEIGHBOUR_SIGMA0, description="Initial step size of a warm-started search (init=neighbour)."
     )
 
-    def tolerances(self):
+    def tolerances(self) -> Tolerances:
         """The converged rule's tolerances as the engine reads them (cma_batch.Tolerances)."""
         from .cma_batch import Tolerances  # pycma stays out of the API's imports
 
@@ -195,7 +198,7 @@ class GeneralizeParams(StrictModel):
     cma: CMAParams = CMAParams()
 
     @model_validator(mode="after")
-    def _some_synergies(self):
+    def _some_synergies(self) -> Self:
         if sum(r.n_synergies for r in self.repertories) < 1:
             raise ValueError("repertories: the n_synergies must add up to at least 1")
         return self

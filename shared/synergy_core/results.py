@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import io
 import zipfile
-from dataclasses import dataclass, field, fields
+from dataclasses import Field, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -21,6 +21,9 @@ def mean_std(values: np.ndarray) -> dict[str, float]:
 
 
 class _Arrays:
+    if TYPE_CHECKING:  # every subclass is a dataclass
+        __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
+
     def arrays(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)}
 
@@ -28,7 +31,8 @@ class _Arrays:
         return {f.name: getattr(self, f.name) for f in fields(self) if not isinstance(getattr(self, f.name), np.ndarray)}
 
     def save_npz(self, path: Path) -> Path:
-        np.savez_compressed(path, **self.arrays())
+        arrays: dict[str, Any] = self.arrays()  # Any: a dict[str, ndarray] could name savez's allow_pickle (bool)
+        np.savez_compressed(path, **arrays)
         return path
 
 

@@ -15,6 +15,7 @@ import math
 import threading
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
 import cma
 import numpy as np
@@ -23,6 +24,9 @@ from . import choices, cma_batch
 from .params import CMAParams
 from .simulate import BatchSimulator, open_loop_returns, score_open_loop
 from .synergies import decode
+
+if TYPE_CHECKING:
+    from .generalize import Arena
 
 
 def search_seed(seed: int, repeat: int, target: int) -> np.random.Generator:
@@ -41,7 +45,8 @@ def search_dimension(n_synergies: int) -> int:
 
 def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
     """h = |x| on the first L' coordinates (the extra one of a 1-D search is unused)."""
-    return np.abs(np.asarray(x)[..., :n_synergies])
+    out: np.ndarray = np.abs(np.asarray(x)[..., :n_synergies])
+    return out
 
 
 def make_strategy(
@@ -193,7 +198,7 @@ class Ledger:
         if any(o is None for o in options):
             return
         if len(options) == 1:
-            self.start_mean[i] = options[0]
+            self.start_mean[i] = cast("np.ndarray", options[0])  # none is None here
             del self.start_options[i]
         self.ready.append(i)
 
@@ -224,7 +229,7 @@ class Ledger:
                 self.answers[i] = activations(x, self.jobs[k].n_synergies)
                 for child, j in self.children.get(i, []):
                     job = self.jobs[self.searches[child][0]]
-                    self.start_options[child][j] = job.starts[j].mean(self.answers[i], search_dimension(job.n_synergies))
+                    self.start_options[child][j] = job.starts[j].mean(cast("np.ndarray", self.answers[i]), search_dimension(job.n_synergies))  # set just above
                     self._release(child)
                 self.left_in_group[k] -= 1
                 if self.left_in_group[k] == 0:
@@ -259,7 +264,7 @@ class Population:
     def live(self) -> int:
         return sum(len(m) for m in self.members.values())
 
-    def admit(self, positions: list[int], lane: BatchSimulator, arena) -> None:
+    def admit(self, positions: list[int], lane: BatchSimulator, arena: Arena) -> None:
         """Start the searches ``positions`` (grouped by engine) in this population."""
         L, params = self.ledger, self.ledger.params
         self._choose_starts([i for i in positions if i in L.start_options], lane, arena)
@@ -278,7 +283,7 @@ class Population:
                 self.engines[key], self.members[key] = engine, list(idx)
         self._segment()
 
-    def _choose_starts(self, positions: list[int], lane: BatchSimulator, arena) -> None:
+    def _choose_starts(self, positions: list[int], lane: BatchSimulator, arena: Arena) -> None:
         """A search with several starts begins at the one whose torques score the highest
         return G for its target in its own W' (the first on ties): one rollout a start."""
         if not positions:
@@ -304,7 +309,7 @@ class Population:
             for k in dict.fromkeys(groups.tolist()):
                 self.segments.append(_Segment(key, np.nonzero(groups == k)[0], k))
 
-    def step(self, lane: BatchSimulator, arena) -> tuple[list[int], list[np.ndarray]]:
+    def step(self, lane: BatchSimulator, arena: Arena) -> tuple[list[int], list[np.ndarray]]:
         """One generation of every live search; returns the searches that ended and their answers."""
         L = self.ledger
         asked = {key: e.ask() for key, e in self.engines.items()}
@@ -349,6 +354,7 @@ class Population:
     def _retire(self) -> tuple[list[int], list[np.ndarray]]:
         """Snapshot the means, end the searches whose rule says so, drop them from the engines."""
         L, params = self.ledger, self.ledger.params
+        r: int | np.signedinteger[Any]  # enumerate's, then np.nonzero's
         ended: list[int] = []
         answers: list[np.ndarray] = []
         tol = params.tolerances()
@@ -368,7 +374,7 @@ class Population:
                 i = int(members[r])
                 self._fill_later_snapshots(i, mean[r])
                 ended.append(i)
-                answers.append(L.best_x[i] if params.answer == "best" else mean[r].copy())
+                answers.append(cast("np.ndarray", L.best_x[i]) if params.answer == "best" else mean[r].copy())  # set by its first generation
             if done.all():
                 del self.engines[key], self.members[key]
             elif done.any():

@@ -119,7 +119,7 @@ class BatchSimulator:
     def __enter__(self) -> "BatchSimulator":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 

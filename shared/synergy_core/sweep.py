@@ -14,7 +14,7 @@ and a cell alone needs its neighbours' answers.
 from __future__ import annotations
 
 import warnings
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 
@@ -88,7 +88,8 @@ def sweep_cell(
             f"cma.init='neighbour': cell ({lh}, {ls}) starts from the answers of cells {parents}; "
             f"sweep the map as a whole or pass the h of {missing}"
         )
-    starts = tuple(warm_start(lh, ls, c, h=np.reshape(neighbour_h[c], (-1, sum(c)))) for c in parents)
+    # every parent is in neighbour_h here (missing is empty), so it is not None
+    starts = tuple(warm_start(lh, ls, c, h=np.reshape(cast("dict[Cell, np.ndarray]", neighbour_h)[c], (-1, sum(c)))) for c in parents)
     arena = _arena(params)
     try:
         group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats, starts)
@@ -123,7 +124,7 @@ def assemble(params: SweepParams, results: dict[tuple[int, int], GeneralizationR
         cell_errors[i, j], home_errors[i, j] = r.target_error_cm, r.home_error_cm
         if r.search_generations.size:
             generations[i, j] = r.search_generations
-    flat = lambda a: a.reshape(*shape, -1)  # noqa: E731
+    flat: Callable[[np.ndarray], np.ndarray] = lambda a: a.reshape(*shape, -1)  # noqa: E731
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the all-NaN cell L' = 0
         return SweepResult(
@@ -144,7 +145,7 @@ def sweep(
     params: SweepParams,
     reporter: Reporter | None = None,
     done: dict[Cell, np.ndarray] | None = None,
-    on_chunk: Callable[[dict[Cell, GeneralizationResult]], None] | None = None,
+    on_chunk: Callable[[dict[Cell, GeneralizationResult]], object] | None = None,
     search: bool = True,
 ) -> tuple[SweepResult, dict[Cell, GeneralizationResult]]:
     """The whole map, and each cell's result (torques and trajectories, no search history).

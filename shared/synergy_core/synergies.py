@@ -37,7 +37,8 @@ def decode(W: np.ndarray, h: np.ndarray, n_steps: int = choices.EPISODE_STEPS) -
     stacked = np.asarray(h) @ W.T
     half = W.shape[0] // 2
     a = stacked[..., :half] - stacked[..., half:]
-    return a.reshape(*a.shape[:-1], n_steps, -1)
+    out: np.ndarray = a.reshape(*a.shape[:-1], n_steps, -1)
+    return out
 
 
 def reconstruction_r2(actions: np.ndarray, reconstructed: np.ndarray) -> float:

@@ -36,4 +36,5 @@ def target_positions(task: TaskParams, home: np.ndarray) -> np.ndarray:
     th = direction_angles(task.n_directions)
     d = np.stack(_DIRECTIONS[task.direction_convention][task.target_set](np.sin(th), np.cos(th)), axis=1)
     raise_z = choices.UPPER_RAISE if task.target_set == "upper" else 0.0
-    return np.asarray(home, dtype=float) + choices.TARGET_RADIUS * d + np.array([0.0, 0.0, raise_z])
+    out: np.ndarray = np.asarray(home, dtype=float) + choices.TARGET_RADIUS * d + np.array([0.0, 0.0, raise_z])
+    return out

@@ -11,7 +11,7 @@ hand read after the step (ours) or before it (the authors' mujoco-py reading).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import mujoco
@@ -70,7 +70,8 @@ def sum_last_axis(x: np.ndarray) -> np.ndarray:
     dominated CMA-ES's scoring of 7-joint torques.
     """
     if x.shape[-1] >= 8 or x.shape[-1] == 0:
-        return np.sum(x, axis=-1)
+        out: np.ndarray = np.sum(x, axis=-1)
+        return out
     total = x[..., 0].copy()
     for k in range(1, x.shape[-1]):
         total += x[..., k]
@@ -87,7 +88,7 @@ def reward(
     """Reward per row; ``goal`` is the target at t_target, home at t_finish, else None."""
     r = -effort_cost(action, task)
     if goal is not None:
-        r = r - np.sum((goal - hand) ** 2, axis=-1) - task.k1 * np.sum(velocity**2, axis=-1)
+        r = r - np.sum((goal - hand) ** 2, axis=-1) - task.k1 * np.sum(cast("np.ndarray", velocity)**2, axis=-1)  # given with goal
     return r
 
 
@@ -120,9 +121,9 @@ class ReachEnv(gym.Env):
     def __init__(
         self,
         targets: str | None = None,
-        task: TaskParams | dict | None = None,
-        arm: ArmParams | dict | None = None,
-    ):
+        task: TaskParams | dict[str, Any] | None = None,
+        arm: ArmParams | dict[str, Any] | None = None,
+    ) -> None:
         task_params = TaskParams.model_validate(task or {})
         if targets is not None:
             task_params = task_params.model_copy(update={"target_set": targets})
@@ -138,9 +139,10 @@ class ReachEnv(gym.Env):
 
     def _obs(self) -> np.ndarray:
         d = self.data
-        return observation(d.qpos[None], d.qvel[None], self._target[None], self._step, self.task.t_finish)[0]
+        out: np.ndarray = observation(d.qpos[None], d.qvel[None], self._target[None], self._step, self.task.t_finish)[0]
+        return out
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         index = (options or {}).get("target_index")
         if index is None:
@@ -150,7 +152,7 @@ class ReachEnv(gym.Env):
         self._step = 0
         return self._obs(), {"target_index": index}
 
-    def step(self, action):
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
         d = self.data
         before = (d.qpos.copy(), d.qvel.copy())

@@ -7,7 +7,8 @@ are numpy over the batch, and the hand kinematics run only at the two scored ste
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sized
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from gymnasium import spaces
@@ -17,6 +18,10 @@ from . import choices
 from .arm import ArmSpec, build_model
 from .kinematics import HandKinematics
 from .params import ArmParams, TaskParams
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 from .simulate import BatchSimulator
 from .task import OBS_DIM, ReachingTask, hand_and_velocity, observation, reward, step_goal
 
@@ -96,7 +101,7 @@ class ReachVecEnv(VecEnv):
         self._actions = np.clip(sampled, -1.0, 1.0)
         self._sampled = sampled if self._raw_effort else self._actions
 
-    def step_wait(self):
+    def step_wait(self) -> VecEnvStepReturn:
         before = self._state
         after = self.sim.run(before, self._actions[:, None, :], out=self._state_out)[:, 0].copy()
         self._state = after
@@ -130,14 +135,15 @@ class ReachVecEnv(VecEnv):
     def close(self) -> None:
         self.sim.close()
 
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self, attr_name)] * len(self._get_indices(indices))
+    # SB3 types _get_indices as Iterable[int]; it returns a list or a range
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self, attr_name)] * len(cast(Sized, self._get_indices(indices)))
 
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         setattr(self, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        return [getattr(self, method_name)(*method_args, **method_kwargs)] * len(self._get_indices(indices))
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        return [getattr(self, method_name)(*method_args, **method_kwargs)] * len(cast(Sized, self._get_indices(indices)))
 
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False] * len(self._get_indices(indices))
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper[Any, Any, Any, Any]], indices: VecEnvIndices = None) -> list[bool]:
+        return [False] * len(cast(Sized, self._get_indices(indices)))

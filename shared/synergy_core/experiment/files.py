@@ -26,7 +26,7 @@ def write_json(path: Path, obj: Any) -> Path:
     return path
 
 
-def _jsonable(o: Any):
+def _jsonable(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     if isinstance(o, np.generic):
@@ -41,7 +41,8 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)
+        kwds: dict[str, Any] = arrays  # Any: a dict[str, ndarray] could name savez's allow_pickle (bool)
+        np.savez_compressed(f, **kwds)
     os.replace(tmp, path)
     return path
 
@@ -143,7 +144,7 @@ def load_policy_file(path: Path, default_params: TrainParams | None = None) -> t
 
 def environment_record() -> dict[str, Any]:
     """Package versions and the machine, for the record of a run."""
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in ("mujoco", "torch", "stable-baselines3", "gymnasium", "scikit-learn", "cma", "numpy"):
         try:
             versions[name] = metadata.version(name)
@@ -172,7 +173,8 @@ def earlier_stretches(run_json: Path) -> list[dict[str, Any]]:
         return []
     previous = json.loads(run_json.read_text())
     if "stretches" in previous:
-        return previous["stretches"]
+        out: list[dict[str, Any]] = previous["stretches"]
+        return out
     if previous.get("status") != "succeeded":
         return []
     # A run.json from before stretches were kept: its own stretch, without start time.

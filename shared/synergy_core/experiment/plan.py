@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal, cast
 
 from .. import budgets, choices
-from ..params import ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TaskParams, TrainParams
+from ..params import (ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TargetSetName, TaskParams,
+                      TrainParams)
 from ..training.shipped import shipped_policy_path
 
 # The presets and the paper's cells live in ..budgets (no imports, for the job service's
@@ -35,7 +37,7 @@ class ExperimentPlan:
     map_rule: str = "paper"
 
     @property
-    def sweep_sets(self) -> tuple[str, ...]:
+    def sweep_sets(self) -> tuple[TargetSetName, ...]:
         """The new planes first: they carry the paper's claim, and a stopped run has them."""
         if self.params.sweep_sets:
             return tuple(dict.fromkeys(self.params.sweep_sets))
@@ -47,7 +49,7 @@ class ExperimentPlan:
 
     @property
     def cma(self) -> CMAParams:
-        stop = "converged" if self.map_rule == "converged" else "paper"
+        stop: Literal["paper", "converged"] = "converged" if self.map_rule == "converged" else "paper"
         return CMAParams(generations=self.generations, repeats=self.repeats, seed=self.params.seed, stop=stop)
 
     @property
@@ -55,7 +57,7 @@ class ExperimentPlan:
         """The maps' CMA-ES: under the converged rule, cells also start from their neighbours."""
         return self.cma.model_copy(update={"init": "neighbour"}) if self.map_rule == "converged" else self.cma
 
-    def sweep_params(self, target_set: str) -> SweepParams:
+    def sweep_params(self, target_set: TargetSetName) -> SweepParams:
         lh_values, ls_values = budgets.sweep_values(target_set, self.grid_max, self.cells_mode)
         return SweepParams(
             sources=[policy_key("original", s) for s in TRAINED_SETS],
@@ -65,7 +67,7 @@ class ExperimentPlan:
             cma=self.map_cma,
         )
 
-    def transfer_params(self, arm: str) -> GeneralizeParams:
+    def transfer_params(self, arm: ArmName) -> GeneralizeParams:
         lh, ls = (min(n, self.grid_max) for n in TRANSFER_CELL)
         return GeneralizeParams(
             repertories=[RepertoryRef(source=policy_key(arm, s), n_synergies=n) for s, n in zip(TRAINED_SETS, (lh, ls))],
@@ -97,7 +99,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
             for arm in TRANSFER_ARMS
             for s in TRAINED_SETS
         )
-    arms = ["original"] + (list(TRANSFER_ARMS) if transfer else [])
+    arms = cast("list[ArmName]", ["original"] + (list(TRANSFER_ARMS) if transfer else []))
     shipped = preset.shipped if params.shipped_policies is None else params.shipped_policies
     train = {}
     for a, arm in enumerate(arms):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import figures
 from ..arm import ArmSpec
@@ -16,11 +16,14 @@ from .files import file_stem
 from .plan import ALL_SETS, NEW_SETS, PAPER_CELLS, TRAINED_SETS, ExperimentPlan
 from .summary import reported_cells
 
+if TYPE_CHECKING:
+    import numpy as np
+
 # The paper's synergy counts per policy for the waveform and activity figures.
 SHOWN_SYNERGIES = {"horizontal": 5, "sagittal": 4}
 
 
-def _best_synergy_paths(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict]]) -> dict[str, tuple]:
+def _best_synergy_paths(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Hand paths of the first reported cell on each new set (the paper's cell, clipped)."""
     out = {}
     for target_set in NEW_SETS:
@@ -38,9 +41,9 @@ def make_figures(
     evaluations: dict[tuple[str, str], EvaluationResult],
     directions32: dict[str, EvaluationResult],
     extractions: dict[str, ExtractionResult],
-    sweeps: dict[str, tuple[SweepResult, dict]],
+    sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]],
     searched: GeneralizationResult,
-    rows: list[dict],
+    rows: list[dict[str, Any]],
 ) -> dict[str, bytes]:
     """Every figure of the experiment, by file stem: {name: PNG bytes}."""
     home = ArmSpec().hand_home
@@ -65,7 +68,7 @@ def make_figures(
     planes = {f"{s} ({s} policy)": (evaluations[(s, s)].hand, evaluations[(s, s)].targets) for s in TRAINED_SETS}
     planes |= _best_synergy_paths(plan, sweeps)
     pngs["trajectories_all_planes"] = figures.hand_trajectories_sets_png(planes, home)
-    maps = {s: sweeps[s][0] for s in ALL_SETS if s in sweeps}
+    maps: dict[str, SweepResult] = {s: sweeps[s][0] for s in ALL_SETS if s in sweeps}
     pngs["error_maps"] = figures.error_maps_png(maps, paper_cells={s: PAPER_CELLS[s][0] for s in NEW_SETS})
     for s, m in maps.items():
         pngs[f"error_map_{s}"] = figures.error_map_png(m, f"{s} targets: mean error (cm)", PAPER_CELLS.get(s, [None])[0])

@@ -19,7 +19,7 @@ from ..evaluation import evaluate_policy
 from ..generalize import generalize
 from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
 from ..progress import Reporter
-from ..results import ExtractionResult
+from ..results import EvaluationResult, ExtractionResult, GeneralizationResult, SweepResult
 from ..sweep import cells, sweep
 from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
@@ -70,7 +70,8 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> f
     return files.MapInputs(json.dumps(inputs, sort_keys=True), projection @ w)
 
 
-def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter, search: bool = True):
+def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter,
+                    search: bool = True) -> tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]:
     """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
     cells a run with the same inputs saved there before (from any grid); with
     ``search=False`` only those."""
@@ -88,7 +89,8 @@ def _mean_per_cell(a: np.ndarray) -> np.ndarray:
     """Mean over a cell's searches (NaN where none is known)."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmean(a.reshape(*a.shape[:2], -1), axis=-1)
+        out: np.ndarray = np.nanmean(a.reshape(*a.shape[:2], -1), axis=-1)
+        return out
 
 
 def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
@@ -117,19 +119,19 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     timings["train_s"] = time.monotonic() - t_start
 
     reporter(STAGES["train"], "evaluating policies and extracting synergies")
-    evaluations = {
+    evaluations: dict[tuple[str, str], EvaluationResult] = {
         (source, target_set): evaluate_policy(handles[source], TaskParams(target_set=target_set), ArmParams())
         for source in TRAINED_SETS
         for target_set in ALL_SETS
     }
-    directions32 = {s: evaluate_policy(handles[s], TaskParams(target_set=s, n_directions=32), ArmParams()) for s in TRAINED_SETS}
+    directions32: dict[str, EvaluationResult] = {s: evaluate_policy(handles[s], TaskParams(target_set=s, n_directions=32), ArmParams()) for s in TRAINED_SETS}
     extractions = {key: extract_from(h, plan.extract) for key, h in handles.items()}
     for key, ex in extractions.items():
         files.write_npz(out / "synergies" / f"{files.file_stem(key)}.npz", ex.arrays())
     files.write_json(out / "r2_curves.json", {k: ex.r2_curve for k, ex in extractions.items()})
     timings["evaluate_s"] = time.monotonic() - t_start - timings["train_s"]
 
-    sweeps = {}
+    sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]] = {}
     sources = [extractions[s] for s in TRAINED_SETS]
     lo, sets = STAGES["evaluate"], plan.sweep_sets
     for i, target_set in enumerate(sets):

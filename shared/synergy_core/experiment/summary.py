@@ -8,7 +8,9 @@ extensions, "arm" (whose synergies), "cell" (why this row is reported) and "traj
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +31,7 @@ def _source(lh: int, ls: int) -> str:
     return "+".join(s for s, n in zip(TRAINED_SETS, (lh, ls)) if n > 0)
 
 
-def _synergy_row(target_set: str, lh: int, ls: int, r: GeneralizationResult, cell: str, arm: str = "original"):
+def _synergy_row(target_set: str, lh: int, ls: int, r: GeneralizationResult, cell: str, arm: str = "original") -> tuple[dict[str, Any], RowTrajectories]:
     name = f"{target_set}__Lh{lh}_Ls{ls}" + ("" if arm == "original" else f"__{arm}_arm")
     row = {
         "target_set": target_set,
@@ -55,7 +57,7 @@ def _synergy_row(target_set: str, lh: int, ls: int, r: GeneralizationResult, cel
     return row, RowTrajectories(name, arrays)
 
 
-def policy_rows(evaluations: dict[tuple[str, str], EvaluationResult]):
+def policy_rows(evaluations: dict[tuple[str, str], EvaluationResult]) -> tuple[list[dict[str, Any]], list[RowTrajectories]]:
     """Each original-arm policy on each target set it was evaluated on."""
     rows, trajs = [], []
     for target_set in ALL_SETS:
@@ -82,7 +84,9 @@ def policy_rows(evaluations: dict[tuple[str, str], EvaluationResult]):
     return rows, trajs
 
 
-def _best(sweep: SweepResult, keep) -> tuple[int, int] | None:
+def _best(sweep: SweepResult, keep: Callable[[int, int], bool]) -> tuple[int, int] | None:
+    i: int | np.intp  # the loops' ints, then unravel_index's
+    j: int | np.intp
     m = np.array(sweep.target_error_mean, dtype=float)
     for i, lh in enumerate(sweep.lh_values):
         for j, ls in enumerate(sweep.ls_values):
@@ -108,7 +112,9 @@ def reported_cells(plan: ExperimentPlan, target_set: str, sweep: SweepResult) ->
     return [(c, label) for c, label in picks if c != (0, 0)]
 
 
-def synergy_rows(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict]]):
+def synergy_rows(
+    plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]]
+) -> tuple[list[dict[str, Any]], list[RowTrajectories]]:
     rows, trajs = [], []
     for target_set in NEW_SETS:
         if target_set not in sweeps:
@@ -122,7 +128,7 @@ def synergy_rows(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict
     return rows, trajs
 
 
-def transfer_rows(plan: ExperimentPlan, transfers: dict[str, GeneralizationResult]):
+def transfer_rows(plan: ExperimentPlan, transfers: dict[str, GeneralizationResult]) -> tuple[list[dict[str, Any]], list[RowTrajectories]]:
     rows, trajs = [], []
     for arm in TRANSFER_ARMS:
         if arm in transfers:
@@ -136,9 +142,9 @@ def transfer_rows(plan: ExperimentPlan, transfers: dict[str, GeneralizationResul
 def summary_rows(
     plan: ExperimentPlan,
     evaluations: dict[tuple[str, str], EvaluationResult],
-    sweeps: dict[str, tuple[SweepResult, dict]],
+    sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]],
     transfers: dict[str, GeneralizationResult],
-) -> tuple[list[dict], list[RowTrajectories]]:
+) -> tuple[list[dict[str, Any]], list[RowTrajectories]]:
     """Table 3 and the arm-transfer rows, in the paper's order, with their trajectories."""
     rows, trajs = [], []
     for part in (policy_rows(evaluations), synergy_rows(plan, sweeps), transfer_rows(plan, transfers)):

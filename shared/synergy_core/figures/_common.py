@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import io
 from collections.abc import Callable
-from typing import ParamSpec
+from typing import Any, Literal, ParamSpec
 
 import matplotlib.style
 import numpy as np
@@ -42,7 +42,7 @@ def renders(fn: Callable[P, bytes]) -> Callable[P, bytes]:
     return wrapper
 
 
-def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+def new_figure(width: float, height: float, layout: Literal["constrained", "compressed", "tight"] | None = "constrained") -> Figure:
     """A Figure with its own Agg canvas (no pyplot, nothing global to close)."""
     fig = Figure(figsize=(width, height), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
@@ -69,7 +69,7 @@ def direction_colors(n: int) -> np.ndarray:
     return colormaps["hsv"](np.arange(n) / max(n, 1) * 0.92)
 
 
-def equal_3d(ax, points: np.ndarray, margin: float = 0.08) -> None:
+def equal_3d(ax: Any, points: np.ndarray, margin: float = 0.08) -> None:
     """Equal scale on x, y, z around the points (k, 3), so circles stay circles."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
@@ -83,7 +83,7 @@ def equal_3d(ax, points: np.ndarray, margin: float = 0.08) -> None:
     ax.set_box_aspect((1, 1, 1), zoom=0.88)  # room for the axis labels inside the panel
 
 
-def fmt_mean_std(value) -> str:
+def fmt_mean_std(value: Any) -> str:
     """'m ± s' from {"mean", "std"}, a number, or None."""
     if value is None:
         return "–"
@@ -95,7 +95,7 @@ def fmt_mean_std(value) -> str:
     return f"{float(value):.3g}"
 
 
-def plain_log(axis) -> None:
+def plain_log(axis: Any) -> None:
     """Log-axis labels as plain numbers (0.5, 1, 10) instead of powers of ten."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from matplotlib import colormaps
@@ -14,13 +15,18 @@ from matplotlib.ticker import NullFormatter
 from ..results import SweepResult
 from ._common import new_figure, renders, to_png
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.image import AxesImage
+
 Cell = tuple[int, int]
 BEST, PAPER = "red", "white"
 # rows: the first repertory (horizontal policy), columns: the second (sagittal policy)
 AXIS_LABELS = ("$L_h$ (horizontal-policy synergies)", "$L_s$ (sagittal-policy synergies)")
 
 
-def _norm(maps: list[np.ndarray], log: bool):
+def _norm(maps: list[np.ndarray], log: bool) -> Normalize:
     vals = np.concatenate([np.asarray(m, float).ravel() for m in maps])
     vals = vals[np.isfinite(vals)]
     if vals.size == 0:
@@ -49,8 +55,9 @@ def _best_index(sweep: SweepResult) -> tuple[int, int] | None:
 
 
 def draw_map(
-    ax, sweep: SweepResult, norm, paper_cell: Cell | None, labels=None, *, annotate: bool = True, show_std: bool = False
-):
+    ax: Axes, sweep: SweepResult, norm: Normalize, paper_cell: Cell | None, labels: tuple[str, str] | None = None, *, annotate: bool = True,
+    show_std: bool = False
+) -> AxesImage:
     """One heat map on ax; returns the image (for a colour bar)."""
     labels = labels or AXIS_LABELS
     mean = np.asarray(sweep.target_error_mean, float)
@@ -88,16 +95,16 @@ def draw_map(
     return im
 
 
-def _colorbar(fig, im, axes, norm, **kw) -> None:
+def _colorbar(fig: Figure, im: AxesImage, axes: Any, norm: Any, **kw: Any) -> None:
     bar = fig.colorbar(im, ax=axes, label="mean target error (cm)", **kw)
     if isinstance(norm, LogNorm):
         nice = np.array([0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500])
         ticks = nice[(nice >= norm.vmin) & (nice <= norm.vmax)]
-        bar.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+        bar.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])  # type: ignore[arg-type]  # matplotlib's stub: set_ticks takes an array too
         bar.ax.yaxis.set_minor_formatter(NullFormatter())
 
 
-def _legend(fig, any_paper: bool) -> None:
+def _legend(fig: Figure, any_paper: bool) -> None:
     handles = [Line2D([], [], marker="s", ls="", mfc="none", mec=BEST, mew=2, ms=11, label="best cell (lowest mean)")]
     if any_paper:
         handles.append(
@@ -164,7 +171,7 @@ def error_maps_png(
         ax.set_title(f"{name}\n{_subtitle(sweep)}", fontsize=9)
         if ax is not axes[0]:
             ax.set_ylabel("")
-    _colorbar(fig, im, axes[-1], norm, shrink=0.85)  # beside the last map: with fixed aspect a shared bar floats off
+    _colorbar(fig, cast("AxesImage", im), axes[-1], norm, shrink=0.85)  # beside the last map: with fixed aspect a shared bar floats off
     _legend(fig, any_paper)
     fig.suptitle(title)
     return to_png(fig)

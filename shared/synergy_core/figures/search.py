@@ -4,6 +4,7 @@ the search mean gives at chosen generations."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib import colormaps
@@ -16,10 +17,13 @@ from ..synergies import decode
 from ._common import AXES, equal_3d, message_axes, new_figure, plain_log, renders, to_png
 from .trajectories import plane_axes
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 SimulateHand = Callable[[np.ndarray], np.ndarray]
 
 
-def _band(ax, history: np.ndarray, label: str, log: bool) -> None:
+def _band(ax: Axes, history: np.ndarray, label: str, log: bool) -> None:
     """Median, interquartile and min-max over all searches of history (R,G,N) per generation."""
     r, g, n = history.shape
     flat = np.moveaxis(history, 1, 0).reshape(g, r * n)

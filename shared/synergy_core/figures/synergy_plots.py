@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 
 from .. import choices
 from ..targets import direction_angles
 from ._common import message_axes, new_figure, renders, to_png
+
+if TYPE_CHECKING:
+    from matplotlib.projections.polar import PolarAxes
 
 POSITIVE, NEGATIVE = "tab:red", "tab:blue"
 
@@ -138,7 +143,7 @@ def activity_vs_direction_png(
         ax.set_ylim(0, top)
         rt = float(f"{top / 1.08:.1g}")
         ax.set_yticks([rt / 2, rt], [f"{rt / 2:g}", f"{rt:g}"])
-        ax.set_rlabel_position(67.5)
+        cast("PolarAxes", ax).set_rlabel_position(67.5)  # add_subplot(projection="polar") is typed as Axes
         ax.set_xticks(np.radians(np.arange(0, 360, 45)))
         ax.tick_params(labelsize=7)
         ax.set_title(f"synergy {l + 1}", fontsize=9, pad=14)

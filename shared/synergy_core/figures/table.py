@@ -38,7 +38,7 @@ def table_png(rows: Sequence[Mapping[str, Any]], title: str = "Reaching errors (
         cellText=text,
         colLabels=[h for h, _ in COLUMNS],
         colWidths=[w / total for w in widths],
-        bbox=(0, 0, 1, 1),
+        bbox=(0, 0, 1, 1),  # type: ignore[arg-type]  # matplotlib's stub: table() takes an (x, y, w, h) tuple too
         cellLoc="center",
     )
     table.auto_set_font_size(False)

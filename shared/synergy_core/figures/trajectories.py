@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,8 @@ def _check(hand: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return hand, targets
 
 
-def draw_paths_3d(ax, hand, targets, home, t_target: int | None, colors=None, linewidth: float = 1.2) -> None:
+def draw_paths_3d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarray | None, t_target: int | None, colors: np.ndarray | None = None,
+                  linewidth: float = 1.2) -> None:
     """Paths coloured by target, targets as crosses, the hand at t_target as dots, home as a star."""
     colors = direction_colors(len(hand)) if colors is None else colors
     for path, c in zip(hand, colors):
@@ -37,7 +39,8 @@ def draw_paths_3d(ax, hand, targets, home, t_target: int | None, colors=None, li
     equal_3d(ax, np.concatenate([hand.reshape(-1, 3), targets] + ([np.reshape(home, (1, 3))] if home is not None else [])))
 
 
-def draw_paths_2d(ax, hand, targets, home, i: int, j: int, t_target: int | None, colors=None) -> None:
+def draw_paths_2d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarray | None, i: int, j: int, t_target: int | None,
+                  colors: np.ndarray | None = None) -> None:
     colors = direction_colors(len(hand)) if colors is None else colors
     for path, c in zip(hand, colors):
         ax.plot(path[:, i], path[:, j], color=c, lw=1.0)
@@ -109,7 +112,7 @@ def hand_trajectories_sets_png(
     k = len(sets)
     fig = new_figure(4.1 * k, 8.0)
     gs = fig.add_gridspec(2, k, height_ratios=[1.15, 1])
-    ax3 = None
+    ax3: Any = None
     for c, (name, (hand, targets)) in enumerate(sets.items()):
         hand, targets = _check(hand, targets)
         colors = direction_colors(len(hand))

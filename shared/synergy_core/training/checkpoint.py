@@ -19,7 +19,10 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 MODEL_FILE = "model.pt"
 STATE_FILE = "state.json"
@@ -53,7 +56,7 @@ def latest_checkpoint(directory: Path | str) -> Path | None:
     return found[-1][1] if found else None
 
 
-def save_checkpoint(directory: Path, model, state: dict[str, Any], keep_last: int = KEEP_LAST) -> Path:
+def save_checkpoint(directory: Path, model: BaseAlgorithm, state: dict[str, Any], keep_last: int = KEEP_LAST) -> Path:
     """Write ``model``'s torch state (an SB3 algorithm) and ``state`` as ``directory/step-N``;
     prune old ones."""
     import torch as th
@@ -89,7 +92,7 @@ def load_checkpoint(path: Path | str) -> Checkpoint:
     return Checkpoint(path=path, steps=int(state["steps"]), state=state)
 
 
-def restore_model(model, ckpt: Checkpoint) -> None:
+def restore_model(model: BaseAlgorithm, ckpt: Checkpoint) -> None:
     """Give a freshly built ``model`` (the checkpoint's recipe) the checkpoint's weights,
     optimizer state and counters."""
     import torch as th

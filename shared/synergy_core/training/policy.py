@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -28,6 +29,9 @@ from ..arm import ArmSpec
 from ..params import TrainParams
 from ..ppo_presets import PPOHyperparams
 from ..results import weights_of
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.type_aliases import Schedule
 
 # Ours: typical joint speed (rad/s) of reaching movements, the unit theta_dot is scaled to.
 QVEL_SCALE = 2.0
@@ -48,7 +52,11 @@ def obs_scaling(arm: ArmSpec) -> dict[str, list[float]]:
 class ObsScaler(BaseFeaturesExtractor):
     """(s - offset) / scale with constant buffers; no trainable parameters."""
 
-    def __init__(self, observation_space: gym.spaces.Box, offset: list[float], scale: list[float]):
+    if TYPE_CHECKING:  # the buffers registered in __init__
+        offset: th.Tensor
+        scale: th.Tensor
+
+    def __init__(self, observation_space: gym.spaces.Box, offset: list[float], scale: list[float]) -> None:
         super().__init__(observation_space, features_dim=int(np.prod(observation_space.shape)))
         self.register_buffer("offset", th.as_tensor(offset, dtype=th.float32))
         self.register_buffer("scale", th.as_tensor(scale, dtype=th.float32))
@@ -64,12 +72,13 @@ class ScaledLRAdam(th.optim.Adam):
     is kept in the group, survives ``state_dict`` and is applied only inside ``step``.
     """
 
-    def step(self, closure=None):  # type: ignore[override]
+    def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
         saved = [g["lr"] for g in self.param_groups]
         for g in self.param_groups:
             g["lr"] = g["lr"] * g.get("lr_scale", 1.0)
         try:
-            return super().step(closure)
+            out: float | None = super().step(closure)
+            return out
         finally:
             for g, lr in zip(self.param_groups, saved):
                 g["lr"] = lr
@@ -78,17 +87,17 @@ class ScaledLRAdam(th.optim.Adam):
 class ReachPolicy(ActorCriticPolicy):
     """SB3's actor-critic with the critic's parameters in a group at ``vf_lr_scale`` x lr."""
 
-    def __init__(self, *args, vf_lr_scale: float = 1.0, **kwargs):
+    def __init__(self, *args: Any, vf_lr_scale: float = 1.0, **kwargs: Any) -> None:
         self.vf_lr_scale = vf_lr_scale
         kwargs.setdefault("optimizer_class", ScaledLRAdam)
         super().__init__(*args, **kwargs)
 
-    def _build(self, lr_schedule) -> None:
+    def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)
         critic = list(self.mlp_extractor.value_net.parameters()) + list(self.value_net.parameters())
         critic_ids = {id(p) for p in critic}
         actor = [p for p in self.parameters() if id(p) not in critic_ids]
-        self.optimizer = self.optimizer_class(
+        self.optimizer = self.optimizer_class(  # type: ignore[call-arg]  # SB3 types optimizer_class as type[Optimizer], whose __init__ has no lr
             [{"params": actor, "lr_scale": 1.0}, {"params": critic, "lr_scale": self.vf_lr_scale}],
             lr=lr_schedule(1),
             **self.optimizer_kwargs,
@@ -146,7 +155,8 @@ class PolicyHandle:
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         """Actions (B, 7) in control units for observations (B, 18); the mean by default."""
         actions, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=deterministic)
-        return np.clip(actions, -1.0, 1.0)
+        out: np.ndarray = np.clip(actions, -1.0, 1.0)
+        return out
 
     @property
     def train_params(self) -> TrainParams:
@@ -158,7 +168,8 @@ def load_weights(weights: bytes) -> dict[str, th.Tensor]:
     """A ``state_dict`` read with ``weights_only=True``: tensors and plain containers only,
     so a crafted file cannot run code. (``PPO.load`` would also unpickle the zip's ``data``
     entry: spaces, schedules, classes.)"""
-    return th.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
+    out: dict[str, th.Tensor] = th.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
+    return out
 
 
 def _network(config: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box, dict[str, Any]]:

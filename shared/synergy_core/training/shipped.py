@@ -49,7 +49,7 @@ def verified_bytes(path: Path) -> bytes:
     """A shipped file's bytes, refused unless ``SHA256SUMS`` beside it lists their hash."""
     path = Path(path)
     sums = path.parent / SUMS
-    listed = dict(reversed(line.split(None, 1)) for line in sums.read_text().splitlines() if line.strip()) if sums.is_file() else {}
+    listed: dict[str, str] = dict(reversed(line.split(None, 1)) for line in sums.read_text().splitlines() if line.strip()) if sums.is_file() else {}  # type: ignore[misc]  # typeshed: dict() takes any 2-item iterables, not only tuples
     data = path.read_bytes()
     want, got = listed.get(path.name), hashlib.sha256(data).hexdigest()
     if want != got:

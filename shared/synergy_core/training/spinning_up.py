@@ -82,6 +82,6 @@ class SpinningUpPPO(PPO):
         """One Adam step on ``loss``: only the parameters it reaches get a gradient, so the
         actor's and the critic's steps leave each other's Adam state alone."""
         self.policy.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        loss.backward()  # type: ignore[no-untyped-call]  # torch's stub leaves Tensor.backward unannotated
         th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
         self.policy.optimizer.step()

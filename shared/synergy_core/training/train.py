@@ -11,9 +11,9 @@ from __future__ import annotations
 import base64
 import io
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import stable_baselines3
@@ -33,18 +33,22 @@ from .checkpoint import Checkpoint, load_checkpoint, restore_model
 from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
 from .spinning_up import SpinningUpPPO
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.vec_env import VecEnv
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+
 
 class ScaleReward(VecEnvWrapper):
     """r -> c r before PPO sees it; the infos' returns and errors stay raw."""
 
-    def __init__(self, venv, scale: float):
+    def __init__(self, venv: VecEnv, scale: float) -> None:
         super().__init__(venv)
         self.scale = scale
 
-    def reset(self):
+    def reset(self) -> VecEnvObs:
         return self.venv.reset()
 
-    def step_wait(self):
+    def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
         return obs, rewards * self.scale, dones, infos
 
@@ -67,7 +71,7 @@ def algorithm(hp: PPOHyperparams | Mapping[str, Any]) -> type[PPO]:
     return {"sb3": PPO, "spinning_up": SpinningUpPPO}[hp.get("update", "sb3")]
 
 
-def build_ppo(params: TrainParams, hp: PPOHyperparams, env) -> PPO:
+def build_ppo(params: TrainParams, hp: PPOHyperparams, env: VecEnv) -> PPO:
     schedules = sb3_custom_objects(hp)
     return algorithm(hp)(
         ReachPolicy,
@@ -91,7 +95,7 @@ def _rng_state(base: ReachVecEnv) -> dict[str, Any]:
     The env state reaches into ReachVecEnv's episode fields: at a checkpoint (between
     updates) every arm is at the start pose, so the targets are all the state there is.
     """
-    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    kind, keys, pos, has_gauss, cached = cast("tuple[str, np.ndarray, int, int, float]", np.random.get_state())  # legacy=True: the tuple
     return {
         "torch": base64.b64encode(th.get_rng_state().numpy().tobytes()).decode(),
         "numpy": [kind, keys.tolist(), int(pos), int(has_gauss), float(cached)],
@@ -117,14 +121,14 @@ def _restore_rng(base: ReachVecEnv, model: PPO, state: dict[str, Any]) -> None:
 class _MeanActor:
     """The policy being trained, acting with its mean (for evaluation during training)."""
 
-    def __init__(self, model: PPO):
+    def __init__(self, model: PPO) -> None:
         self.model = model
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
         return self.model.predict(obs, deterministic=True)[0]
 
 
-def _eval_fn(model: PPO, params: TrainParams):
+def _eval_fn(model: PPO, params: TrainParams) -> Callable[[], dict[str, float]]:
     def run() -> dict[str, float]:
         result = evaluate_policy(_MeanActor(model), params.task, params.arm)
         return {
