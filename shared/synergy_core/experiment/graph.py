@@ -9,9 +9,9 @@ stages before it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
+from typing import Union, cast, get_args
 
-from ..params import TaskParams
+from ..params import ArmName, TargetSetName, TaskParams
 from .plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS, ExperimentPlan
 
 
@@ -43,8 +43,8 @@ class Extract:
 class Evaluate:
     """A policy's deterministic trials on the 8 targets of one plane (table 3's policy rows)."""
 
-    source: str
-    target_set: str
+    source: TargetSetName
+    target_set: TargetSetName
     kind = "evaluate"
 
     @property
@@ -52,14 +52,14 @@ class Evaluate:
         return f"evaluate:{self.source}:{self.target_set}"
 
     def task(self) -> TaskParams:
-        return TaskParams.model_validate({"target_set": self.target_set})
+        return TaskParams(target_set=self.target_set)
 
 
 @dataclass(frozen=True)
 class Evaluate32:
     """A policy's trials on 32 directions of its own plane (figure 3's fans)."""
 
-    source: str
+    source: TargetSetName
     kind = "evaluate"
 
     @property
@@ -67,14 +67,14 @@ class Evaluate32:
         return f"evaluate32:{self.source}"
 
     def task(self) -> TaskParams:
-        return TaskParams.model_validate({"target_set": self.source, "n_directions": 32})
+        return TaskParams(target_set=self.source, n_directions=32)
 
 
 @dataclass(frozen=True)
 class Sweep:
     """One plane's error map over (L_h, L_s)."""
 
-    target_set: str
+    target_set: TargetSetName
     kind = "sweep"
 
     @property
@@ -86,7 +86,7 @@ class Sweep:
 class Transfer:
     """Another arm's synergies on the original arm (figure 7)."""
 
-    arm: str
+    arm: ArmName
     kind = "generalize"
 
     @property
@@ -112,18 +112,19 @@ def parse_role(role: str | None) -> StepKey | None:
     """The key a child job's ``role`` names; None for a role of no experiment step."""
     head, _, rest = (role or "").partition(":")
     parts = rest.split(":") if rest else []
-    if head == "train" and len(parts) >= 1:
+    sets = [cast(TargetSetName, p) for p in parts if p in get_args(TargetSetName)]
+    if head == "train" and rest:
         return Train(rest)
-    if head == "extract" and len(parts) >= 1:
+    if head == "extract" and rest:
         return Extract(rest)
-    if head == "evaluate" and len(parts) == 2 and all(p in ALL_SETS for p in parts):
-        return Evaluate(parts[0], parts[1])
-    if head == "evaluate32" and len(parts) == 1 and parts[0] in ALL_SETS:
-        return Evaluate32(parts[0])
-    if head == "sweep" and len(parts) == 1 and parts[0] in ALL_SETS:
-        return Sweep(parts[0])
-    if head == "transfer" and len(parts) == 1:
-        return Transfer(rest)
+    if head == "evaluate" and len(parts) == len(sets) == 2:
+        return Evaluate(sets[0], sets[1])
+    if head == "evaluate32" and len(parts) == len(sets) == 1:
+        return Evaluate32(sets[0])
+    if head == "sweep" and len(parts) == len(sets) == 1:
+        return Sweep(sets[0])
+    if head == "transfer" and rest in get_args(ArmName):
+        return Transfer(cast(ArmName, rest))
     if role == "progress":
         return Progress()
     return None

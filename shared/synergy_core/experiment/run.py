@@ -19,7 +19,7 @@ from ..evaluation import evaluate_policy
 from ..generalize import generalize
 from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams
 from ..progress import Reporter
-from ..results import EvaluationResult, ExtractionResult
+from ..results import EvaluationResult, ExtractionResult, GeneralizationResult, SweepResult
 from ..sweep import cells, sweep
 from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
@@ -70,7 +70,8 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> f
     return files.MapInputs(json.dumps(inputs, sort_keys=True), projection @ w)
 
 
-def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter, search: bool = True):
+def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter,
+                    search: bool = True) -> tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]:
     """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
     cells a run with the same inputs saved there before (from any grid); with
     ``search=False`` only those."""
@@ -88,7 +89,8 @@ def _mean_per_cell(a: np.ndarray) -> np.ndarray:
     """Mean over a cell's searches (NaN where none is known)."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmean(a.reshape(*a.shape[:2], -1), axis=-1)
+        out: np.ndarray = np.nanmean(a.reshape(*a.shape[:2], -1), axis=-1)
+        return out
 
 
 def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
@@ -110,10 +112,10 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
 
     handles, sidecars = {}, {}
     trains = graph.train_stage(plan)
-    for i, step in enumerate(trains):
+    for i, train in enumerate(trains):
         part = reporter.sub(STAGES["train"] * i / len(trains), STAGES["train"] * (i + 1) / len(trains))
-        part(0.0, f"policy {step.policy}")
-        handles[step.policy], sidecars[step.policy] = obtain_policy(plan, step.policy, out, part)
+        part(0.0, f"policy {train.policy}")
+        handles[train.policy], sidecars[train.policy] = obtain_policy(plan, train.policy, out, part)
     timings["train_s"] = time.monotonic() - t_start
 
     reporter(STAGES["train"], "evaluating policies and extracting synergies")
@@ -132,7 +134,7 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     files.write_json(out / "r2_curves.json", {k: ex.r2_curve for k, ex in extractions.items()})
     timings["evaluate_s"] = time.monotonic() - t_start - timings["train_s"]
 
-    sweeps = {}
+    sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]] = {}
     sources = [extractions[s] for s in TRAINED_SETS]
     later = graph.sweep_stage(plan)
     lo, sets = STAGES["evaluate"], [step.target_set for step in later if isinstance(step, graph.Sweep)]
@@ -147,12 +149,12 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
              "search_generations_mean": _mean_per_cell(result.cell_generations)})
     timings["sweep_s"] = time.monotonic() - t_start - timings["train_s"] - timings["evaluate_s"]
 
-    transfers = {}
-    for step in later:
-        if isinstance(step, graph.Transfer):
-            gp = plan.transfer_params(step.arm)
-            reporter(STAGES["sweep"], f"arm transfer: {step.arm} arm's synergies on the original arm")
-            transfers[step.arm] = generalize([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories], gp)
+    transfers: dict[str, GeneralizationResult] = {}
+    for final in later:
+        if isinstance(final, graph.Transfer):
+            gp = plan.transfer_params(final.arm)
+            reporter(STAGES["sweep"], f"arm transfer: {final.arm} arm's synergies on the original arm")
+            transfers[final.arm] = generalize([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories], gp)
 
     # One search with its history, for the CMA-ES progress figure.
     progress_params = plan.progress_params()
