@@ -13,9 +13,20 @@ import json
 import sys
 from typing import Any
 
-BODY = json.dumps({"id": "00000000-0000-0000-0000-000000000000", "kind": "experiment", "status": "running", "progress": 0.5,
-                   "message": "x" * 64, "params": {"preset": "smoke"}, "children": [], "outputs": [],
-                   "metrics": {"reach_cm": 1.0}, "pad": "x" * 600}).encode()
+BODY = json.dumps(
+    {
+        "id": "00000000-0000-0000-0000-000000000000",
+        "kind": "experiment",
+        "status": "running",
+        "progress": 0.5,
+        "message": "x" * 64,
+        "params": {"preset": "smoke"},
+        "children": [],
+        "outputs": [],
+        "metrics": {"reach_cm": 1.0},
+        "pad": "x" * 600,
+    }
+).encode()
 HEADERS = [(b"content-type", b"application/json"), (b"content-length", str(len(BODY)).encode())]
 
 

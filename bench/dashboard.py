@@ -69,7 +69,11 @@ def start(port: int, data: Path, worker_nice: int | None) -> list[subprocess.Pop
                     return [server]
                 worker = subprocess.Popen(  # once the store is migrated
                     ["nice", "-n", str(worker_nice), sys.executable, "-m", "synergy_cli", "worker", "--concurrency", "1"],
-                    env=env, stdout=open(data / "worker.log", "ab"), stderr=subprocess.STDOUT, start_new_session=True)
+                    env=env,
+                    stdout=open(data / "worker.log", "ab"),
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
                 return [server, worker]
         except httpx.TransportError:
             time.sleep(0.5)
@@ -127,14 +131,18 @@ def soak(page, server: subprocess.Popen, port: int, base: str, minutes: float) -
         rows = [s for s in samples if (s[1] if s[1] in ("queued", "running") else "finished") == phase]
         if rows:
             rss = [r[2] for r in rows]
-            print(f"{phase}: {len(rows)} samples over {rows[-1][0] - rows[0][0]:.0f} s; API RSS first {rss[0]:.1f} MiB, last {rss[-1]:.1f}, max {max(rss):.1f}; "
-                  f"browser connections max {max(r[3] for r in rows)}, mean {statistics.mean(r[3] for r in rows):.2f}")
+            print(
+                f"{phase}: {len(rows)} samples over {rows[-1][0] - rows[0][0]:.0f} s; API RSS first {rss[0]:.1f} MiB, last {rss[-1]:.1f}, max {max(rss):.1f}; "
+                f"browser connections max {max(r[3] for r in rows)}, mean {statistics.mean(r[3] for r in rows):.2f}"
+            )
     first_min = [s[2] for s in samples if s[0] <= 60]
     print(f"API RSS after the first minute {max(first_min):.1f} MiB, at the end {samples[-1][2]:.1f} MiB, overall max {max(s[2] for s in samples):.1f} MiB")
     settled = [s[3] for s in samples if s[0] > 30]
-    print(f"browser connections: max {max(s[3] for s in samples)} over {len(samples)} samples, of which the first "
-          f"{len(samples) - len(settled)} cover the page's load (its modules fetched in parallel); "
-          f"after the first 30 s: max {max(settled)}")
+    print(
+        f"browser connections: max {max(s[3] for s in samples)} over {len(samples)} samples, of which the first "
+        f"{len(samples) - len(settled)} cover the page's load (its modules fetched in parallel); "
+        f"after the first 30 s: max {max(settled)}"
+    )
 
 
 def main() -> None:

@@ -121,7 +121,7 @@ def _cpu_s(match: Any) -> float:
             raw = (d / "stat").read_text()
         except OSError:
             continue
-        comm, rest = raw[raw.index("(") + 1:raw.rindex(")")], raw[raw.rindex(")") + 2:].split()
+        comm, rest = raw[raw.index("(") + 1 : raw.rindex(")")], raw[raw.rindex(")") + 2 :].split()
         if match(rest, comm):
             total += (int(rest[11]) + int(rest[12])) / tick
     return total
@@ -197,8 +197,7 @@ def run_baseline(args: argparse.Namespace, ids: list[str], hot: str, headers: di
     """The same load on ``baseline_app.py``, served as ``synergy serve`` serves the API."""
     port = free_port()
     log = (data_dir / "baseline.log").open("wb")
-    proc = subprocess.Popen([sys.executable, "baseline_app.py", str(port), str(args.api_workers)], cwd=ROOT / "bench",
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "baseline_app.py", str(port), str(args.api_workers)], cwd=ROOT / "bench", stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         wait_http(f"http://127.0.0.1:{port}/", 60)
         return run(hammer(f"http://127.0.0.1:{port}", ids, hot, args.rate, args.duration, args.inflight, headers, check_ids=False))
@@ -218,10 +217,8 @@ def main() -> int:
     ap.add_argument("--redis", default="redis://127.0.0.1:6379/12")
     ap.add_argument("--no-busy-worker", action="store_true", help="no training job running meanwhile")
     ap.add_argument("--api-workers", type=int, default=1, help="API processes (synergy serve --workers)")
-    ap.add_argument("--pause", type=int, nargs="*", default=[], metavar="PID",
-                    help="on a shared machine: SIGSTOP these processes for the measured window only (SIGCONT after, always)")
-    ap.add_argument("--before", default=BEFORE, metavar="REV",
-                    help="also serve the same load from the service as it was at REV (its own tree and database); '' to skip")
+    ap.add_argument("--pause", type=int, nargs="*", default=[], metavar="PID", help="on a shared machine: SIGSTOP these processes for the measured window only (SIGCONT after, always)")
+    ap.add_argument("--before", default=BEFORE, metavar="REV", help="also serve the same load from the service as it was at REV (its own tree and database); '' to skip")
     ap.add_argument("--before-serve", default="synergy_api.commands", help="the module whose 'serve' command REV runs")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
@@ -233,8 +230,7 @@ def main() -> int:
     url, cleanup = prepare_store(args, data_dir)
     procs: list[subprocess.Popen[bytes]] = []
     port = free_port()
-    env = {**os.environ, "SYNERGY_DATABASE_URL": url, "SYNERGY_BROKER_URL": args.redis, "SYNERGY_DATA_DIR": str(data_dir),
-           "SYNERGY_HOST": "127.0.0.1", "SYNERGY_PORT": str(port)}
+    env = {**os.environ, "SYNERGY_DATABASE_URL": url, "SYNERGY_BROKER_URL": args.redis, "SYNERGY_DATA_DIR": str(data_dir), "SYNERGY_HOST": "127.0.0.1", "SYNERGY_PORT": str(port)}
     try:
         ids = seed_jobs(url, args.jobs)
         headers = {"Authorization": f"Bearer {make_key(url)}"}  # keys are required on a server broker: the check is measured too
@@ -249,13 +245,23 @@ def main() -> int:
                 t = jobs.create_job(s, "train", {"preset": "smoke", "total_steps": 400_000, "n_envs": 4, "torch_threads": 1})
                 hot = str(t.id)
             wlog = (data_dir / "worker.log").open("wb")
-            procs.append(subprocess.Popen([sys.executable, "-m", "synergy_cli", "worker", "--queues", "train", "--loglevel", "WARNING"],
-                                          env=env, cwd=ROOT, stdout=wlog, stderr=subprocess.STDOUT, start_new_session=True))
+            procs.append(
+                subprocess.Popen(
+                    [sys.executable, "-m", "synergy_cli", "worker", "--queues", "train", "--loglevel", "WARNING"], env=env, cwd=ROOT, stdout=wlog, stderr=subprocess.STDOUT, start_new_session=True
+                )
+            )
             send_run(make_celery(Settings(database_url=url, broker_url=args.redis)), uuid.UUID(hot), "train")
         slog = (data_dir / "serve.log").open("wb")
-        procs.append(subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--loglevel", "warning",
-                                       "--workers", str(args.api_workers)],
-                                      env=env, cwd=ROOT, stdout=slog, stderr=subprocess.STDOUT, start_new_session=True))
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--loglevel", "warning", "--workers", str(args.api_workers)],
+                env=env,
+                cwd=ROOT,
+                stdout=slog,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+        )
         base = f"http://127.0.0.1:{port}"
         wait_http(base + "/healthz", 60)
         if not args.no_busy_worker:  # measure while the worker is really training
@@ -296,26 +302,30 @@ def main() -> int:
             "store": "postgresql" if args.store == "postgres" else "sqlite",
             "broker": args.redis,
             "server": f"synergy serve --no-worker --workers {args.api_workers} (uvicorn, {args.api_workers} process{'es' if args.api_workers > 1 else ''}, "
-                      f"{'httptools' if _has('httptools') else 'h11'} + {'uvloop' if _has('uvloop') else 'asyncio'})",
+            f"{'httptools' if _has('httptools') else 'h11'} + {'uvloop' if _has('uvloop') else 'asyncio'})",
             "auth": "bearer key (scope read)",
             "jobs_in_store": args.jobs,
             "busy_worker": None if args.no_busy_worker else f"train job {hot}: {hot_status}",
-            "machine": {"cpus": os.cpu_count(), "loadavg_before": [round(x, 2) for x in load_before],
-                        "loadavg_after": [round(x, 2) for x in os.getloadavg()], "python": platform.python_version()},
+            "machine": {"cpus": os.cpu_count(), "loadavg_before": [round(x, 2) for x in load_before], "loadavg_after": [round(x, 2) for x in os.getloadavg()], "python": platform.python_version()},
             **result,
             "plain_route": {"path": "GET /jobs/{id}?wait=0 (FastAPI routing, dependencies, validation)", **route},
             "baseline": {"app": "bench/baseline_app.py: bare ASGI, one constant JSON", **baseline},
-            **({"before": {"rev": args.before, "server": f"python -m {args.before_serve} serve --no-worker --workers {args.api_workers}, "
-                           "from that revision's own tree and database", **before}} if before else {}),
+            **(
+                {"before": {"rev": args.before, "server": f"python -m {args.before_serve} serve --no-worker --workers {args.api_workers}, from that revision's own tree and database", **before}}
+                if before
+                else {}
+            ),
             "ratios": {
                 **({"p50_vs_before": ratio(result, before, "p50"), "p99_vs_before": ratio(result, before, "p99")} if before else {}),
-                "p50_vs_baseline": ratio(result, baseline, "p50"), "p99_vs_baseline": ratio(result, baseline, "p99"),
-                "route_p50_vs_baseline": ratio(route, baseline, "p50"), "route_p99_vs_baseline": ratio(route, baseline, "p99"),
-                "route_p50_vs_fast": ratio(route, result, "p50"), "route_p99_vs_fast": ratio(route, result, "p99"),
+                "p50_vs_baseline": ratio(result, baseline, "p50"),
+                "p99_vs_baseline": ratio(result, baseline, "p99"),
+                "route_p50_vs_baseline": ratio(route, baseline, "p50"),
+                "route_p99_vs_baseline": ratio(route, baseline, "p99"),
+                "route_p50_vs_fast": ratio(route, result, "p50"),
+                "route_p99_vs_fast": ratio(route, result, "p99"),
             },
             "target": {"rate": args.rate, "errors": 0, "p99_vs_before_at_most": 1.5},
-            "meets_target": result["errors"] == 0 and result["achieved_rate"] >= 0.95 * args.rate
-            and before is not None and ratio(result, before, "p99") <= 1.5,
+            "meets_target": result["errors"] == 0 and result["achieved_rate"] >= 0.95 * args.rate and before is not None and ratio(result, before, "p99") <= 1.5,
             "meets_target_vs_bare_baseline": result["errors"] == 0 and ratio(result, baseline, "p99") <= 1.5,
         }
         text = json.dumps(report, indent=2)

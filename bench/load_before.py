@@ -56,12 +56,18 @@ def run_before(args: argparse.Namespace, run: Any, data_dir: Path, env: dict[str
     old_env = {**env, "PYTHONPATH": path, "SYNERGY_DATABASE_URL": url, "SYNERGY_PORT": str(port), "SYNERGY_DATA_DIR": str(data_dir / "before-data")}
     proc = None
     try:
-        seeded = json.loads(subprocess.run([sys.executable, "-c", SEED_BEFORE, url, str(args.jobs), str(ROOT / "bench")], env=old_env,
-                                           cwd=tree, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
+        seeded = json.loads(
+            subprocess.run([sys.executable, "-c", SEED_BEFORE, url, str(args.jobs), str(ROOT / "bench")], env=old_env, cwd=tree, check=True, capture_output=True, text=True).stdout.splitlines()[-1]
+        )
         log = (data_dir / "before.log").open("wb")
-        proc = subprocess.Popen([sys.executable, "-m", args.before_serve, "serve", "--no-worker", "--loglevel", "warning",
-                                 "--workers", str(args.api_workers)], env=old_env, cwd=tree, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", args.before_serve, "serve", "--no-worker", "--loglevel", "warning", "--workers", str(args.api_workers)],
+            env=old_env,
+            cwd=tree,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         wait_http(f"http://127.0.0.1:{port}/healthz", 60)
         headers = {"Authorization": f"Bearer {seeded['key']}"}
         return run(hammer(f"http://127.0.0.1:{port}", seeded["ids"], seeded["ids"][0], args.rate, args.duration, args.inflight, headers))

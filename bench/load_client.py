@@ -43,7 +43,7 @@ class Conn:
         i = head.lower().find(b"\r\ncontent-length:")
         if i < 0:
             raise RuntimeError("no Content-Length")  # the API always sends one
-        length = int(head[i + 17:head.index(b"\r\n", i + 2)])
+        length = int(head[i + 17 : head.index(b"\r\n", i + 2)])
         return status, await self.reader.readexactly(length)
 
     def close(self) -> None:
@@ -52,8 +52,7 @@ class Conn:
         self.reader = self.writer = None
 
 
-async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str],
-                 query: str = "", check_ids: bool = True) -> dict[str, Any]:
+async def hammer(base: str, ids: list[str], hot: str, rate: float, duration: float, inflight: int, headers: dict[str, str], query: str = "", check_ids: bool = True) -> dict[str, Any]:
     """Open loop: a request is scheduled every 1/rate s whatever the answers do, and
     ``inflight`` connections take them in turn (a request waiting for a free connection
     counts in ``from_schedule``). ``query`` is appended to every path; ``check_ids``

@@ -82,9 +82,13 @@ def paper_cells(specs: list[str]) -> dict:
         t0 = time.monotonic()
         r = sweep_cell(src, lh, ls, sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)))
         wall = time.monotonic() - t0
-        out[spec] = {"wall_s": wall, "equal_to_results_paper": bool(np.array_equal(r.h, saved)),
-                     "max_abs_diff_h": float(np.max(np.abs(r.h - saved))), "target_error_mean_cm": float(r.target_error_cm.mean()),
-                     "control_steps": control_steps(lh, ls, r.search_generations)}
+        out[spec] = {
+            "wall_s": wall,
+            "equal_to_results_paper": bool(np.array_equal(r.h, saved)),
+            "max_abs_diff_h": float(np.max(np.abs(r.h - saved))),
+            "target_error_mean_cm": float(r.target_error_cm.mean()),
+            "control_steps": control_steps(lh, ls, r.search_generations),
+        }
         print(spec, json.dumps(out[spec]), flush=True)
     return out
 
@@ -92,8 +96,7 @@ def paper_cells(specs: list[str]) -> dict:
 def paper_block(target_set: str, lh_values: list[int], ls_values: list[int]) -> dict:
     """A block of cells under the paper rule, batched as a map is: its wall time and steps
     price the paper rule per step; its answers are compared with results/paper's."""
-    params = sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)).model_copy(
-        update={"lh_values": lh_values, "ls_values": ls_values})
+    params = sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)).model_copy(update={"lh_values": lh_values, "ls_values": ls_values})
     saved = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")
     t0 = time.monotonic()
     _, by_cell = sweep(sources(), params)
@@ -101,8 +104,7 @@ def paper_block(target_set: str, lh_values: list[int], ls_values: list[int]) -> 
     n = choices.CMA_REPEATS * 8
     steps = sum(control_steps(lh, ls, np.full(n, choices.CMA_GENERATIONS)) for lh, ls in by_cell)
     equal = {f"{lh},{ls}": bool(np.array_equal(r.h, saved[f"h__Lh{lh}_Ls{ls}"])) for (lh, ls), r in by_cell.items()}
-    return {"set": target_set, "cells": len(by_cell), "wall_s": wall, "control_steps": steps,
-            "bit_equal_to_results_paper": equal, "machine": environment_record()}
+    return {"set": target_set, "cells": len(by_cell), "wall_s": wall, "control_steps": steps, "bit_equal_to_results_paper": equal, "machine": environment_record()}
 
 
 def one_map(target_set: str) -> dict:
@@ -126,9 +128,15 @@ def one_map(target_set: str) -> dict:
     save(by_cell)
     wall = spent + time.monotonic() - t0
     steps = sum(control_steps(lh, ls, np.array(gens[f"{lh},{ls}"]), scored_starts(lh, ls, params)) for lh, ls in by_cell)
-    return {"set": target_set, "cma": FAST.model_dump(), "wall_s": wall, "control_steps": steps,
-            "target_error_mean": result.target_error_mean.tolist(), "search_generations": gens,
-            "h": {f"{lh},{ls}": r.h.tolist() for (lh, ls), r in by_cell.items()}}
+    return {
+        "set": target_set,
+        "cma": FAST.model_dump(),
+        "wall_s": wall,
+        "control_steps": steps,
+        "target_error_mean": result.target_error_mean.tolist(),
+        "search_generations": gens,
+        "h": {f"{lh},{ls}": r.h.tolist() for (lh, ls), r in by_cell.items()},
+    }
 
 
 def _cell(key: str) -> tuple[int, int]:
@@ -170,8 +178,7 @@ def converged_side(target_set: str) -> dict | None:
     result, _ = sweep(sources(), params, done=done, search=False)
     gens = {k: v["generations"] for k, v in partial["cells"].items()}
     steps = sum(control_steps(*_cell(k), np.array(g), scored_starts(*_cell(k), params)) for k, g in gens.items())
-    return {"wall_s": partial["wall_s"], "control_steps": steps, "target_error_mean": result.target_error_mean.tolist(),
-            "search_generations": gens, "complete": False}
+    return {"wall_s": partial["wall_s"], "control_steps": steps, "target_error_mean": result.target_error_mean.tolist(), "search_generations": gens, "complete": False}
 
 
 def report() -> dict:
@@ -194,16 +201,21 @@ def report() -> dict:
         if not fast["complete"]:  # best cells only among the cells searched so far
             best_p = np.unravel_index(np.nanargmin(np.where(searched, paper, np.nan)), paper.shape)
         rows[target_set] = {
-            "complete": fast["complete"], "cells_searched": int(np.sum(searched)),
-            "cells_within_bound": int(np.sum(np.abs(diff) <= bound)), "cells": int(np.sum(np.isfinite(paper))),
-            "cells_outside": {f"{i},{j}": [round(float(paper[i, j]), 4), round(float(ours[i, j]), 4)]
-                              for i, j in zip(*np.nonzero(np.abs(diff) > bound))},
-            "largest_abs_diff_cm": float(np.nanmax(np.abs(diff))), "mean_diff_cm": float(np.nanmean(diff)),
+            "complete": fast["complete"],
+            "cells_searched": int(np.sum(searched)),
+            "cells_within_bound": int(np.sum(np.abs(diff) <= bound)),
+            "cells": int(np.sum(np.isfinite(paper))),
+            "cells_outside": {f"{i},{j}": [round(float(paper[i, j]), 4), round(float(ours[i, j]), 4)] for i, j in zip(*np.nonzero(np.abs(diff) > bound))},
+            "largest_abs_diff_cm": float(np.nanmax(np.abs(diff))),
+            "mean_diff_cm": float(np.nanmean(diff)),
             "best_cell_paper": [int(best_p[0]), int(best_p[1]), float(paper[best_p])],
             "best_cell_fast": [int(best_f[0]), int(best_f[1]), float(ours[best_f])],
             "best_same_or_within_0.05": bool(best_p == best_f or abs(float(ours[best_f]) - float(paper[best_p])) <= 0.05),
-            "paper_steps": paper_steps, "fast_steps": fast["control_steps"], "steps_ratio": fast["control_steps"] / paper_steps,
-            "mean_generations": float(gens.mean()), "fast_wall_s": fast["wall_s"],
+            "paper_steps": paper_steps,
+            "fast_steps": fast["control_steps"],
+            "steps_ratio": fast["control_steps"] / paper_steps,
+            "mean_generations": float(gens.mean()),
+            "fast_wall_s": fast["wall_s"],
             "per_cell": {"paper": paper.tolist(), "fast": ours.tolist()},
         }
         total["paper_steps"] += paper_steps
@@ -277,8 +289,7 @@ def cell_both_ways(target_set: str, lh: int, ls: int) -> dict:
             G, _, _ = open_loop_returns(arena.sim, arena.kin, torques, np.tile(r.targets, (r.h.shape[0], 1)), arena.task)
         finally:
             arena.close()
-        out[rule] = {"target_error_cm": np.round(r.target_error_cm, 4).tolist(), "G": G.reshape(r.h.shape[:2]).tolist(),
-                     "mean_target_error_cm": float(r.target_error_cm.mean())}
+        out[rule] = {"target_error_cm": np.round(r.target_error_cm, 4).tolist(), "G": G.reshape(r.h.shape[:2]).tolist(), "mean_target_error_cm": float(r.target_error_cm.mean())}
     return out
 
 
@@ -302,8 +313,7 @@ def main() -> None:
         json.dump(cell_both_ways(target_set, int(lh), int(ls)), sys.stdout, indent=1)
     else:
         out = report()
-        json.dump({"total": out["total"], "sets": {k: {q: v for q, v in r.items() if q != "per_cell"} for k, r in out["sets"].items()}},
-                  sys.stdout, indent=1)
+        json.dump({"total": out["total"], "sets": {k: {q: v for q, v in r.items() if q != "per_cell"} for k, r in out["sets"].items()}}, sys.stdout, indent=1)
 
 
 if __name__ == "__main__":

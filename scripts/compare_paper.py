@@ -15,6 +15,7 @@ from synergy_core.paper import paper_row
 
 ROOT = Path(__file__).resolve().parents[1]
 
+
 def fmt(mean, sd) -> str:
     return "–" if mean is None else f"{mean:.3g} ± {sd:.2g}"
 
@@ -32,8 +33,7 @@ def main() -> None:
         if r.get("arm", "original") != "original":
             who += f" ({r['arm']} arm's)"
         t, h = r["target_error_cm"], r["initial_error_cm"]
-        print(f"| {r['target_set']} | {who} | {r.get('cell') or ''} | {fmt(*paper[:2])} | **{fmt(t['mean'], t['std'])}** "
-              f"| {fmt(*paper[2:])} | {fmt(h['mean'], h['std'])} |")
+        print(f"| {r['target_set']} | {who} | {r.get('cell') or ''} | {fmt(*paper[:2])} | **{fmt(t['mean'], t['std'])}** | {fmt(*paper[2:])} | {fmt(h['mean'], h['std'])} |")
 
 
 if __name__ == "__main__":

@@ -40,9 +40,7 @@ def main() -> None:
     args = ap.parse_args()
 
     extra = {"activation": args.activation} if args.activation else {}
-    params = TrainParams.model_validate(
-        {"preset": args.preset, "seed": args.seed, "total_steps": args.steps, "torch_threads": args.threads, **extra, **json.loads(args.params)}
-    )
+    params = TrainParams.model_validate({"preset": args.preset, "seed": args.seed, "total_steps": args.steps, "torch_threads": args.threads, **extra, **json.loads(args.params)})
     hp = resolve(params)
     for item in args.set:
         key, value = item.split("=", 1)

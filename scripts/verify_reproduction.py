@@ -62,8 +62,7 @@ def main() -> int:
         want = (row["target_error_cm"]["mean"], row["target_error_cm"]["std"], row["initial_error_cm"]["mean"], row["initial_error_cm"]["std"])
         ok = np.allclose(got, want, atol=args.tolerance_cm, rtol=0)
         bad += not ok
-        print(f"{'ok ' if ok else 'BAD'} {row['trajectories']:44s} target {got[0]:7.3f} ± {got[1]:.3f} (reported {want[0]:7.3f})"
-              f"  home {got[2]:7.3f} (reported {want[2]:7.3f})")
+        print(f"{'ok ' if ok else 'BAD'} {row['trajectories']:44s} target {got[0]:7.3f} ± {got[1]:.3f} (reported {want[0]:7.3f})  home {got[2]:7.3f} (reported {want[2]:7.3f})")
     print(f"{len(rows) - bad}/{len(rows)} rows recomputed from their torques")
     return 1 if bad else 0
 

@@ -16,6 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+
 def _progress_bar(desc: str):
     from tqdm import tqdm
 
@@ -57,10 +58,7 @@ def print_table(rows: list[dict]) -> None:
         ls = "" if r["L_s"] is None else r["L_s"]
         src = r["source"] if r.get("arm", "original") == "original" else f"{r['arm']} arm"
         t, h = r["target_error_cm"], r["initial_error_cm"]
-        print(
-            f"{r['target_set']:<11} {r['method']:<10} {src:<20} {lh!s:>3} {ls!s:>3}  "
-            f"{t['mean']:>7.3f} ± {t['std']:<6.3f}  {h['mean']:>7.3f} ± {h['std']:<6.3f}"
-        )
+        print(f"{r['target_set']:<11} {r['method']:<10} {src:<20} {lh!s:>3} {ls!s:>3}  {t['mean']:>7.3f} ± {t['std']:<6.3f}  {h['mean']:>7.3f} ± {h['std']:<6.3f}")
 
 
 # --- subcommands ------------------------------------------------------------------------
@@ -152,8 +150,7 @@ def cmd_sweep(a: argparse.Namespace) -> None:
     from synergy_core.sweep import sweep
 
     grid = list(range(a.grid_max + 1)) if a.grid_max is not None else None
-    p = _model(SweepParams, {"sources": a.sources, "task.target_set": a.target_set, "lh_values": grid, "ls_values": grid,
-                             "cma.generations": a.generations, "cma.repeats": a.repeats}, a.params)
+    p = _model(SweepParams, {"sources": a.sources, "task.target_set": a.target_set, "lh_values": grid, "ls_values": grid, "cma.generations": a.generations, "cma.repeats": a.repeats}, a.params)
     sources = [ExtractionResult.from_arrays(read_npz(Path(s))) for s in p.sources]
     reporter, bar = _progress_bar(f"sweep {p.task.target_set}")
     with bar:
@@ -171,8 +168,7 @@ def cmd_experiment(a: argparse.Namespace) -> None:
     from synergy_core.experiment import run_experiment
     from synergy_core.params import ExperimentParams
 
-    p = _model(ExperimentParams, {"preset": a.preset, "seed": a.seed, "horizontal_policy": a.horizontal_policy,
-                                  "sagittal_policy": a.sagittal_policy}, a.params)
+    p = _model(ExperimentParams, {"preset": a.preset, "seed": a.seed, "horizontal_policy": a.horizontal_policy, "sagittal_policy": a.sagittal_policy}, a.params)
     out = Path(a.out)
     reporter, bar = _progress_bar(f"experiment {p.preset}")
     with bar:
@@ -213,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
         "extract synergies, combine them to reach new targets. Start with: synergy experiment run --preset smoke --out runs/smoke",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    params_help = "extra parameters as JSON, validated by the same model as the HTTP API (e.g. '{\"cma\": {\"sigma0\": 0.01}}')"
+    params_help = 'extra parameters as JSON, validated by the same model as the HTTP API (e.g. \'{"cma": {"sigma0": 0.01}}\')'
 
     def add(name: str, fn, help_: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)
@@ -244,8 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help=params_help)
 
     p = add("generalize", cmd_generalize, "Combine synergy repertories and tune their activations with CMA-ES per target.")
-    p.add_argument("--repertory", action="append", default=[], metavar="FILE.npz:N",
-                   help="an extraction and how many of its synergies to use; repeat to combine (W' = [W_1 W_2])")
+    p.add_argument("--repertory", action="append", default=[], metavar="FILE.npz:N", help="an extraction and how many of its synergies to use; repeat to combine (W' = [W_1 W_2])")
     p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
     p.add_argument("--generations", type=int, default=None)
     p.add_argument("--repeats", type=int, default=None)
@@ -266,9 +261,12 @@ def build_parser() -> argparse.ArgumentParser:
     esub = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     r = esub.add_parser("run", help="run an experiment into --out (summary.json, figures/, trajectories/, ...)")
     r.set_defaults(fn=cmd_experiment)
-    r.add_argument("--preset", choices=["smoke", "demo", "fast", "paper"], default=None,
-                   help="smoke: minutes, tiny budgets; demo: the shipped policies at the paper's cells (minutes); "
-                   "fast: our tuned PPO + full maps; paper: the paper's budgets")
+    r.add_argument(
+        "--preset",
+        choices=["smoke", "demo", "fast", "paper"],
+        default=None,
+        help="smoke: minutes, tiny budgets; demo: the shipped policies at the paper's cells (minutes); fast: our tuned PPO + full maps; paper: the paper's budgets",
+    )
     r.add_argument("--seed", type=int, default=None)
     r.add_argument("--horizontal-policy", help="use this policy .zip instead of training one")
     r.add_argument("--sagittal-policy", help="use this policy .zip instead of training one")
@@ -283,9 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", choices=["original", "shorter", "longer"], default="original")
     p.add_argument("--upper", type=float, default=None, help="shoulder-to-elbow length (m)")
     p.add_argument("--fore", type=float, default=None, help="elbow-to-wrist length (m)")
-    p.add_argument(
-        "--geometry", choices=["authors", "simplified"], default=None, help="the hand's geoms (default: ArmParams')"
-    )
+    p.add_argument("--geometry", choices=["authors", "simplified"], default=None, help="the hand's geoms (default: ArmParams')")
     p.add_argument("--write", nargs="?", const="-", help="write the file (default: assets/arm7dof.xml)")
 
     for name, help_ in (

@@ -102,8 +102,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
             # there; the processes share the listening socket and nothing else.
             os.environ.update(SYNERGY_HOST=settings.host, SYNERGY_PORT=str(settings.port))
             print(f"API processes: {workers}", flush=True)
-            uvicorn.run("synergy_api.main:serve_app", factory=True, workers=workers, host=settings.host, port=settings.port,
-                        log_level=args.loglevel.lower())
+            uvicorn.run("synergy_api.main:serve_app", factory=True, workers=workers, host=settings.host, port=settings.port, log_level=args.loglevel.lower())
         else:
             app = create_app(settings)
             gc.collect()

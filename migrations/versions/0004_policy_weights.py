@@ -20,8 +20,8 @@ import sqlalchemy as sa
 from alembic import op
 
 
-revision: str = '0004'
-down_revision: str | None = '0003'
+revision: str = "0004"
+down_revision: str | None = "0003"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 
@@ -47,12 +47,18 @@ def _zip_size(weights: bytes, config: dict | None) -> int:
 
 
 def upgrade() -> None:
-    with op.batch_alter_table('policies') as batch:
-        batch.add_column(sa.Column('weights', sa.LargeBinary(), nullable=True))
-        batch.add_column(sa.Column('download_bytes', sa.Integer(), nullable=True))
+    with op.batch_alter_table("policies") as batch:
+        batch.add_column(sa.Column("weights", sa.LargeBinary(), nullable=True))
+        batch.add_column(sa.Column("download_bytes", sa.Integer(), nullable=True))
     bind = op.get_bind()
-    policies = sa.table('policies', sa.column('id', sa.Uuid()), sa.column('config', sa.JSON()), sa.column('policy_zip', sa.LargeBinary()),
-                        sa.column('weights', sa.LargeBinary()), sa.column('download_bytes', sa.Integer()))
+    policies = sa.table(
+        "policies",
+        sa.column("id", sa.Uuid()),
+        sa.column("config", sa.JSON()),
+        sa.column("policy_zip", sa.LargeBinary()),
+        sa.column("weights", sa.LargeBinary()),
+        sa.column("download_bytes", sa.Integer()),
+    )
     for pid, config, blob in bind.execute(sa.select(policies.c.id, policies.c.config, policies.c.policy_zip)).all():
         try:
             with zipfile.ZipFile(io.BytesIO(blob)) as z:
@@ -60,21 +66,20 @@ def upgrade() -> None:
         except (zipfile.BadZipFile, KeyError):  # a placeholder that holds no policy: nothing to load, as before
             weights = b""
         bind.execute(policies.update().where(policies.c.id == pid).values(weights=weights, download_bytes=_zip_size(weights, config)))
-    with op.batch_alter_table('policies') as batch:
-        batch.alter_column('weights', existing_type=sa.LargeBinary(), nullable=False)
-        batch.alter_column('download_bytes', existing_type=sa.Integer(), nullable=False)
-        batch.drop_column('policy_zip')
+    with op.batch_alter_table("policies") as batch:
+        batch.alter_column("weights", existing_type=sa.LargeBinary(), nullable=False)
+        batch.alter_column("download_bytes", existing_type=sa.Integer(), nullable=False)
+        batch.drop_column("policy_zip")
 
 
 def downgrade() -> None:
-    with op.batch_alter_table('policies') as batch:
-        batch.add_column(sa.Column('policy_zip', sa.LargeBinary(), nullable=True))
+    with op.batch_alter_table("policies") as batch:
+        batch.add_column(sa.Column("policy_zip", sa.LargeBinary(), nullable=True))
     bind = op.get_bind()
-    policies = sa.table('policies', sa.column('id', sa.Uuid()), sa.column('config', sa.JSON()), sa.column('policy_zip', sa.LargeBinary()),
-                        sa.column('weights', sa.LargeBinary()))
+    policies = sa.table("policies", sa.column("id", sa.Uuid()), sa.column("config", sa.JSON()), sa.column("policy_zip", sa.LargeBinary()), sa.column("weights", sa.LargeBinary()))
     for pid, config, weights in bind.execute(sa.select(policies.c.id, policies.c.config, policies.c.weights)).all():
         bind.execute(policies.update().where(policies.c.id == pid).values(policy_zip=_zip_of(weights, config)))
-    with op.batch_alter_table('policies') as batch:
-        batch.alter_column('policy_zip', existing_type=sa.LargeBinary(), nullable=False)
-        batch.drop_column('weights')
-        batch.drop_column('download_bytes')
+    with op.batch_alter_table("policies") as batch:
+        batch.alter_column("policy_zip", existing_type=sa.LargeBinary(), nullable=False)
+        batch.drop_column("weights")
+        batch.drop_column("download_bytes")

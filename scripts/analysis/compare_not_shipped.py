@@ -7,6 +7,7 @@ place of tanh (the authors' command's activation) by more.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/compare_not_shipped.py > results/not_shipped/compare.json
 """
+
 from __future__ import annotations
 
 import json
@@ -48,8 +49,7 @@ def scores(path: Path, task: TaskParams, arm: ArmParams) -> dict[str, float | in
 
 def compare(arm: str, target_set: str, longer_run: str) -> dict[str, dict]:
     task, arm_p = TaskParams(target_set=target_set), ArmParams(name=arm)
-    return {"shipped": scores(SHIPPED / f"{arm}_{target_set}.pt", task, arm_p),
-            "not_shipped": scores(HERE / "policies" / f"{longer_run}.pt", task, arm_p)}
+    return {"shipped": scores(SHIPPED / f"{arm}_{target_set}.pt", task, arm_p), "not_shipped": scores(HERE / "policies" / f"{longer_run}.pt", task, arm_p)}
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ arm) beside the shipped fast-preset policy's, from their checkpoint and sidecar:
 
     .venv/bin/python scripts/analysis/paper_preset_curves.py   # writes results/paper_preset/learning_curves.png
 """
+
 from __future__ import annotations
 
 import json
@@ -29,8 +30,7 @@ def main() -> None:
     ax.plot(*eval_curve(paper["learning_curve"]), label="paper preset (Spinning Up update)")
     ax.plot(*eval_curve(fast["learning_curve"]), label="fast preset (shipped)")
     ax.axhline(1.0, color="grey", ls="--", lw=0.8, label="1 cm")
-    ax.set(xlabel="PPO steps (M)", ylabel="error at the target (cm)", yscale="log",
-           title="original arm, sagittal targets, seed 1: deterministic policy")
+    ax.set(xlabel="PPO steps (M)", ylabel="error at the target (cm)", yscale="log", title="original arm, sagittal targets, seed 1: deterministic policy")
     ax.legend()
     fig.tight_layout()
     fig.savefig(HERE / "learning_curves.png", dpi=120)

@@ -38,8 +38,7 @@ def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int =
         g, _, _ = open_loop_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task)
         return -g[0], -(g[1:] - g[0]) / EPS
 
-    res = minimize(cost_and_grad, np.zeros(n), jac=True, method="L-BFGS-B", bounds=[(-1, 1)] * n,
-                   options={"maxiter": 3000, "ftol": 1e-15, "gtol": 1e-12})
+    res = minimize(cost_and_grad, np.zeros(n), jac=True, method="L-BFGS-B", bounds=[(-1, 1)] * n, options={"maxiter": 3000, "ftol": 1e-15, "gtol": 1e-12})
     g, te, he = open_loop_returns(sim, kin, res.x.reshape(1, steps, joints), target[None], task)
     return {"cost": float(-g[0]), "target_error_cm": float(te[0]), "home_error_cm": float(he[0]), "iterations": int(res.nit)}
 

@@ -93,8 +93,7 @@ def main() -> None:
         try:
             for L in LS:
                 W, H = data[f"W{L}"], data[f"H{L}"]
-                found = run_searches([SearchGroup(W=W, targets=arena.task.targets, repeats=1)], arena,
-                                     CMAParams(), None)[0]
+                found = run_searches([SearchGroup(W=W, targets=arena.task.targets, repeats=1)], arena, CMAParams(), None)[0]
                 rows = {
                     "trial": score(arena, W, H.T),
                     "search": score(arena, W, found.h[0]),

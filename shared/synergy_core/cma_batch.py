@@ -54,6 +54,7 @@ from .cma_reference import (  # noqa: F401  (re-exported)
     supports as supports,
 )
 
+
 @dataclass(frozen=True)
 class Tolerances:
     """pycma's ``tolfun``, ``tolfunhist`` and ``tolx`` (``cma.CMAOptions``), checked after
@@ -258,8 +259,7 @@ class BatchedCMA:
         if not self._warned_condition and np.any(cond >= _CONDITION):
             self._warned_condition = True
             warnings.warn(
-                "BatchedCMA: condition(C) >= 1e12; pycma would move C into a geno-pheno map, "
-                "the engine continues with plain CMA-ES (numbers leave pycma's from here on)",
+                "BatchedCMA: condition(C) >= 1e12; pycma would move C into a geno-pheno map, the engine continues with plain CMA-ES (numbers leave pycma's from here on)",
                 RuntimeWarning,
                 stacklevel=3,
             )

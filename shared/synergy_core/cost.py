@@ -70,8 +70,7 @@ def n_targets(task: TaskParams) -> int:
 
 
 def train_cost(p: TrainParams) -> Cost:
-    return Cost(p.total_steps or TRAIN_PRESET_STEPS[p.preset], ("total_steps", "preset"),
-                train_peak_bytes(p.preset, p.n_envs), ("n_envs", "preset"))
+    return Cost(p.total_steps or TRAIN_PRESET_STEPS[p.preset], ("total_steps", "preset"), train_peak_bytes(p.preset, p.n_envs), ("n_envs", "preset"))
 
 
 def rollout_cost(task: TaskParams | None) -> int:
@@ -97,8 +96,7 @@ CMA_FIELDS = ("cma.generations", "cma.repeats", "cma.popsize", "task.targets")
 
 def generalize_cost(p: GeneralizeParams) -> Cost:
     searches = p.cma.repeats * n_targets(p.task)  # all at once
-    return Cost(search_steps(sum(r.n_synergies for r in p.repertories), p.task, p.cma), CMA_FIELDS,
-                search_peak_bytes(searches), ("cma.repeats", "task.targets"))
+    return Cost(search_steps(sum(r.n_synergies for r in p.repertories), p.task, p.cma), CMA_FIELDS, search_peak_bytes(searches), ("cma.repeats", "task.targets"))
 
 
 def sweep_cells(lh_values: list[int], ls_values: list[int]) -> list[tuple[int, int]]:
@@ -114,8 +112,7 @@ def sweep_searches_at_once(n_cells: int, task: TaskParams, cma: CMAParams) -> in
 def sweep_cost(p: SweepParams) -> Cost:
     cells = sweep_cells(p.lh_values, p.ls_values)
     steps = sum(search_steps(lh + ls, p.task, p.cma) for lh, ls in cells)
-    return Cost(steps, ("lh_values", "ls_values", *CMA_FIELDS),
-                search_peak_bytes(sweep_searches_at_once(len(cells), p.task, p.cma)), ("cma.repeats", "task.targets"))
+    return Cost(steps, ("lh_values", "ls_values", *CMA_FIELDS), search_peak_bytes(sweep_searches_at_once(len(cells), p.task, p.cma)), ("cma.repeats", "task.targets"))
 
 
 def experiment_cost(p: ExperimentParams) -> Cost:
@@ -127,14 +124,12 @@ def experiment_cost(p: ExperimentParams) -> Cost:
     given = (p.horizontal_policy is not None) + (p.sagittal_policy is not None)
     per_policy = p.train_steps or TRAIN_PRESET_STEPS[preset.train_preset]
     train = (arms * len(budgets.TRAINED_SETS) - given) * per_policy
-    analyze = len(budgets.TRAINED_SETS) * (
-        len(budgets.ALL_SETS) * 8 * choices.EPISODE_STEPS + EVALUATE_DIRECTIONS * choices.EPISODE_STEPS
-    ) + arms * len(budgets.TRAINED_SETS) * 8 * choices.EPISODE_STEPS
+    analyze = (
+        len(budgets.TRAINED_SETS) * (len(budgets.ALL_SETS) * 8 * choices.EPISODE_STEPS + EVALUATE_DIRECTIONS * choices.EPISODE_STEPS) + arms * len(budgets.TRAINED_SETS) * 8 * choices.EPISODE_STEPS
+    )
     cma = CMAParams(generations=p.generations or preset.generations, repeats=p.repeats or preset.repeats)
     grid_max = p.grid_max if p.grid_max is not None else min(preset.grid_max, choices.MAX_SYNERGIES)
-    sweep_sets = tuple(dict.fromkeys(p.sweep_sets)) if p.sweep_sets else (
-        budgets.NEW_SETS + budgets.TRAINED_SETS if preset.cells == "grid" else budgets.NEW_SETS
-    )
+    sweep_sets = tuple(dict.fromkeys(p.sweep_sets)) if p.sweep_sets else (budgets.NEW_SETS + budgets.TRAINED_SETS if preset.cells == "grid" else budgets.NEW_SETS)
     searches = 0
     for ts in sweep_sets:
         lh_values, ls_values = budgets.sweep_values(ts, grid_max, preset.cells)
@@ -144,7 +139,5 @@ def experiment_cost(p: ExperimentParams) -> Cost:
         searches += len(budgets.TRANSFER_ARMS) * search_steps(sum(min(n, grid_max) for n in budgets.TRANSFER_CELL), frontal, cma)
     first = budgets.PAPER_CELLS["frontal"][0]
     searches += search_steps(sum(min(n, grid_max) for n in first), frontal, cma.model_copy(update={"repeats": 1}))
-    peak = max(train_peak_bytes(preset.train_preset, None),
-               search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
-    return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"),
-                peak, ("preset", "repeats"))
+    peak = max(train_peak_bytes(preset.train_preset, None), search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
+    return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"), peak, ("preset", "repeats"))

@@ -33,8 +33,7 @@ from .simulate import BatchSimulator, reach_errors_cm, simulate_controls
 from .synergies import decode
 from .task import ReachingTask
 
-__all__ = ["Arena", "SearchGroup", "WarmStart", "activations", "combine", "decode", "generalize", "make_strategy",
-           "population_size", "replay_searches", "run_searches", "search_seed"]
+__all__ = ["Arena", "SearchGroup", "WarmStart", "activations", "combine", "decode", "generalize", "make_strategy", "population_size", "replay_searches", "run_searches", "search_seed"]
 
 SNAPSHOT_GENERATIONS = (1, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
@@ -205,8 +204,15 @@ def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
 
 
 def _final_result(
-    g: SearchGroup, h: np.ndarray, arena: Arena, fitness: np.ndarray, errors: np.ndarray, means: np.ndarray | None, snapshots: list[int],
-    keep_history: bool, gens: np.ndarray,
+    g: SearchGroup,
+    h: np.ndarray,
+    arena: Arena,
+    fitness: np.ndarray,
+    errors: np.ndarray,
+    means: np.ndarray | None,
+    snapshots: list[int],
+    keep_history: bool,
+    gens: np.ndarray,
 ) -> GeneralizationResult:
     """Decode the answers, simulate them once more and package them per repeat; ``gens``
     holds each search's generation count (NaN where not known)."""
@@ -252,9 +258,7 @@ def combine(repertories: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(repertories, axis=1)
 
 
-def generalize(
-    repertories: list[np.ndarray], params: GeneralizeParams, reporter: Reporter | None = None, arena: Arena | None = None
-) -> GeneralizationResult:
+def generalize(repertories: list[np.ndarray], params: GeneralizeParams, reporter: Reporter | None = None, arena: Arena | None = None) -> GeneralizationResult:
     """Tune activations of the combined repertories for every target of ``params.task``."""
     arm = ArmSpec.from_params(params.arm)
     own = arena is None

@@ -30,14 +30,19 @@ class PaperRow:
 
     def as_summary_row(self) -> dict[str, Any]:
         """In the shape of a row of an experiment's summary.json."""
-        return {"target_set": self.target_set, "method": self.method, "source": self.source, "L_h": self.L_h,
-                "L_s": self.L_s, "arm": self.arm,
-                "target_error_cm": {"mean": self.target_mean, "std": self.target_std},
-                "initial_error_cm": {"mean": self.home_mean, "std": self.home_std}}
+        return {
+            "target_set": self.target_set,
+            "method": self.method,
+            "source": self.source,
+            "L_h": self.L_h,
+            "L_s": self.L_s,
+            "arm": self.arm,
+            "target_error_cm": {"mean": self.target_mean, "std": self.target_std},
+            "initial_error_cm": {"mean": self.home_mean, "std": self.home_std},
+        }
 
 
-def _row(target_set: str, method: str, source: str, lh: int | None, ls: int | None, arm: str,
-         t: float, ts: float, h: float | None, hs: float | None) -> PaperRow:
+def _row(target_set: str, method: str, source: str, lh: int | None, ls: int | None, arm: str, t: float, ts: float, h: float | None, hs: float | None) -> PaperRow:
     return PaperRow(target_set, method, source, lh, ls, arm, t, ts, h, hs)
 
 

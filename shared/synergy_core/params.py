@@ -46,8 +46,7 @@ class ArmParams(StrictModel):
     forearm_length: Annotated[float, Field(ge=0.1, le=0.5)] | None = None
     geometry: Literal["authors", "simplified"] = Field(
         default=choices.DEFAULT_ARM_GEOMETRY,
-        description="authors: the authors' palm, four three-phalanx fingers and thumb (4.529 kg for the "
-        "original arm); simplified: an earlier copy with two finger capsules and no thumb (4.463 kg).",
+        description="authors: the authors' palm, four three-phalanx fingers and thumb (4.529 kg for the original arm); simplified: an earlier copy with two finger capsules and no thumb (4.463 kg).",
     )
 
     def lengths(self) -> tuple[float, float]:
@@ -74,15 +73,11 @@ class TrainParams(StrictModel):
     preset: Literal["fast", "paper", "smoke"] = "fast"
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams()
-    total_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(
-        default=None, description="Environment steps; default: the preset's."
-    )
+    total_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(default=None, description="Environment steps; default: the preset's.")
     n_envs: Annotated[int, Field(ge=1, le=256)] | None = None
     activation: Literal["tanh", "relu"] = choices.DEFAULT_ACTIVATION
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
-    checkpoint_every: Annotated[int, Field(ge=1, le=10_000)] = Field(
-        default=10, description="Save a checkpoint every N PPO updates."
-    )
+    checkpoint_every: Annotated[int, Field(ge=1, le=10_000)] = Field(default=10, description="Save a checkpoint every N PPO updates.")
     torch_threads: Annotated[int, Field(ge=1, le=64)] = 2
     shipped: bool = Field(
         default=False,
@@ -115,12 +110,8 @@ class CMAParams(StrictModel):
 
     generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = choices.CMA_GENERATIONS
     sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = choices.CMA_SIGMA0
-    popsize: Annotated[int, Field(ge=2, le=200)] | None = Field(
-        default=None, description="Default: 4 + floor(3 ln L')."
-    )
-    answer: Literal["mean", "best"] = Field(
-        default="mean", description="The code keeps |mean| of the last distribution; 'best' keeps the best sample seen."
-    )
+    popsize: Annotated[int, Field(ge=2, le=200)] | None = Field(default=None, description="Default: 4 + floor(3 ln L').")
+    answer: Literal["mean", "best"] = Field(default="mean", description="The code keeps |mean| of the last distribution; 'best' keeps the best sample seen.")
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] = 1
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
     engine: Literal["batched", "pycma"] = Field(
@@ -135,18 +126,15 @@ class CMAParams(StrictModel):
     )
     tolfun: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         default=CONVERGED_TOLFUN,
-        description="converged rule: stop when the population's range of -G and that of the best -G over the "
-        "last 10 + 30 N / popsize generations are both below this (pycma's tolfun).",
+        description="converged rule: stop when the population's range of -G and that of the best -G over the last 10 + 30 N / popsize generations are both below this (pycma's tolfun).",
     )
     tolfunhist: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         default=CONVERGED_TOLFUNHIST,
-        description="converged rule: stop when the best -G of the last 10 + 30 N / popsize generations (more "
-        "than 9 of them) range below this (pycma's tolfunhist).",
+        description="converged rule: stop when the best -G of the last 10 + 30 N / popsize generations (more than 9 of them) range below this (pycma's tolfunhist).",
     )
     tolx: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         default=CONVERGED_TOLX,
-        description="converged rule: stop when sigma * sqrt(diag C) and sigma * p_c are below this in every "
-        "coordinate (pycma's tolx).",
+        description="converged rule: stop when sigma * sqrt(diag C) and sigma * p_c are below this in every coordinate (pycma's tolx).",
     )
     init: Literal["zero", "neighbour"] = Field(
         default="zero",
@@ -155,9 +143,7 @@ class CMAParams(StrictModel):
         "zeros for the new synergy, each search from the one whose torques score best in the cell's own "
         "repertory, with step size neighbour_sigma0.",
     )
-    neighbour_sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
-        default=NEIGHBOUR_SIGMA0, description="Initial step size of a warm-started search (init=neighbour)."
-    )
+    neighbour_sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = Field(default=NEIGHBOUR_SIGMA0, description="Initial step size of a warm-started search (init=neighbour).")
 
     def tolerances(self) -> Tolerances:
         """The converged rule's tolerances as the engine reads them (cma_batch.Tolerances)."""
@@ -190,9 +176,16 @@ class GeneralizeParams(StrictModel):
 
     # "contains" states _some_synergies in the JSON schema: n_synergies are >= 0, so they
     # add up to at least 1 exactly when one of them is at least 1.
-    repertories: Annotated[list[RepertoryRef], Field(min_length=1, max_length=4, json_schema_extra={
-        "contains": {"type": "object", "properties": {"n_synergies": {"type": "integer", "minimum": 1}}, "required": ["n_synergies"]},
-    })]
+    repertories: Annotated[
+        list[RepertoryRef],
+        Field(
+            min_length=1,
+            max_length=4,
+            json_schema_extra={
+                "contains": {"type": "object", "properties": {"n_synergies": {"type": "integer", "minimum": 1}}, "required": ["n_synergies"]},
+            },
+        ),
+    ]
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams(target_set="frontal")
     cma: CMAParams = CMAParams()
@@ -207,9 +200,7 @@ class GeneralizeParams(StrictModel):
 class SweepParams(StrictModel):
     """Error map over (L_h, L_s) grids, each cell mean +/- s.d. over repeats x targets."""
 
-    sources: Annotated[list[Reference], Field(min_length=2, max_length=2)] = Field(
-        description="Two extractions: the first gives L_h, the second L_s."
-    )
+    sources: Annotated[list[Reference], Field(min_length=2, max_length=2)] = Field(description="Two extractions: the first gives L_h, the second L_s.")
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams(target_set="frontal")
     lh_values: Annotated[list[Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]], Field(min_length=1, max_length=9, json_schema_extra={"uniqueItems": True})] = list(range(9))
@@ -237,22 +228,18 @@ class ExperimentParams(StrictModel):
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
     shipped_policies: bool | None = Field(
         default=None,
-        description="Load the policies shipped in assets/policies (by arm and target set) instead of "
-        "training them; default: the preset's (only demo). A policy not shipped is trained.",
+        description="Load the policies shipped in assets/policies (by arm and target set) instead of training them; default: the preset's (only demo). A policy not shipped is trained.",
     )
     horizontal_policy: Reference | None = Field(default=None, description="Load instead of training.")
     sagittal_policy: Reference | None = Field(default=None, description="Load instead of training.")
     train_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = None
     generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] | None = None
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] | None = None
-    grid_max: Annotated[int, Field(ge=1, le=choices.MAX_SYNERGIES)] | None = Field(
-        default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's."
-    )
+    grid_max: Annotated[int, Field(ge=1, le=choices.MAX_SYNERGIES)] | None = Field(default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's.")
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
     saved_cells_only: bool = Field(
         default=False,
-        description="Sweep only the map cells an earlier run into the same folder saved (replayed "
-        "exactly), leaving the others blank: a report of a long run part-way (CLI only).",
+        description="Sweep only the map cells an earlier run into the same folder saved (replayed exactly), leaving the others blank: a report of a long run part-way (CLI only).",
     )
     map_rule: Literal["paper", "converged"] | None = Field(
         default=None,
@@ -262,6 +249,5 @@ class ExperimentParams(StrictModel):
     )
     sweep_sets: Annotated[list[TargetSetName], Field(min_length=1, max_length=4)] | None = Field(
         default=None,
-        description="The target sets whose error maps to sweep; default: the preset's (all four, the new "
-        "planes first; demo: frontal and upper).",
+        description="The target sets whose error maps to sweep; default: the preset's (all four, the new planes first; demo: frontal and upper).",
     )

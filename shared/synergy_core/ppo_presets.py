@@ -40,8 +40,7 @@ class PPOHyperparams(BaseModel):
     batch_size: Annotated[int, Field(ge=1)] = Field(description="Samples per gradient step.")
     update: Literal["sb3", "spinning_up"] = Field(
         default="sb3",
-        description="Whose PPO update: SB3's (actor and critic from one summed loss) or Spinning Up's "
-        "(training/spinning_up.py: the actor stops on KL, the critic always takes n_epochs).",
+        description="Whose PPO update: SB3's (actor and critic from one summed loss) or Spinning Up's (training/spinning_up.py: the actor stops on KL, the critic always takes n_epochs).",
     )
     n_epochs: Annotated[int, Field(ge=1)] = Field(description="Passes over each rollout (Spinning Up: the most actor steps).")
     target_kl: Annotated[float, Field(gt=0.0)] | None = Field(description="KL(old || new) that ends an update early; None: never.")
@@ -49,9 +48,7 @@ class PPOHyperparams(BaseModel):
     gae_lambda: Annotated[float, Field(ge=0.0, le=1.0)] = Field(description="GAE lambda.")
     clip_range: Annotated[float, Field(gt=0.0)] = Field(description="PPO's ratio clip epsilon (constant).")
     learning_rate: Annotated[float, Field(gt=0.0)] = Field(description="Adam's rate for the actor at the start.")
-    lr_final_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
-        description="The rate decays linearly to this fraction of itself by the last update (1: constant)."
-    )
+    lr_final_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(description="The rate decays linearly to this fraction of itself by the last update (1: constant).")
     vf_lr_scale: Annotated[float, Field(gt=0.0)] = Field(description="The critic's learning rate over the actor's.")
     vf_coef: Annotated[float, Field(ge=0.0)] = Field(description="Value loss weight in SB3's summed loss.")
     ent_coef: Annotated[float, Field(ge=0.0)] = Field(description="Entropy bonus weight.")
@@ -61,12 +58,8 @@ class PPOHyperparams(BaseModel):
     ortho_init: bool = Field(description="SB3's orthogonal initialisation (False: PyTorch's default).")
     normalize_obs: bool = Field(description="Fixed input scaling inside the network (policy.ObsScaler).")
     reward_scale: Annotated[float, Field(gt=0.0)] = Field(description="Rewards are multiplied by this before PPO sees them.")
-    effort_on: Literal["clipped", "raw"] = Field(
-        default="clipped", description="The effort term on the clipped control or on the raw sampled action (the authors')."
-    )
-    eval_every: Annotated[int, Field(ge=0)] = Field(
-        description="Deterministic errors in the learning curve every N updates (0: never)."
-    )
+    effort_on: Literal["clipped", "raw"] = Field(default="clipped", description="The effort term on the clipped control or on the raw sampled action (the authors').")
+    eval_every: Annotated[int, Field(ge=0)] = Field(description="Deterministic errors in the learning curve every N updates (0: never).")
     activation: Literal["tanh", "relu"] = Field(default=choices.DEFAULT_ACTIVATION, description="Hidden units' activation.")
     net_arch: NetArch = Field(default_factory=NetArch, description="Hidden layer widths.")
 
@@ -100,6 +93,7 @@ class PPOHyperparams(BaseModel):
     def record(self) -> dict[str, Any]:
         """JSON-able, in field order: what ``TrainResult.config["hyperparams"]`` holds."""
         return self.model_dump(mode="json")
+
 
 PPO_PRESETS: dict[str, PPOHyperparams] = {
     # The authors' Spinning Up recipe mapped onto SB3. Where SB3 differs, the comment says how.

@@ -102,11 +102,7 @@ class ExtractionResult(_Arrays):
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> "ExtractionResult":
         r2 = np.asarray(arrays["r2_curve"])
-        sets = {
-            int(k[1:]): SynergySet(W=np.asarray(arrays[k]), H=np.asarray(arrays[f"H{k[1:]}"]), r2=float(r2[int(k[1:]) - 1]))
-            for k in arrays
-            if k.startswith("W")
-        }
+        sets = {int(k[1:]): SynergySet(W=np.asarray(arrays[k]), H=np.asarray(arrays[f"H{k[1:]}"]), r2=float(r2[int(k[1:]) - 1])) for k in arrays if k.startswith("W")}
         return cls(X=np.asarray(arrays["X"]), r2_curve=r2, synergies=dict(sorted(sets.items())))
 
     def repertory(self, n_synergies: int) -> np.ndarray:

@@ -49,9 +49,7 @@ def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
     return out
 
 
-def make_strategy(
-    n_synergies: int, rng: np.random.Generator, params: CMAParams, mean0: np.ndarray | None = None, sigma0: float | None = None
-) -> cma.CMAEvolutionStrategy:
+def make_strategy(n_synergies: int, rng: np.random.Generator, params: CMAParams, mean0: np.ndarray | None = None, sigma0: float | None = None) -> cma.CMAEvolutionStrategy:
     """Mean 0 (or ``mean0``), sigma0, popsize 4 + floor(3 ln L'); pycma's tolerances under
     the "converged" rule (they change no number, only what ``stop()`` says)."""
     dim = search_dimension(n_synergies)
@@ -160,9 +158,7 @@ class Ledger:
         self.latest_mean_g = np.full(P, np.nan)
         self.fitness = np.full((P, self.n_gen), np.nan) if keep_history else None
         self.errors = np.full((P, self.n_gen), np.nan) if keep_history else None
-        self.means: list[np.ndarray] | None = (
-            [np.zeros((len(snapshots), jobs[k].n_synergies)) for k, _, _ in self.searches] if keep_history else None
-        )
+        self.means: list[np.ndarray] | None = [np.zeros((len(snapshots), jobs[k].n_synergies)) for k, _, _ in self.searches] if keep_history else None
         self.start_mean: dict[int, np.ndarray] = {}
         # A warm-started search's candidate means, one per start (None until its parent
         # ends); a search with more than one keeps them until a lane scores them.

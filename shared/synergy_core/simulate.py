@@ -160,18 +160,14 @@ def reach_errors_cm(hand: np.ndarray, targets: np.ndarray, task: ReachingTask) -
     )
 
 
-def open_loop_returns(
-    sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, targets: np.ndarray, task: ReachingTask
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def open_loop_returns(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, targets: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return G (eq. 2.15) of each torque sequence for its target, and both errors (cm)."""
     controls = np.clip(controls, -1.0, 1.0)
     states = sim.run_scratch(sim.home_states(controls.shape[0]), controls)
     return score_open_loop(sim, kin, controls, states, targets, task)
 
 
-def score_open_loop(
-    sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, states: np.ndarray, targets: np.ndarray, task: ReachingTask
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def score_open_loop(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, states: np.ndarray, targets: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """G and both errors (cm) of clipped controls (B,T,7) whose rollout gave states (B,T,nstate).
 
     Only the two scored steps need the hand, so the kinematics run on 2B rows, not B(T+1).
@@ -180,8 +176,7 @@ def score_open_loop(
     start = sim.home_states(1)[0]
     g = -effort_cost(controls, task).sum(axis=1)
     # Both scored steps through the kinematics in one call (row-wise, so the same numbers).
-    scored = [states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate))
-              for i in (reading_index(task.t_target, task), reading_index(task.t_finish, task))]
+    scored = [states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate)) for i in (reading_index(task.t_target, task), reading_index(task.t_finish, task))]
     s = np.concatenate(scored)
     hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
     hands = (hand[:b], hand[b:])

@@ -59,9 +59,7 @@ def warm_start(lh: int, ls: int, parent: Cell, h: np.ndarray | None = None, grou
     return WarmStart(insert_at=lh + pls, n_new=ls - pls, h=h, group=group)
 
 
-def cell_group(
-    sources: list[ExtractionResult], lh: int, ls: int, targets: np.ndarray, repeats: int, starts: tuple[WarmStart, ...] = ()
-) -> SearchGroup:
+def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.ndarray, repeats: int, starts: tuple[WarmStart, ...] = ()) -> SearchGroup:
     W = combine([sources[0].repertory(lh), sources[1].repertory(ls)])
     return SearchGroup(W=W, targets=targets, repeats=repeats, starts=starts)
 
@@ -84,10 +82,7 @@ def sweep_cell(
     parents = neighbours(lh, ls, params) if params.cma.init == "neighbour" else []
     missing = [c for c in parents if c not in (neighbour_h or {})]
     if missing:
-        raise ValueError(
-            f"cma.init='neighbour': cell ({lh}, {ls}) starts from the answers of cells {parents}; "
-            f"sweep the map as a whole or pass the h of {missing}"
-        )
+        raise ValueError(f"cma.init='neighbour': cell ({lh}, {ls}) starts from the answers of cells {parents}; sweep the map as a whole or pass the h of {missing}")
     # every parent is in neighbour_h here (missing is empty), so it is not None
     starts = tuple(warm_start(lh, ls, c, h=np.reshape(cast("dict[Cell, np.ndarray]", neighbour_h)[c], (-1, sum(c)))) for c in parents)
     arena = _arena(params)
@@ -169,10 +164,7 @@ def sweep(
     groups = []
     for lh, ls in grid:
         parents = neighbours(lh, ls, params) if params.cma.init == "neighbour" else []
-        starts = tuple(
-            warm_start(lh, ls, c, h=np.reshape(results[c].h, (-1, sum(c)))) if c in results else warm_start(lh, ls, c, group=index[c])
-            for c in parents
-        )
+        starts = tuple(warm_start(lh, ls, c, h=np.reshape(results[c].h, (-1, sum(c)))) if c in results else warm_start(lh, ls, c, group=index[c]) for c in parents)
         groups.append(cell_group(sources, lh, ls, targets, repeats, starts))
     unsaved: list[Cell] = []
 

@@ -88,7 +88,7 @@ def reward(
     """Reward per row; ``goal`` is the target at t_target, home at t_finish, else None."""
     r = -effort_cost(action, task)
     if goal is not None:
-        r = r - np.sum((goal - hand) ** 2, axis=-1) - task.k1 * np.sum(cast("np.ndarray", velocity)**2, axis=-1)  # given with goal
+        r = r - np.sum((goal - hand) ** 2, axis=-1) - task.k1 * np.sum(cast("np.ndarray", velocity) ** 2, axis=-1)  # given with goal
     return r
 
 
@@ -100,9 +100,7 @@ def step_goal(step: int, targets: np.ndarray, task: ReachingTask) -> np.ndarray 
     return None
 
 
-def hand_and_velocity(
-    kin: HandKinematics, qpos: np.ndarray, qvel: np.ndarray, task: ReachingTask
-) -> tuple[np.ndarray, np.ndarray]:
+def hand_and_velocity(kin: HandKinematics, qpos: np.ndarray, qvel: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray]:
     """The hand point and the k1 term's velocity (joint or hand), batched."""
     hand = kin.hand_position(qpos)
     vel = qvel if task.velocity_term == "joint" else kin.hand_velocity(qpos, qvel)

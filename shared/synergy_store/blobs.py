@@ -35,9 +35,7 @@ def put_arrays(s: Session, owner_type: str, owner_id: uuid.UUID, arrays: Mapping
         s.add(ArrayBlob(owner_type=owner_type, owner_id=owner_id, name=name, dtype=str(a.dtype), shape=list(a.shape), data=to_npy(a)))
 
 
-def get_arrays(
-    s: Session, owner_type: str, owner_id: uuid.UUID, names: Iterable[str] | None = None
-) -> dict[str, np.ndarray]:
+def get_arrays(s: Session, owner_type: str, owner_id: uuid.UUID, names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
     q = select(ArrayBlob).where(ArrayBlob.owner_type == owner_type, ArrayBlob.owner_id == owner_id)
     if names is not None:
         q = q.where(ArrayBlob.name.in_(list(names)))
@@ -46,7 +44,5 @@ def get_arrays(
 
 def array_meta(s: Session, owner_type: str, owner_id: uuid.UUID) -> dict[str, dict[str, object]]:
     """Names, dtypes and shapes without loading the bytes."""
-    q = select(ArrayBlob.name, ArrayBlob.dtype, ArrayBlob.shape).where(
-        ArrayBlob.owner_type == owner_type, ArrayBlob.owner_id == owner_id
-    )
+    q = select(ArrayBlob.name, ArrayBlob.dtype, ArrayBlob.shape).where(ArrayBlob.owner_type == owner_type, ArrayBlob.owner_id == owner_id)
     return {name: {"dtype": dtype, "shape": shape} for name, dtype, shape in s.execute(q)}

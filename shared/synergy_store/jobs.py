@@ -130,18 +130,18 @@ def give_up_exhausted(s: Session, job_id: uuid.UUID, max_attempts: int) -> str |
     taken over again (a job that kills its worker would otherwise be re-run forever).
     Returns the error written, or None when the job is not such a one."""
     now = db_now(s)
-    cond = [Job.id == job_id, Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now,
-            Job.cancel_requested.is_(False), Job.stage.is_(None), Job.attempts >= max_attempts]
+    cond = [Job.id == job_id, Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < now, Job.cancel_requested.is_(False), Job.stage.is_(None), Job.attempts >= max_attempts]
     row = s.execute(select(Job.attempts, Job.lease_owner, Job.lease_expires_at).where(*cond)).first()
     if row is None:
         return None
-    error = (f"gave up after {row.attempts} attempts: the worker of attempt {row.attempts} stopped renewing its lease "
-             f"(lapsed {row.lease_expires_at:%Y-%m-%d %H:%M:%S} UTC) without finishing: killed, out of memory, crashed, or its host went away")
+    error = (
+        f"gave up after {row.attempts} attempts: the worker of attempt {row.attempts} stopped renewing its lease "
+        f"(lapsed {row.lease_expires_at:%Y-%m-%d %H:%M:%S} UTC) without finishing: killed, out of memory, crashed, or its host went away"
+    )
     res = s.execute(
         update(Job)
         .where(*cond, Job.attempts == row.attempts, Job.lease_owner == row.lease_owner)
-        .values(status="failed", error=error, message=f"gave up after {row.attempts} attempts", finished_at=now, updated_at=now,
-                lease_owner=None, lease_expires_at=None)
+        .values(status="failed", error=error, message=f"gave up after {row.attempts} attempts", finished_at=now, updated_at=now, lease_owner=None, lease_expires_at=None)
         .execution_options(synchronize_session=False)
     )
     return error if res.rowcount == 1 else None
@@ -155,8 +155,7 @@ def fail_overdue(s: Session, deadlines: dict[str, float]) -> list[tuple[uuid.UUI
     for kind, seconds in deadlines.items():
         late = select(Job.id, Job.parent_id, Job.started_at).where(Job.kind == kind, Job.status == "running", Job.started_at < now - timedelta(seconds=seconds))
         for jid, parent, started in s.execute(late).all():
-            error = (f"deadline exceeded: a {kind} job may run {seconds:g} s (SYNERGY_JOB_DEADLINE_{kind.upper()}); "
-                     f"this one started {started:%Y-%m-%d %H:%M:%S} UTC")
+            error = f"deadline exceeded: a {kind} job may run {seconds:g} s (SYNERGY_JOB_DEADLINE_{kind.upper()}); this one started {started:%Y-%m-%d %H:%M:%S} UTC"
             res = s.execute(
                 update(Job)
                 .where(Job.id == jid, Job.status == "running", Job.started_at == started)
@@ -203,12 +202,7 @@ def heartbeat(
         values["message"] = message[:2000]
     if metrics is not None:
         values["metrics"] = metrics
-    res = s.execute(
-        update(Job)
-        .where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner)
-        .values(**values)
-        .execution_options(synchronize_session=False)
-    )
+    res = s.execute(update(Job).where(Job.id == job_id, Job.status == "running", Job.lease_owner == owner).values(**values).execution_options(synchronize_session=False))
     cancel = s.scalar(select(Job.cancel_requested).where(Job.id == job_id))
     return Beat(owned=res.rowcount == 1, cancel_requested=bool(cancel))
 
@@ -243,12 +237,14 @@ def take_for_advance(s: Session, job_id: uuid.UUID, owner: str, stage: str, leas
     values: dict[str, Any] = {"lease_owner": owner, "lease_expires_at": now + timedelta(seconds=lease_seconds), "updated_at": now}
     if progress is not None:
         values["progress"] = progress
-    return bool(s.execute(
-        update(Job)
-        .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
-        .values(**values)
-        .execution_options(synchronize_session=False)
-    ).rowcount)
+    return bool(
+        s.execute(
+            update(Job)
+            .where(Job.id == job_id, Job.status == "running", Job.stage == stage, or_(Job.lease_owner.is_(None), Job.lease_expires_at < now))
+            .values(**values)
+            .execution_options(synchronize_session=False)
+        ).rowcount
+    )
 
 
 def set_progress(s: Session, job_id: uuid.UUID, progress: float) -> None:
@@ -282,12 +278,7 @@ def advance_stage(s: Session, job_id: uuid.UUID, from_stage: str, to_stage: str,
         values["progress"] = progress
     if message is not None:
         values["message"] = message
-    res = s.execute(
-        update(Job)
-        .where(Job.id == job_id, Job.status == "running", Job.stage == from_stage, Job.lease_owner.is_(None))
-        .values(**values)
-        .execution_options(synchronize_session=False)
-    )
+    res = s.execute(update(Job).where(Job.id == job_id, Job.status == "running", Job.stage == from_stage, Job.lease_owner.is_(None)).values(**values).execution_options(synchronize_session=False))
     return res.rowcount == 1
 
 
@@ -337,12 +328,7 @@ def _flag_cancelled(s: Session, ids: list[uuid.UUID], now: datetime) -> None:
         .values(status="cancelled", cancel_requested=True, finished_at=now, updated_at=now, message="cancelled before it started")
         .execution_options(synchronize_session=False)
     )
-    s.execute(
-        update(Job)
-        .where(Job.id.in_(ids), Job.status == "running")
-        .values(cancel_requested=True, updated_at=now, message="cancel requested")
-        .execution_options(synchronize_session=False)
-    )
+    s.execute(update(Job).where(Job.id.in_(ids), Job.status == "running").values(cancel_requested=True, updated_at=now, message="cancel requested").execution_options(synchronize_session=False))
     s.execute(
         update(Job)
         .where(Job.id.in_(ids), Job.status == "running", Job.lease_owner.is_(None), Job.stage.is_not(None))

@@ -65,8 +65,7 @@ def _children_and_outputs_query() -> Any:
     jid, c = bindparam("job_id"), Job.__table__.c
     kids = select(literal(0).label("part"), c.id, cast(null(), String).label("output"), c.kind, c.role, c.status, c.progress, c.created_at).where(c.parent_id == jid)
     outs = [
-        select(literal(1), t.id, literal(name, String), cast(null(), String), cast(null(), String), cast(null(), String), cast(null(), Float), t.created_at)
-        .where(t.job_id == jid)
+        select(literal(1), t.id, literal(name, String), cast(null(), String), cast(null(), String), cast(null(), String), cast(null(), Float), t.created_at).where(t.job_id == jid)
         for name, t in OUTPUT_TABLES.items()
     ]
     u = union_all(kids, *outs).subquery()
@@ -78,14 +77,28 @@ _J, _K = Job.__table__.c, ApiKey.__table__.c
 # rows, which cost a fraction of ORM objects. The first reads the job and the presented API
 # key together: a one-row anchor, outer-joined to both, always gives one row.
 _JOB_AND_KEY = select(
-    _J.id, _J.kind, _J.params, _J.status, _J.progress, _J.message, _J.metrics, _J.error, _J.created_at, _J.updated_at,
-    _J.started_at, _J.finished_at, _J.parent_id, _J.role, _J.attempts, _J.lease_owner, _J.cancel_requested, _J.state,
-    _K.key_hash, _K.scopes.label("key_scopes"), _K.revoked_at.label("key_revoked_at"),
-).select_from(
-    select(literal(1).label("one")).subquery("anchor")
-    .outerjoin(Job.__table__, _J.id == bindparam("job_id"))
-    .outerjoin(ApiKey.__table__, _K.prefix == bindparam("prefix"))
-)
+    _J.id,
+    _J.kind,
+    _J.params,
+    _J.status,
+    _J.progress,
+    _J.message,
+    _J.metrics,
+    _J.error,
+    _J.created_at,
+    _J.updated_at,
+    _J.started_at,
+    _J.finished_at,
+    _J.parent_id,
+    _J.role,
+    _J.attempts,
+    _J.lease_owner,
+    _J.cancel_requested,
+    _J.state,
+    _K.key_hash,
+    _K.scopes.label("key_scopes"),
+    _K.revoked_at.label("key_revoked_at"),
+).select_from(select(literal(1).label("one")).subquery("anchor").outerjoin(Job.__table__, _J.id == bindparam("job_id")).outerjoin(ApiKey.__table__, _K.prefix == bindparam("prefix")))
 _KIDS_AND_OUTPUTS = _children_and_outputs_query()
 
 

@@ -70,9 +70,7 @@ def stored_policy(result: TrainResult) -> StoredPolicy:
     return StoredPolicy(weights=weights, download_bytes=len(sb3_zip(weights, result.config)))
 
 
-def save_policy(
-    s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str, stored: StoredPolicy | None = None
-) -> Policy:
+def save_policy(s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str, stored: StoredPolicy | None = None) -> Policy:
     """The policy as its weights and config (no pickle is stored); ``stored`` as made by
     ``stored_policy`` beforehand (made here when not given)."""
     stored = stored or stored_policy(result)

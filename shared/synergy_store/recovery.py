@@ -16,8 +16,7 @@ from .models import FINISHED, Job
 
 def lapsed_leases(s: Session) -> list[tuple[uuid.UUID, str, str | None]]:
     """(id, queue, stage) of the running jobs whose worker stopped renewing its lease."""
-    rows = s.execute(select(Job.id, Job.queue, Job.stage).where(
-        Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < db_now(s)))
+    rows = s.execute(select(Job.id, Job.queue, Job.stage).where(Job.status == "running", Job.lease_owner.is_not(None), Job.lease_expires_at < db_now(s)))
     return [(r.id, r.queue, r.stage) for r in rows]
 
 

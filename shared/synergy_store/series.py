@@ -43,10 +43,5 @@ def append(s: Session, job_id: uuid.UUID, items: list[dict[str, Any]]) -> int:
 
 def read(s: Session, job_id: uuid.UUID, since: int, limit: int) -> list[dict[str, Any]]:
     """Points with seq > ``since``, oldest first, at most ``limit``; each carries its seq."""
-    q = (
-        select(SeriesPoint.seq, SeriesPoint.item, SeriesPoint.created_at)
-        .where(SeriesPoint.job_id == job_id, SeriesPoint.seq > since)
-        .order_by(SeriesPoint.seq)
-        .limit(limit)
-    )
+    q = select(SeriesPoint.seq, SeriesPoint.item, SeriesPoint.created_at).where(SeriesPoint.job_id == job_id, SeriesPoint.seq > since).order_by(SeriesPoint.seq).limit(limit)
     return [{**item, "seq": seq, "at": at.isoformat()} for seq, item, at in s.execute(q)]

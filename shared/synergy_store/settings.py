@@ -28,16 +28,16 @@ class Settings(BaseSettings):
     result_backend: str | None = Field(default=None, description="Celery result backend; unused by the service itself.")
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
-    embedded_worker: bool | None = Field(
-        default=None, description="`synergy serve` also starts a worker; default: on for the embedded broker."
-    )
+    embedded_worker: bool | None = Field(default=None, description="`synergy serve` also starts a worker; default: on for the embedded broker.")
     worker_concurrency: int = Field(default=1, ge=1, le=64)
     worker_nice: int = Field(default=10, ge=0, le=19, description="`synergy worker` lowers its CPU priority by this much (0: not at all).")
     api_workers: int = Field(default=1, ge=1, le=64, description="API processes `synergy serve` starts (uvicorn workers).")
     lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
     heartbeat_seconds: float = Field(default=1.0, gt=0.0, description="Progress writes, lease renewals and cancel checks.")
     max_attempts: int = Field(
-        default=3, ge=1, le=100,
+        default=3,
+        ge=1,
+        le=100,
         description="Runs a job gets: once the worker of its last one stops renewing the lease (killed, OOM), it ends failed.",
     )
     # Per kind: a running job older than this ends failed (a hung step, a lost orchestration).
@@ -52,20 +52,20 @@ class Settings(BaseSettings):
     max_wait_seconds: float = Field(default=30.0, ge=0.0, le=300.0, description="Bound on GET /jobs/{id}?wait=.")
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
     max_job_cost: int = Field(
-        default=10_000_000_000, ge=1,
+        default=10_000_000_000,
+        ge=1,
         description="Simulated control steps one job may cost, its children included (the paper preset: 3.8e9).",
     )
     max_job_memory: int = Field(
-        default=4 * 2**30, ge=2**20,
-        description="Bytes of memory one worker process may need for a step of a job (synergy_core.cost's estimate; "
-        "the paper preset: about 0.7 GB); past it: 422.",
+        default=4 * 2**30,
+        ge=2**20,
+        description="Bytes of memory one worker process may need for a step of a job (synergy_core.cost's estimate; the paper preset: about 0.7 GB); past it: 422.",
     )
     max_active_jobs_per_key: int = Field(default=20, ge=1, description="Queued and running jobs one API key may have; past it: 429.")
     cors_origins: list[str] = Field(default_factory=list, description="Origins allowed for browser dashboards (CORS).")
     allowed_hosts: list[str] = Field(
         default_factory=list,
-        description="Host names the API answers to besides the loopback ones (`Host` header; against DNS rebinding). "
-        "Checked whenever the API runs open, and whenever this is set.",
+        description="Host names the API answers to besides the loopback ones (`Host` header; against DNS rebinding). Checked whenever the API runs open, and whenever this is set.",
     )
     auth: Literal["auto", "required", "off"] = Field(
         default="auto",
@@ -110,8 +110,7 @@ class Settings(BaseSettings):
         """Refuse to serve open to other machines."""
         if not self.auth_required and not self.loopback_host:
             raise ValueError(
-                f"refusing to run without API keys on {self.host}, which is not a loopback address: "
-                "set SYNERGY_AUTH=required (and create a key with `synergy keys create`) or bind to 127.0.0.1"
+                f"refusing to run without API keys on {self.host}, which is not a loopback address: set SYNERGY_AUTH=required (and create a key with `synergy keys create`) or bind to 127.0.0.1"
             )
 
     def auth_description(self) -> str:

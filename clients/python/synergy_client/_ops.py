@@ -27,8 +27,12 @@ LONG_POLL_S = 25.0  # under the service's default bound on ?wait= (30 s)
 # Each route's JSON body, by (method, path with "{}" for each parameter). The models'
 # agreement with the OpenAPI is tested route by route.
 RESULT_SEGMENTS = {
-    "policies": Policy, "evaluations": Evaluation, "synergies": SynergySet,
-    "generalizations": Generalization, "sweeps": Sweep, "experiments": Experiment,
+    "policies": Policy,
+    "evaluations": Evaluation,
+    "synergies": SynergySet,
+    "generalizations": Generalization,
+    "sweeps": Sweep,
+    "experiments": Experiment,
 }
 ROUTES: dict[tuple[str, str], TypeAdapter[Any] | None] = {
     ("GET", "/healthz"): TypeAdapter(Health),
@@ -44,8 +48,7 @@ ROUTES: dict[tuple[str, str], TypeAdapter[Any] | None] = {
     **{("GET", f"/{seg}/{{}}/figures"): TypeAdapter(list[Figure]) for seg in RESULT_SEGMENTS},
     **{("GET", f"/{seg}/{{}}/figures/{{}}"): None for seg in RESULT_SEGMENTS},
 }
-_OUTPUT_TYPES = {"policies": "policy", "evaluations": "evaluation", "synergies": "synergy_set",
-                 "generalizations": "generalization", "sweeps": "sweep", "experiments": "experiment"}
+_OUTPUT_TYPES = {"policies": "policy", "evaluations": "evaluation", "synergies": "synergy_set", "generalizations": "generalization", "sweeps": "sweep", "experiments": "experiment"}
 
 
 @dataclass(frozen=True)

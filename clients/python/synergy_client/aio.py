@@ -28,8 +28,12 @@ class AsyncClient:
     runs the app in-process). ``on_change`` of ``wait`` is a plain function."""
 
     def __init__(
-        self, base_url: str, api_key: str | None = None, timeout: float = DEFAULT_TIMEOUT,
-        transport: httpx.AsyncBaseTransport | None = None, retry: Retry = Retry(),
+        self,
+        base_url: str,
+        api_key: str | None = None,
+        timeout: float = DEFAULT_TIMEOUT,
+        transport: httpx.AsyncBaseTransport | None = None,
+        retry: Retry = Retry(),
     ):
         self.base_url, self.retry = base_url.rstrip("/"), retry
         self._http = httpx.AsyncClient(base_url=self.base_url, timeout=timeout, transport=transport, headers=default_headers(api_key))

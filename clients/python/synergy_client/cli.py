@@ -20,8 +20,7 @@ from .errors import ApiError, InvalidRequest, JobError, WaitTimeout
 from .models import Job, JobSummary
 
 STATUSES = ["queued", "running", "succeeded", "failed", "cancelled"]
-OUTPUT_READERS = {"policy": "policy", "evaluation": "evaluation", "synergy_set": "synergy_set",
-                  "generalization": "generalization", "sweep": "sweep", "experiment": "experiment"}
+OUTPUT_READERS = {"policy": "policy", "evaluation": "evaluation", "synergy_set": "synergy_set", "generalization": "generalization", "sweep": "sweep", "experiment": "experiment"}
 KINDS = ["train", "evaluate", "extract", "generalize", "sweep", "experiment"]
 
 
@@ -137,7 +136,7 @@ def build_parser(prog: str = "synergy") -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_wait)
     p = sub.add_parser("submit", help="submit a job; prints its id")
     p.add_argument("kind", choices=KINDS)
-    p.add_argument("--params", help="the job's parameters as JSON, e.g. '{\"preset\": \"smoke\"}'")
+    p.add_argument("--params", help='the job\'s parameters as JSON, e.g. \'{"preset": "smoke"}\'')
     p.add_argument("--idempotency-key", help="the same key and body give the same job (default: a new key)")
     p.set_defaults(fn=cmd_submit)
     p = sub.add_parser("cancel", help="cancel a job and its children")

@@ -27,8 +27,12 @@ class Client:
     the app's own). Requests that are safe to repeat are retried per ``retry``."""
 
     def __init__(
-        self, base_url: str, api_key: str | None = None, timeout: float = DEFAULT_TIMEOUT,
-        transport: httpx.BaseTransport | None = None, retry: Retry = Retry(),
+        self,
+        base_url: str,
+        api_key: str | None = None,
+        timeout: float = DEFAULT_TIMEOUT,
+        transport: httpx.BaseTransport | None = None,
+        retry: Retry = Retry(),
     ):
         self.base_url, self.retry = base_url.rstrip("/"), retry
         self._http = httpx.Client(base_url=self.base_url, timeout=timeout, transport=transport, headers=default_headers(api_key))

@@ -22,9 +22,7 @@ def _nan_to_none(a: np.ndarray) -> Any:
     return np.where(np.isfinite(a), a, None).tolist() if a.dtype.kind == "f" else a.tolist()  # type: ignore[call-overload]
 
 
-Array = Annotated[
-    np.ndarray, PlainValidator(_as_array), PlainSerializer(_nan_to_none), WithJsonSchema({"type": "array"})
-]
+Array = Annotated[np.ndarray, PlainValidator(_as_array), PlainSerializer(_nan_to_none), WithJsonSchema({"type": "array"})]
 
 
 class _Arrays(Model):

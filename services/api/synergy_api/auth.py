@@ -86,6 +86,5 @@ def judge(found: keys.Grant | None, method: str) -> str:
         raise ApiError(401, "invalid or revoked API key", headers={"WWW-Authenticate": 'Bearer error="invalid_token"'})
     scope = needed_scope(method)
     if not keys.allows(found.scopes, scope):
-        raise ApiError(403, f"API key {found.prefix} lacks scope '{scope}' (it has: {', '.join(found.scopes)})",
-                       headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", scope="{scope}"'})
+        raise ApiError(403, f"API key {found.prefix} lacks scope '{scope}' (it has: {', '.join(found.scopes)})", headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", scope="{scope}"'})
     return found.prefix

@@ -88,12 +88,7 @@ def allowed_methods(request: Request) -> list[str]:
     """The methods the OpenAPI documents at this path. Starlette's own 405 names only the
     first route that matched the path (``/jobs`` is two routes, GET and POST)."""
     path = request.scope["path"]
-    return sorted(
-        method.upper()
-        for template, operations in request.app.openapi()["paths"].items()
-        if compile_path(template)[0].fullmatch(path)
-        for method in operations
-    )
+    return sorted(method.upper() for template, operations in request.app.openapi()["paths"].items() if compile_path(template)[0].fullmatch(path) for method in operations)
 
 
 def install(app: FastAPI) -> None:

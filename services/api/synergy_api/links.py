@@ -26,7 +26,4 @@ OUTPUT_PATHS = {
 def output_links(pointer: str) -> dict[str, Any]:
     """Links from an output's id at ``pointer`` (a JSON pointer into the body) to each
     read-back; the one of another type answers 404."""
-    return {
-        f"output_{kind}": link(path, f"Read the output back when it is a {kind}", **{param: f"$response.body#{pointer}"})
-        for kind, (path, param) in OUTPUT_PATHS.items()
-    }
+    return {f"output_{kind}": link(path, f"Read the output back when it is a {kind}", **{param: f"$response.body#{pointer}"}) for kind, (path, param) in OUTPUT_PATHS.items()}

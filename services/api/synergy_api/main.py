@@ -46,7 +46,13 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     app.add_middleware(FastJobRead, settings=settings, engine=app.state.read_engine)
     app.add_middleware(RequestGate, settings=settings, engine=app.state.engine)
     if settings.cors_origins:
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"], expose_headers=["ETag", "Location"])
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"],
+            expose_headers=["ETag", "Location"],
+        )
     app.add_middleware(OpenOnLoopbackOnly, settings=settings)
     if (hosts := settings.trusted_hosts()) is not None:
         app.add_middleware(TrustedHostMiddleware, allowed_hosts=hosts, www_redirect=False)

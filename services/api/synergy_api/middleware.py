@@ -153,8 +153,10 @@ class OpenOnLoopbackOnly:
         if scope["type"] == "http" and not self.settings.auth_required and scope["path"] != "/healthz":
             exposed = reachable_from_elsewhere(scope.get("server"))
             if exposed:
-                message = (f"this API runs without API keys but listens on {exposed}, which other machines can reach: "
-                           "set SYNERGY_AUTH=required (and create a key with `synergy keys create`) or bind to 127.0.0.1")
+                message = (
+                    f"this API runs without API keys but listens on {exposed}, which other machines can reach: "
+                    "set SYNERGY_AUTH=required (and create a key with `synergy keys create`) or bind to 127.0.0.1"
+                )
                 await _error(403, message)(scope, receive, send)
                 return
         await self.app(scope, receive, send)

@@ -100,11 +100,7 @@ def sweep_start(ctx: JobContext) -> Step:
 
 def sweep_cells(ctx: JobContext, kids: Kids) -> dict[tuple[int, int], Any]:
     with ctx.reads() as s:
-        return {
-            (int(k.params["L_h"]), int(k.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, k))
-            for k in kids.values()
-            if k.kind == "sweep_cell"
-        }
+        return {(int(k.params["L_h"]), int(k.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, k)) for k in kids.values() if k.kind == "sweep_cell"}
 
 
 def sweep_finish(ctx: JobContext, kids: Kids) -> Step:
@@ -235,10 +231,7 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
         for step, k in steps(kids):
             if isinstance(step, graph.Sweep):
                 row = _out(s, Sweep, k)
-                cells = {
-                    (int(c.params["L_h"]), int(c.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, c))
-                    for c in store.children(s, k.id)
-                }
+                cells = {(int(c.params["L_h"]), int(c.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, c)) for c in store.children(s, k.id)}
                 sweeps[step.target_set] = (outputs.load_sweep(s, row), cells)
                 sweep_ids[step.target_set] = str(row.id)
             elif isinstance(step, (graph.Transfer, graph.Progress)):

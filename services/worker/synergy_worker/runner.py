@@ -252,6 +252,11 @@ def claim(settings: Settings, job_id: uuid.UUID) -> JobContext | None:
         job = s.get(Job, job_id)
         assert job is not None
         return JobContext(
-            job_id=job.id, kind=job.kind, params=dict(job.params), settings=settings, owner=owner,
-            reads=session_factory(settings.database_url), state=dict(job.state or {}),
+            job_id=job.id,
+            kind=job.kind,
+            params=dict(job.params),
+            settings=settings,
+            owner=owner,
+            reads=session_factory(settings.database_url),
+            state=dict(job.state or {}),
         )

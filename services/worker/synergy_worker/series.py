@@ -29,8 +29,7 @@ def point_of(kind: str, metrics: dict[str, Any] | None) -> dict[str, Any] | None
     if kind == "generalize" and "generation" in metrics:
         # best / mean: the latest generation's best sample's G and its population's mean G,
         # averaged over the searches; error_cm: the best sample's mean target error.
-        return {"generation": metrics["generation"], "best": metrics.get("best"), "mean": metrics.get("mean"),
-                "error_cm": metrics.get("error_cm", metrics.get("mean_best_error_cm"))}
+        return {"generation": metrics["generation"], "best": metrics.get("best"), "mean": metrics.get("mean"), "error_cm": metrics.get("error_cm", metrics.get("mean_best_error_cm"))}
     return None
 
 

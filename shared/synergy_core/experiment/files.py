@@ -99,10 +99,7 @@ def load_activations(path: Path, inputs: MapInputs) -> dict[tuple[int, int], np.
     saved = MapInputs(str(arrays.pop("params", "")), arrays.pop("w_signature", np.zeros(0)))
     if not (saved.same_params(inputs) and saved.same_w(inputs)):
         what = "the synergies W" if saved.same_params(inputs) else "the sweep's parameters"
-        raise ForeignActivations(
-            f"{path} holds {len(arrays)} cells searched with other inputs ({what} differ); "
-            "move it away to start this map over, or resume with the command that made it"
-        )
+        raise ForeignActivations(f"{path} holds {len(arrays)} cells searched with other inputs ({what} differ); move it away to start this map over, or resume with the command that made it")
     cells = {}
     for key, h in arrays.items():
         lh, ls = key.removeprefix("h__Lh").split("_Ls")

@@ -7,8 +7,7 @@ from pathlib import Path
 from typing import Literal, cast
 
 from .. import budgets, choices
-from ..params import (ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TargetSetName, TaskParams,
-                      TrainParams)
+from ..params import ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TargetSetName, TaskParams, TrainParams
 from ..training.shipped import shipped_policy_path
 
 # The presets and the paper's cells live in ..budgets (no imports, for the job service's
@@ -94,11 +93,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     preset = EXPERIMENT_PRESETS[params.preset]
     transfer = preset.arm_transfer if params.arm_transfer is None else params.arm_transfer
     if transfer == "if shipped":
-        transfer = all(
-            shipped_policy_path(TrainParams(arm=ArmParams(name=arm), task=TaskParams(target_set=s)))
-            for arm in TRANSFER_ARMS
-            for s in TRAINED_SETS
-        )
+        transfer = all(shipped_policy_path(TrainParams(arm=ArmParams(name=arm), task=TaskParams(target_set=s))) for arm in TRANSFER_ARMS for s in TRAINED_SETS)
     arms = cast("list[ArmName]", ["original"] + (list(TRANSFER_ARMS) if transfer else []))
     shipped = preset.shipped if params.shipped_policies is None else params.shipped_policies
     train = {}

@@ -57,9 +57,7 @@ def make_figures(
         n = min(SHOWN_SYNERGIES[source], max(ex.synergies))
         pngs[f"synergies_{source}_L{n}"] = figures.synergy_waveforms_png(ex.synergies[n].W, f"{source} policy: {n} synergies")
         pngs[f"activity_{source}_L{n}"] = figures.activity_vs_direction_png(ex.synergies[n].H, f"{source} policy: synergy activity")
-        pngs[f"trajectories_32_{source}"] = figures.hand_trajectories_png(
-            directions32[source].hand, directions32[source].targets, home, f"{source} policy, 32 directions"
-        )
+        pngs[f"trajectories_32_{source}"] = figures.hand_trajectories_png(directions32[source].hand, directions32[source].targets, home, f"{source} policy, 32 directions")
         pngs[f"trajectories_policy_{source}"] = figures.hand_trajectories_sets_png(
             {s: (evaluations[(source, s)].hand, evaluations[(source, s)].targets) for s in ALL_SETS},
             home,
@@ -91,8 +89,6 @@ def _cma_progress(plan: ExperimentPlan, extractions: dict[str, ExtractionResult]
     arm = ArmSpec()
     arena = Arena.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
     try:
-        return figures.cma_progress_png(
-            searched, W, lambda torques: simulate_controls(arena.sim, arena.kin, torques).hand, (0, 2), home=arm.hand_home
-        )
+        return figures.cma_progress_png(searched, W, lambda torques: simulate_controls(arena.sim, arena.kin, torques).hand, (0, 2), home=arm.hand_home)
     finally:
         arena.close()

@@ -70,8 +70,7 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> f
     return files.MapInputs(json.dumps(inputs, sort_keys=True), projection @ w)
 
 
-def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter,
-                    search: bool = True) -> tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]:
+def resumable_sweep(sources: list[ExtractionResult], params: SweepParams, path: Path, reporter: Reporter, search: bool = True) -> tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]:
     """``sweep``, saving every cell's activations to ``path`` as it goes and replaying the
     cells a run with the same inputs saved there before (from any grid); with
     ``search=False`` only those."""
@@ -105,8 +104,11 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     out.mkdir(parents=True, exist_ok=True)
     plan = plan_experiment(params)
     t_start, timings = time.monotonic(), {}
-    record = files.environment_record() | {"params": params.model_dump(), "plan": {k: v.model_dump() for k, v in plan.train.items()},
-                                           "started_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    record = files.environment_record() | {
+        "params": params.model_dump(),
+        "plan": {k: v.model_dump() for k, v in plan.train.items()},
+        "started_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
     stretches = files.earlier_stretches(out / "run.json")
     files.write_json(out / "run.json", record | {"status": "running", "stretches": stretches})
 
@@ -140,13 +142,16 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     lo, sets = STAGES["evaluate"], [step.target_set for step in later if isinstance(step, graph.Sweep)]
     for i, target_set in enumerate(sets):
         span = (STAGES["sweep"] - lo) / len(sets)
-        result, by_cell = resumable_sweep(sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz",
-                                          reporter.sub(lo + span * i, lo + span * (i + 1)), search=not params.saved_cells_only)
+        result, by_cell = resumable_sweep(
+            sources, plan.sweep_params(target_set), out / "maps" / f"{target_set}_activations.npz", reporter.sub(lo + span * i, lo + span * (i + 1)), search=not params.saved_cells_only
+        )
         sweeps[target_set] = (result, by_cell)
-        files.write_json(out / "maps" / f"{target_set}.json", result.meta() | {
-            k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")
-        } | {"repeats": plan.repeats, "generations": plan.generations, "map_rule": plan.map_rule,
-             "search_generations_mean": _mean_per_cell(result.cell_generations)})
+        files.write_json(
+            out / "maps" / f"{target_set}.json",
+            result.meta()
+            | {k: getattr(result, k) for k in ("target_error_mean", "target_error_std", "home_error_mean", "home_error_std")}
+            | {"repeats": plan.repeats, "generations": plan.generations, "map_rule": plan.map_rule, "search_generations_mean": _mean_per_cell(result.cell_generations)},
+        )
     timings["sweep_s"] = time.monotonic() - t_start - timings["train_s"] - timings["evaluate_s"]
 
     transfers: dict[str, GeneralizationResult] = {}

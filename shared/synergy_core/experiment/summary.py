@@ -79,8 +79,7 @@ def policy_rows(evaluations: dict[tuple[str, str], EvaluationResult]) -> tuple[l
                     "trajectories": f"{name}.npz",
                 }
             )
-            trajs.append(RowTrajectories(name, {"targets": ev.targets, "torques": ev.actions, "hand": ev.hand,
-                                                "target_error_cm": ev.target_error_cm, "home_error_cm": ev.home_error_cm}))
+            trajs.append(RowTrajectories(name, {"targets": ev.targets, "torques": ev.actions, "hand": ev.hand, "target_error_cm": ev.target_error_cm, "home_error_cm": ev.home_error_cm}))
     return rows, trajs
 
 
@@ -112,9 +111,7 @@ def reported_cells(plan: ExperimentPlan, target_set: str, sweep: SweepResult) ->
     return [(c, label) for c, label in picks if c != (0, 0)]
 
 
-def synergy_rows(
-    plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]]
-) -> tuple[list[dict[str, Any]], list[RowTrajectories]]:
+def synergy_rows(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]]) -> tuple[list[dict[str, Any]], list[RowTrajectories]]:
     rows, trajs = [], []
     for target_set in NEW_SETS:
         if target_set not in sweeps:

@@ -54,10 +54,7 @@ def _best_index(sweep: SweepResult) -> tuple[int, int] | None:
     return int(i), int(j)
 
 
-def draw_map(
-    ax: Axes, sweep: SweepResult, norm: Normalize, paper_cell: Cell | None, labels: tuple[str, str] | None = None, *, annotate: bool = True,
-    show_std: bool = False
-) -> AxesImage:
+def draw_map(ax: Axes, sweep: SweepResult, norm: Normalize, paper_cell: Cell | None, labels: tuple[str, str] | None = None, *, annotate: bool = True, show_std: bool = False) -> AxesImage:
     """One heat map on ax; returns the image (for a colour bar)."""
     labels = labels or AXIS_LABELS
     mean = np.asarray(sweep.target_error_mean, float)
@@ -107,9 +104,7 @@ def _colorbar(fig: Figure, im: AxesImage, axes: Any, norm: Any, **kw: Any) -> No
 def _legend(fig: Figure, any_paper: bool) -> None:
     handles = [Line2D([], [], marker="s", ls="", mfc="none", mec=BEST, mew=2, ms=11, label="best cell (lowest mean)")]
     if any_paper:
-        handles.append(
-            Line2D([], [], marker="s", ls="", mfc="0.6", mec=PAPER, mew=1.5, ms=11, label="paper's cell")
-        )
+        handles.append(Line2D([], [], marker="s", ls="", mfc="0.6", mec=PAPER, mew=1.5, ms=11, label="paper's cell"))
     handles.append(Line2D([], [], marker="s", ls="", mfc="0.85", mec="0.85", ms=11, label="L' = 0 (no search)"))
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
 

@@ -55,9 +55,7 @@ def synergy_waveforms_png(
     # A fixed layout: the constrained solver takes seconds on 56 panels.
     width, height = 1.5 + 1.55 * n_syn, 1.3 + 0.95 * m
     fig = new_figure(width, height, layout=None)
-    fig.subplots_adjust(
-        left=1.15 / width, right=1 - 0.15 / width, bottom=0.8 / height, top=1 - 0.55 / height, wspace=0.12, hspace=0.18
-    )
+    fig.subplots_adjust(left=1.15 / width, right=1 - 0.15 / width, bottom=0.8 / height, top=1 - 0.55 / height, wspace=0.12, hspace=0.18)
     # Limits set per panel, not shared: sharing 56 axes costs seconds in sibling bookkeeping.
     axes = np.asarray(fig.subplots(m, n_syn, squeeze=False))
     xlim, ylim = (0.0, t * dt), (-1.08 * peak, 1.08 * peak)

@@ -21,8 +21,7 @@ def _check(hand: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return hand, targets
 
 
-def draw_paths_3d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarray | None, t_target: int | None, colors: np.ndarray | None = None,
-                  linewidth: float = 1.2) -> None:
+def draw_paths_3d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarray | None, t_target: int | None, colors: np.ndarray | None = None, linewidth: float = 1.2) -> None:
     """Paths coloured by target, targets as crosses, the hand at t_target as dots, home as a star."""
     colors = direction_colors(len(hand)) if colors is None else colors
     for path, c in zip(hand, colors):
@@ -39,8 +38,7 @@ def draw_paths_3d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarr
     equal_3d(ax, np.concatenate([hand.reshape(-1, 3), targets] + ([np.reshape(home, (1, 3))] if home is not None else [])))
 
 
-def draw_paths_2d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarray | None, i: int, j: int, t_target: int | None,
-                  colors: np.ndarray | None = None) -> None:
+def draw_paths_2d(ax: Any, hand: np.ndarray, targets: np.ndarray, home: np.ndarray | None, i: int, j: int, t_target: int | None, colors: np.ndarray | None = None) -> None:
     colors = direction_colors(len(hand)) if colors is None else colors
     for path, c in zip(hand, colors):
         ax.plot(path[:, i], path[:, j], color=c, lw=1.0)

@@ -103,10 +103,7 @@ class TrainingCallback(BaseCallback):
         if self.eval_fn is not None and len(self.curve) % self.eval_every == 0:
             row.update(self.eval_fn())
         self.curve.append(row)
-        message = (
-            f"PPO {_fmt_steps(row['steps'])}/{_fmt_steps(self.total_steps)} steps, "
-            f"reach {row['target_error_cm']:.2f} cm, home {row['home_error_cm']:.2f} cm"
-        )
+        message = f"PPO {_fmt_steps(row['steps'])}/{_fmt_steps(self.total_steps)} steps, reach {row['target_error_cm']:.2f} cm, home {row['home_error_cm']:.2f} cm"
         self.reporter(row["steps"] / self.total_steps, message, row)
         self._check()
 

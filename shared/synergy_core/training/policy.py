@@ -223,9 +223,17 @@ def sb3_zip(weights: bytes, config: dict[str, Any]) -> bytes:
     obs_space, act_space, kwargs = _network(config)
     hp = PPOHyperparams.from_record(config["hyperparams"])
     env = DummyVecEnv([lambda: _Spaces(obs_space, act_space)])
-    model = PPO(ReachPolicy, env, policy_kwargs=kwargs, n_steps=hp.n_steps, batch_size=min(hp.batch_size, hp.n_steps),
-                learning_rate=LinearSchedule(hp.learning_rate, hp.lr_final_fraction), clip_range=LinearSchedule(hp.clip_range),
-                device="cpu", verbose=0)
+    model = PPO(
+        ReachPolicy,
+        env,
+        policy_kwargs=kwargs,
+        n_steps=hp.n_steps,
+        batch_size=min(hp.batch_size, hp.n_steps),
+        learning_rate=LinearSchedule(hp.learning_rate, hp.lr_final_fraction),
+        clip_range=LinearSchedule(hp.clip_range),
+        device="cpu",
+        verbose=0,
+    )
     model.policy.load_state_dict(load_weights(weights))
     out = io.BytesIO()
     model.save(out)

@@ -53,8 +53,9 @@ def verified_bytes(path: Path) -> bytes:
     data = path.read_bytes()
     want, got = listed.get(path.name), hashlib.sha256(data).hexdigest()
     if want != got:
-        raise ValueError(f"shipped file {path} {'is not listed in' if want is None else 'does not match'} {sums} "
-                         f"(sha256 {got}); regenerate it with `python -m synergy_core.training.shipped --sums` after shipping")
+        raise ValueError(
+            f"shipped file {path} {'is not listed in' if want is None else 'does not match'} {sums} (sha256 {got}); regenerate it with `python -m synergy_core.training.shipped --sums` after shipping"
+        )
     return data
 
 

@@ -25,18 +25,19 @@ def check_cost(kind: str, params: BaseModel, settings: Settings) -> int:
     cost = price(params)
     if cost.steps > settings.max_job_cost:
         fields = ", ".join(f"params.{f}" for f in cost.fields)
-        message = (f"body.{kind}.params: this job costs {cost.steps:,} simulated control steps (children included), "
-                   f"over the limit of {settings.max_job_cost:,} (SYNERGY_MAX_JOB_COST); lower {fields}")
-        detail = [{"loc": ["body", kind, "params"], "msg": message, "type": "cost_limit",
-                   "ctx": {"cost": cost.steps, "limit": settings.max_job_cost, "fields": list(cost.fields)}}]
+        message = f"body.{kind}.params: this job costs {cost.steps:,} simulated control steps (children included), over the limit of {settings.max_job_cost:,} (SYNERGY_MAX_JOB_COST); lower {fields}"
+        detail = [{"loc": ["body", kind, "params"], "msg": message, "type": "cost_limit", "ctx": {"cost": cost.steps, "limit": settings.max_job_cost, "fields": list(cost.fields)}}]
         raise ApiError(422, message, detail)
     if cost.peak_bytes > settings.max_job_memory:
         fields = ", ".join(f"params.{f}" for f in cost.memory_fields)
         mib = 2**20
-        message = (f"body.{kind}.params: this job needs about {cost.peak_bytes // mib:,} MiB of memory in one worker process, "
-                   f"over the limit of {settings.max_job_memory // mib:,} MiB (SYNERGY_MAX_JOB_MEMORY); lower {fields}")
-        detail = [{"loc": ["body", kind, "params"], "msg": message, "type": "memory_limit",
-                   "ctx": {"peak_bytes": cost.peak_bytes, "limit": settings.max_job_memory, "fields": list(cost.memory_fields)}}]
+        message = (
+            f"body.{kind}.params: this job needs about {cost.peak_bytes // mib:,} MiB of memory in one worker process, "
+            f"over the limit of {settings.max_job_memory // mib:,} MiB (SYNERGY_MAX_JOB_MEMORY); lower {fields}"
+        )
+        detail = [
+            {"loc": ["body", kind, "params"], "msg": message, "type": "memory_limit", "ctx": {"peak_bytes": cost.peak_bytes, "limit": settings.max_job_memory, "fields": list(cost.memory_fields)}}
+        ]
         raise ApiError(422, message, detail)
     return cost.steps
 
@@ -50,7 +51,6 @@ def check_active(s: Session, submitted_by: str | None, settings: Settings) -> No
     if active >= settings.max_active_jobs_per_key:
         raise ApiError(
             429,
-            f"API key {submitted_by} has {active} queued or running jobs, the most allowed (SYNERGY_MAX_ACTIVE_JOBS_PER_KEY="
-            f"{settings.max_active_jobs_per_key}); wait for one to finish or cancel one",
+            f"API key {submitted_by} has {active} queued or running jobs, the most allowed (SYNERGY_MAX_ACTIVE_JOBS_PER_KEY={settings.max_active_jobs_per_key}); wait for one to finish or cancel one",
             headers={"Retry-After": str(RETRY_AFTER_S)},
         )

@@ -27,12 +27,22 @@ router = APIRouter(prefix="/jobs", tags=["jobs"])
 MAX_WAIT_S = 30.0
 POLL_S = 0.25
 
-SUBMIT_ERRORS = error_responses(400, 403, 404, 409, 413, 415, 422, 429, descriptions={
-    403: "A cross-origin POST (an origin neither the API's own nor in SYNERGY_CORS_ORIGINS)",
-    404: "An id in `params` names no output, nor a finished job that made one; `message` names the field",
-    409: "Idempotency-Key already used with another body",
-    422: "Invalid input, or a job over SYNERGY_MAX_JOB_COST; `message` names the field and the bound",
-})
+SUBMIT_ERRORS = error_responses(
+    400,
+    403,
+    404,
+    409,
+    413,
+    415,
+    422,
+    429,
+    descriptions={
+        403: "A cross-origin POST (an origin neither the API's own nor in SYNERGY_CORS_ORIGINS)",
+        404: "An id in `params` names no output, nor a finished job that made one; `message` names the field",
+        409: "Idempotency-Key already used with another body",
+        422: "Invalid input, or a job over SYNERGY_MAX_JOB_COST; `message` names the field and the bound",
+    },
+)
 LOCATION = {"Location": {"description": "`/jobs/{id}` of the job", "schema": {"type": "string"}}}
 JOB_LINKS = {"job": link("/jobs/{job_id}", "Watch the job", job_id="$response.body#/id")}
 ETAG = {"ETag": {"description": "The job's current version; send it back in If-None-Match", "schema": {"type": "string"}}}
@@ -58,8 +68,14 @@ def _integral_float(err: Any) -> bool:
     return err["type"] == "int_type" and isinstance(value, float) and value.is_integer()
 
 
-@router.post("", status_code=202, response_model=JobOut, description=SUBMIT_DESCRIPTION, dependencies=[Depends(strict_json_types)],
-             responses={202: {"description": "The job, as GET /jobs/{id} shows it", "headers": LOCATION, "links": JOB_LINKS}, **SUBMIT_ERRORS})
+@router.post(
+    "",
+    status_code=202,
+    response_model=JobOut,
+    description=SUBMIT_DESCRIPTION,
+    dependencies=[Depends(strict_json_types)],
+    responses={202: {"description": "The job, as GET /jobs/{id} shows it", "headers": LOCATION, "links": JOB_LINKS}, **SUBMIT_ERRORS},
+)
 def submit_job(
     body: Annotated[JobCreate, Body(openapi_examples=SUBMIT_EXAMPLES)],
     session: ReadSession,
@@ -79,11 +95,15 @@ def submit_job(
     return service.detail(session, job.id)
 
 
-@router.get("", response_model=JobPage, responses={
-    200: {"description": "A page of jobs", "headers": ETAG, "links": {"newest": link("/jobs/{job_id}", "The newest job on the page", job_id="$response.body#/items/0/id")}},
-    304: {"description": "Not modified: the page is still the one whose ETag was given in If-None-Match", "headers": ETAG},
-    **error_responses(404, 422, descriptions={404: "The cursor names no job"}),
-})
+@router.get(
+    "",
+    response_model=JobPage,
+    responses={
+        200: {"description": "A page of jobs", "headers": ETAG, "links": {"newest": link("/jobs/{job_id}", "The newest job on the page", job_id="$response.body#/items/0/id")}},
+        304: {"description": "Not modified: the page is still the one whose ETag was given in If-None-Match", "headers": ETAG},
+        **error_responses(404, 422, descriptions={404: "The cursor names no job"}),
+    },
+)
 def list_jobs(
     session: ReadSession,
     status: JobStatus | None = None,
@@ -98,11 +118,15 @@ def list_jobs(
     return reads.respond("", body, f'"{hashlib.sha256(body).hexdigest()[:32]}"', if_none_match)
 
 
-@router.get("/{job_id}", response_model=JobOut, responses={
-    200: {"description": "The job", "headers": ETAG, "links": output_links("/outputs/0/id")},
-    304: {"description": "Not modified: the job still has an ETag given in If-None-Match", "headers": ETAG},
-    **error_responses(404, 422, descriptions={404: "No such job"}),
-})
+@router.get(
+    "/{job_id}",
+    response_model=JobOut,
+    responses={
+        200: {"description": "The job", "headers": ETAG, "links": output_links("/outputs/0/id")},
+        304: {"description": "Not modified: the job still has an ETag given in If-None-Match", "headers": ETAG},
+        **error_responses(404, 422, descriptions={404: "No such job"}),
+    },
+)
 @auth.checks_key_itself
 async def get_job(
     job_id: uuid.UUID,
@@ -124,10 +148,14 @@ async def get_job(
     return reads.respond(status, body, tag, if_none_match)
 
 
-@router.post("/{job_id}/cancel", status_code=202, response_model=JobOut,
-             responses=error_responses(403, 404, 409, 413, 415, 422, descriptions={
-                 403: "A `submit` key cancels only its own jobs (`admin`: any), or a cross-origin POST",
-                 404: "No such job", 409: "The job already finished"}))
+@router.post(
+    "/{job_id}/cancel",
+    status_code=202,
+    response_model=JobOut,
+    responses=error_responses(
+        403, 404, 409, 413, 415, 422, descriptions={403: "A `submit` key cancels only its own jobs (`admin`: any), or a cross-origin POST", 404: "No such job", 409: "The job already finished"}
+    ),
+)
 def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions, request: Request) -> JobOut:
     service.cancel(writer, job_id, auth.caller(request))
     return service.detail(session, job_id)

@@ -24,8 +24,7 @@ def _submit_model(name: str) -> type[_Submit]:
     """The request body of one kind: ``{"kind": name, "params": <its parameter model>}``."""
     kind = KINDS[name]
     params = Field(default_factory=kind.params) if kind.params_optional else ...
-    model: type[_Submit] = create_model(f"{name.capitalize()}Job", __base__=_Submit,
-                                        kind=(Literal[name], ...), params=(kind.params, params))  # type: ignore[call-overload]
+    model: type[_Submit] = create_model(f"{name.capitalize()}Job", __base__=_Submit, kind=(Literal[name], ...), params=(kind.params, params))  # type: ignore[call-overload]
     return model
 
 

@@ -30,6 +30,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("synergy.api")
 
+
 def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
     """Every id a request names must exist now, so a typo is a 404 naming the field and not
     a failed job. (Any text is a well-formed reference, so naming nothing is not a 422.)
@@ -39,15 +40,13 @@ def check_references(s: Session, kind: str, params: dict[str, Any]) -> None:
         for named in referenced(params, reference):
             row = resolve(s, output.table, named.ref)
             if row is None:
-                raise missing(["body", kind, "params", *named.loc],
-                              f"no {output.noun} with id {named.ref!r} (give its id or the id of the job that made it)")
+                raise missing(["body", kind, "params", *named.loc], f"no {output.noun} with id {named.ref!r} (give its id or the id of the job that made it)")
             if named.bound_loc is None:
                 continue
             asked = max(named.bound) if isinstance(named.bound, list) else named.bound
             if asked is not None and asked > row.max_synergies:
                 what = "values must" if isinstance(named.bound, list) else "must"
-                raise invalid(["body", kind, "params", *named.bound_loc],
-                              f"{what} be at most {row.max_synergies}, the synergies extracted in {row.id}")
+                raise invalid(["body", kind, "params", *named.bound_loc], f"{what} be at most {row.max_synergies}, the synergies extracted in {row.id}")
 
 
 def scoped_idempotency_key(key: str | None, submitted_by: str | None) -> str | None:
@@ -59,8 +58,13 @@ def scoped_idempotency_key(key: str | None, submitted_by: str | None) -> str | N
 
 
 def submit(
-    writer: sessionmaker[Session], celery: "Celery", kind: str, params: dict[str, Any], idempotency_key: str | None,
-    submitted_by: str | None = None, settings: Settings | None = None,
+    writer: sessionmaker[Session],
+    celery: "Celery",
+    kind: str,
+    params: dict[str, Any],
+    idempotency_key: str | None,
+    submitted_by: str | None = None,
+    settings: Settings | None = None,
 ) -> tuple[Job, bool]:
     """Write the job, commit, and only then enqueue it (a worker must find the row).
     Returns (job, created); a replayed Idempotency-Key gives the first job back. With

@@ -57,8 +57,7 @@ def get_policy(policy_id: uuid.UUID, session: ReadSession) -> dict[str, Any]:
     return service.policy(session, service.get_row(session, "policies", policy_id))
 
 
-@router.get("/policies/{policy_id}/download", response_class=Response,
-            responses={200: {"description": "The policy's zip", "content": {"application/zip": BINARY}}, **_errors("policies")})
+@router.get("/policies/{policy_id}/download", response_class=Response, responses={200: {"description": "The policy's zip", "content": {"application/zip": BINARY}}, **_errors("policies")})
 def download_policy(policy_id: uuid.UUID, session: ReadSession) -> Response:
     """The stable-baselines3 zip, made now from the stored weights and config (the store
     keeps no pickle). ``PPO.load`` reads it; like any SB3 zip it holds pickled objects, so
@@ -74,14 +73,19 @@ def get_evaluation(evaluation_id: uuid.UUID, session: ReadSession) -> dict[str, 
     return service.evaluation(session, service.get_row(session, "evaluations", evaluation_id))
 
 
-@router.get("/synergies/{synergy_id}", response_model=SynergySetOut, responses={
-    **_answer("synergies", "json: W, H and R^2 per L; npy/csv: one matrix",
-              content={"text/csv": {"schema": {"type": "string"}}, "application/octet-stream": BINARY}),
-})
+@router.get(
+    "/synergies/{synergy_id}",
+    response_model=SynergySetOut,
+    responses={
+        **_answer("synergies", "json: W, H and R^2 per L; npy/csv: one matrix", content={"text/csv": {"schema": {"type": "string"}}, "application/octet-stream": BINARY}),
+    },
+)
 def get_synergies(
     synergy_id: uuid.UUID,
     session: ReadSession,
-    n: Annotated[int | None, Query(ge=1, le=MAX_SYNERGIES, description="Number of synergies L, at most the set's max_synergies (422 beyond); JSON default: every L, npy/csv default: the largest.")] = None,
+    n: Annotated[
+        int | None, Query(ge=1, le=MAX_SYNERGIES, description="Number of synergies L, at most the set's max_synergies (422 beyond); JSON default: every L, npy/csv default: the largest.")
+    ] = None,
     format: Annotated[Literal["json", "npy", "csv"], Query(description="json: W, H and R^2; npy/csv: one matrix.")] = "json",
     matrix: Annotated[Literal["W", "H", "X"], Query(description="Which matrix for npy/csv.")] = "W",
 ) -> Any:
@@ -111,8 +115,7 @@ def get_experiment(experiment_id: uuid.UUID, session: ReadSession) -> dict[str, 
 @router.get("/paper", response_model=PaperOut, responses={200: {"description": "The paper's figures"}})
 def get_paper() -> dict[str, Any]:
     """The paper's own figures (Kutsuzawa & Hayashibe 2022, table 3 and §3.3), to set ours beside."""
-    return {"table3": [r.as_summary_row() for r in paper.TABLE3],
-            "combined_cells": {s: list(c) for s, c in paper.COMBINED_CELLS.items()}}
+    return {"table3": [r.as_summary_row() for r in paper.TABLE3], "combined_cells": {s: list(c) for s, c in paper.COMBINED_CELLS.items()}}
 
 
 def _figure_routes(segment: str) -> None:
@@ -123,10 +126,15 @@ def _figure_routes(segment: str) -> None:
         row = service.get_row(session, segment, rid)
         return service._common(session, segment, row)["figures"]
 
-    @router.get(f"/{segment}/{{rid}}/figures/{{name}}", name=f"{segment}_figure", response_class=Response, responses={
-        200: {"description": "The figure", "content": {"image/png": BINARY}},
-        **error_responses(404, 422, descriptions={404: f"No such {service.RESOURCES[segment].noun}, or no figure of this name under it", 422: "Malformed id or name"}),
-    })
+    @router.get(
+        f"/{segment}/{{rid}}/figures/{{name}}",
+        name=f"{segment}_figure",
+        response_class=Response,
+        responses={
+            200: {"description": "The figure", "content": {"image/png": BINARY}},
+            **error_responses(404, 422, descriptions={404: f"No such {service.RESOURCES[segment].noun}, or no figure of this name under it", 422: "Malformed id or name"}),
+        },
+    )
     def figure(rid: uuid.UUID, name: FigureName, session: ReadSession) -> Response:
         service.get_row(session, segment, rid)
         fig = get_figure(session, owner, rid, name.removesuffix(".png"))

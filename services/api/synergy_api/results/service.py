@@ -89,11 +89,7 @@ def synergy_set(s: Session, row: SynergySetRow, n: int | None) -> dict[str, Any]
         "max_synergies": row.max_synergies,
         "r2_curve": row.r2_curve,
         "X_shape": meta.get("X", {}).get("shape"),
-        "synergies": {
-            str(k): {"n_synergies": k, "r2": row.r2_curve[k - 1], "W": tolist(arrays[f"W{k}"]), "H": tolist(arrays[f"H{k}"])}
-            for k in ns
-            if f"W{k}" in arrays
-        },
+        "synergies": {str(k): {"n_synergies": k, "r2": row.r2_curve[k - 1], "W": tolist(arrays[f"W{k}"]), "H": tolist(arrays[f"H{k}"])} for k in ns if f"W{k}" in arrays},
     }
 
 
