@@ -8,126 +8,103 @@ stages before it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Union, cast, get_args
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar, Union, cast, get_args, get_type_hints
 
 from ..params import ArmName, TargetSetName, TaskParams
 from .plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS, ExperimentPlan
 
 
 @dataclass(frozen=True)
-class Train:
+class _Step:
+    """A step key: its role is ``prefix`` and its fields' values, joined by ':'."""
+
+    prefix: ClassVar[str]
+    kind: ClassVar[str]  # the job kind that runs it as a child job
+
+    @property
+    def role(self) -> str:
+        return ":".join((self.prefix, *(str(getattr(self, f.name)) for f in fields(self))))
+
+
+@dataclass(frozen=True)
+class Train(_Step):
     """Train (or load) one policy of ``plan.train``."""
 
+    prefix, kind = "train", "train"
     policy: str
-    kind = "train"
-
-    @property
-    def role(self) -> str:
-        return f"train:{self.policy}"
 
 
 @dataclass(frozen=True)
-class Extract:
+class Extract(_Step):
     """Synergies of a trained policy, from its 8 trials on its own targets."""
 
+    prefix, kind = "extract", "extract"
     policy: str
-    kind = "extract"
-
-    @property
-    def role(self) -> str:
-        return f"extract:{self.policy}"
 
 
 @dataclass(frozen=True)
-class Evaluate:
+class Evaluate(_Step):
     """A policy's deterministic trials on the 8 targets of one plane (table 3's policy rows)."""
 
+    prefix, kind = "evaluate", "evaluate"
     source: TargetSetName
     target_set: TargetSetName
-    kind = "evaluate"
-
-    @property
-    def role(self) -> str:
-        return f"evaluate:{self.source}:{self.target_set}"
 
     def task(self) -> TaskParams:
         return TaskParams(target_set=self.target_set)
 
 
 @dataclass(frozen=True)
-class Evaluate32:
+class Evaluate32(_Step):
     """A policy's trials on 32 directions of its own plane (figure 3's fans)."""
 
+    prefix, kind = "evaluate32", "evaluate"
     source: TargetSetName
-    kind = "evaluate"
-
-    @property
-    def role(self) -> str:
-        return f"evaluate32:{self.source}"
 
     def task(self) -> TaskParams:
         return TaskParams(target_set=self.source, n_directions=32)
 
 
 @dataclass(frozen=True)
-class Sweep:
+class Sweep(_Step):
     """One plane's error map over (L_h, L_s)."""
 
+    prefix, kind = "sweep", "sweep"
     target_set: TargetSetName
-    kind = "sweep"
-
-    @property
-    def role(self) -> str:
-        return f"sweep:{self.target_set}"
 
 
 @dataclass(frozen=True)
-class Transfer:
+class Transfer(_Step):
     """Another arm's synergies on the original arm (figure 7)."""
 
+    prefix, kind = "transfer", "generalize"
     arm: ArmName
-    kind = "generalize"
-
-    @property
-    def role(self) -> str:
-        return f"transfer:{self.arm}"
 
 
 @dataclass(frozen=True)
-class Progress:
+class Progress(_Step):
     """The one search drawn with its history (the CMA-ES progress figure)."""
 
-    kind = "generalize"
-
-    @property
-    def role(self) -> str:
-        return "progress"
+    prefix, kind = "progress", "generalize"
 
 
 StepKey = Union[Train, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress]
+_BY_PREFIX: dict[str, type[StepKey]] = {c.prefix: c for c in (Train, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress)}
 
 
 def parse_role(role: str | None) -> StepKey | None:
-    """The key a child job's ``role`` names; None for a role of no experiment step."""
-    head, _, rest = (role or "").partition(":")
-    parts = rest.split(":") if rest else []
-    sets = [cast(TargetSetName, p) for p in parts if p in get_args(TargetSetName)]
-    if head == "train" and rest:
-        return Train(rest)
-    if head == "extract" and rest:
-        return Extract(rest)
-    if head == "evaluate" and len(parts) == len(sets) == 2:
-        return Evaluate(sets[0], sets[1])
-    if head == "evaluate32" and len(parts) == len(sets) == 1:
-        return Evaluate32(sets[0])
-    if head == "sweep" and len(parts) == len(sets) == 1:
-        return Sweep(sets[0])
-    if head == "transfer" and rest in get_args(ArmName):
-        return Transfer(cast(ArmName, rest))
-    if role == "progress":
-        return Progress()
-    return None
+    """The key a child job's ``role`` names; None for a role of no experiment step (an
+    unknown prefix, a missing or extra part, or a value outside a field's literals)."""
+    prefix, *values = (role or "").split(":")
+    step = _BY_PREFIX.get(prefix)
+    if step is None:
+        return None
+    hints = get_type_hints(step)
+    names = [f.name for f in fields(step)]
+    if len(values) != len(names) or any(get_args(hints[n]) and v not in get_args(hints[n]) for n, v in zip(names, values)):
+        return None
+    return step(*cast(list[Any], values))  # checked against the fields above
 
 
 def train_stage(plan: ExperimentPlan) -> list[Train]:
