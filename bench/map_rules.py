@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synergy_core import choices
+from synergy_core import constants
 from synergy_core.experiment.files import environment_record, read_npz
 from synergy_core.params import CMAParams, SweepParams, TaskParams
 from synergy_core.results import ExtractionResult
@@ -43,7 +43,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "results" / "paper"
 OUT = Path(__file__).resolve().parent / "results" / "map_rules"
 SETS = ("frontal", "upper", "horizontal", "sagittal")
-FAST = CMAParams(repeats=choices.CMA_REPEATS, stop="converged", init="neighbour")
+FAST = CMAParams(repeats=constants.CMA_REPEATS, stop="converged", init="neighbour")
 # results/paper's maps: searched on two machines (docs/reproduction.md, "A full map ..."):
 # frontal + upper 2772 s together, horizontal ~26 min, sagittal 9 min for 40 cells + ~15 min
 # for the other 40 with the arm transfer and report; the same-run cell timing below is the
@@ -61,8 +61,8 @@ def sweep_params(target_set: str, cma: CMAParams) -> SweepParams:
 def control_steps(lh: int, ls: int, generations: np.ndarray, scored_starts: int = 0) -> int:
     """Steps simulated by a cell's searches: generations x popsize rollouts, the starts each
     search scores to pick one (``scored_starts``), and the answer."""
-    lam = choices.cma_population_size(lh + ls)
-    return int(np.sum(generations) * lam * choices.EPISODE_STEPS + generations.size * (1 + scored_starts) * choices.EPISODE_STEPS)
+    lam = constants.cma_population_size(lh + ls)
+    return int(np.sum(generations) * lam * constants.EPISODE_STEPS + generations.size * (1 + scored_starts) * constants.EPISODE_STEPS)
 
 
 def scored_starts(lh: int, ls: int, params: SweepParams) -> int:
@@ -80,7 +80,7 @@ def paper_cells(specs: list[str]) -> dict:
         lh, ls = (int(v) for v in cell.split(","))
         saved = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")[f"h__Lh{lh}_Ls{ls}"]
         t0 = time.monotonic()
-        r = sweep_cell(src, lh, ls, sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)))
+        r = sweep_cell(src, lh, ls, sweep_params(target_set, CMAParams(repeats=constants.CMA_REPEATS)))
         wall = time.monotonic() - t0
         out[spec] = {
             "wall_s": wall,
@@ -96,13 +96,13 @@ def paper_cells(specs: list[str]) -> dict:
 def paper_block(target_set: str, lh_values: list[int], ls_values: list[int]) -> dict:
     """A block of cells under the paper rule, batched as a map is: its wall time and steps
     price the paper rule per step; its answers are compared with results/paper's."""
-    params = sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS)).model_copy(update={"lh_values": lh_values, "ls_values": ls_values})
+    params = sweep_params(target_set, CMAParams(repeats=constants.CMA_REPEATS)).model_copy(update={"lh_values": lh_values, "ls_values": ls_values})
     saved = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")
     t0 = time.monotonic()
     _, by_cell = sweep(sources(), params)
     wall = time.monotonic() - t0
-    n = choices.CMA_REPEATS * 8
-    steps = sum(control_steps(lh, ls, np.full(n, choices.CMA_GENERATIONS)) for lh, ls in by_cell)
+    n = constants.CMA_REPEATS * 8
+    steps = sum(control_steps(lh, ls, np.full(n, constants.CMA_GENERATIONS)) for lh, ls in by_cell)
     equal = {f"{lh},{ls}": bool(np.array_equal(r.h, saved[f"h__Lh{lh}_Ls{ls}"])) for (lh, ls), r in by_cell.items()}
     return {"set": target_set, "cells": len(by_cell), "wall_s": wall, "control_steps": steps, "bit_equal_to_results_paper": equal, "machine": environment_record()}
 
@@ -158,9 +158,9 @@ def run_maps(sets: list[str]) -> None:
 def paper_side(target_set: str) -> tuple[np.ndarray, int]:
     """results/paper's map and its exact control steps (every search 500 generations)."""
     saved = json.loads((PAPER / "maps" / f"{target_set}.json").read_text())
-    params = sweep_params(target_set, CMAParams(repeats=choices.CMA_REPEATS))
-    n = choices.CMA_REPEATS * 8
-    steps = sum(control_steps(lh, ls, np.full(n, choices.CMA_GENERATIONS)) for lh, ls in cells(params))
+    params = sweep_params(target_set, CMAParams(repeats=constants.CMA_REPEATS))
+    n = constants.CMA_REPEATS * 8
+    steps = sum(control_steps(lh, ls, np.full(n, constants.CMA_GENERATIONS)) for lh, ls in cells(params))
     return np.array(saved["target_error_mean"], dtype=float), steps
 
 
@@ -191,8 +191,8 @@ def report() -> dict:
         paper, paper_steps = paper_side(target_set)
         ours = np.array(fast["target_error_mean"], dtype=float)
         searched = np.isfinite(ours)
-        n = choices.CMA_REPEATS * 8
-        paper_steps = sum(control_steps(*_cell(k), np.full(n, choices.CMA_GENERATIONS)) for k in fast["search_generations"])
+        n = constants.CMA_REPEATS * 8
+        paper_steps = sum(control_steps(*_cell(k), np.full(n, constants.CMA_GENERATIONS)) for k in fast["search_generations"])
         bound = np.maximum(0.05, 0.05 * paper)
         diff = ours - paper
         best_p = np.unravel_index(np.nanargmin(paper), paper.shape)
@@ -270,7 +270,7 @@ def figure(rows: dict) -> None:
 def cell_both_ways(target_set: str, lh: int, ls: int) -> dict:
     """One cell's searches under both rules, replayed from their saved h: each search's
     target error (cm) and return G of its torques, (R, N) each."""
-    from synergy_core.generalize import Arena
+    from synergy_core.generalize import Simulators
     from synergy_core.arm import ArmSpec
     from synergy_core.task import ReachingTask
     from synergy_core.simulate import open_loop_returns
@@ -278,17 +278,17 @@ def cell_both_ways(target_set: str, lh: int, ls: int) -> dict:
     saved = json.loads((OUT / f"{target_set}.json").read_text())["h"][f"{lh},{ls}"]
     paper_h = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")[f"h__Lh{lh}_Ls{ls}"]
     out = {}
-    for rule, cma, h in (("paper", CMAParams(repeats=choices.CMA_REPEATS), paper_h), ("converged", FAST, np.array(saved))):
+    for rule, cma, h in (("paper", CMAParams(repeats=constants.CMA_REPEATS), paper_h), ("converged", FAST, np.array(saved))):
         params = sweep_params(target_set, cma)
         _, by_cell = sweep(sources(), params, done={(lh, ls): h}, search=False)
         r = by_cell[(lh, ls)]
         arm = ArmSpec.from_params(params.arm)
-        arena = Arena.build(arm, ReachingTask.from_params(params.task, arm))
+        sims = Simulators.build(arm, ReachingTask.from_params(params.task, arm))
         try:
             torques = r.torques.reshape(-1, *r.torques.shape[2:])
-            G, _, _ = open_loop_returns(arena.sim, arena.kin, torques, np.tile(r.targets, (r.h.shape[0], 1)), arena.task)
+            G, _, _ = open_loop_returns(sims.sim, sims.kin, torques, np.tile(r.targets, (r.h.shape[0], 1)), sims.task)
         finally:
-            arena.close()
+            sims.close()
         out[rule] = {"target_error_cm": np.round(r.target_error_cm, 4).tolist(), "G": G.reshape(r.h.shape[:2]).tolist(), "mean_target_error_cm": float(r.target_error_cm.mean())}
     return out
 

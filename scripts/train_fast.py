@@ -5,6 +5,8 @@
 
 Writes to --out: learning_curve.json, evaluation.json (per-target errors of the
 deterministic policy on the training targets), policy.zip, config.json, summary.json.
+With --checkpoint-dir it saves a checkpoint every 10 updates there and, run again, resumes
+from the latest one exactly as the uninterrupted run would have gone on.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pathlib import Path
 from synergy_core.evaluation import evaluate_policy
 from synergy_core.params import TrainParams
 from synergy_core.progress import Reporter
-from synergy_core.training import PPOHyperparams, load_policy, resolve, train_policy
+from synergy_core.training import PPOHyperparams, latest_checkpoint, load_policy, resolve, train_policy
 
 
 def parse_value(text: str):
@@ -37,6 +39,7 @@ def main() -> None:
     ap.add_argument("--params", default="{}", help="TrainParams fields as JSON, e.g. arm and task")
     ap.add_argument("--set", action="append", default=[], help="hyperparameter override key=json")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--checkpoint-dir", type=Path, default=None, help="save checkpoints here; resume from the latest one there")
     args = ap.parse_args()
 
     extra = {"activation": args.activation} if args.activation else {}
@@ -57,7 +60,9 @@ def main() -> None:
         std = metrics.get("action_std", float("nan")) if metrics else float("nan")
         print(f"{time.strftime('%H:%M:%S')} {wall:7.1f}s cpu {time.process_time():7.1f}s std {std:.3f} {message}{ev}", flush=True)
 
-    result = train_policy(params, Reporter(progress), hyperparams=hp)
+    ckpt = args.checkpoint_dir
+    resume = latest_checkpoint(ckpt) if ckpt is not None and ckpt.is_dir() else None
+    result = train_policy(params, Reporter(progress), hyperparams=hp, checkpoint_dir=ckpt, resume_from=resume)
     evaluation = evaluate_policy(load_policy(result.policy_zip, result.config), params.task, params.arm)
 
     args.out.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from synergy_core import arm, choices
+from synergy_core import arm, constants
 from synergy_core.params import ArmParams
 
 
@@ -27,8 +27,8 @@ def test_hand_at_zero_pose(model):
 
 def test_joints_gears_and_physics(model):
     assert model.nq == model.nv == model.nu == 7
-    np.testing.assert_allclose(model.jnt_range, choices.JOINT_RANGES)
-    np.testing.assert_allclose(model.jnt_axis, choices.JOINT_AXES)
+    np.testing.assert_allclose(model.jnt_range, constants.JOINT_RANGES)
+    np.testing.assert_allclose(model.jnt_axis, constants.JOINT_AXES)
     np.testing.assert_allclose(model.actuator_gear[:, 0], [100, 100, 100, 70, 70, 30, 30])
     np.testing.assert_allclose(model.actuator_ctrlrange, [[-1, 1]] * 7)
     np.testing.assert_allclose(model.dof_armature, 0.1)
@@ -56,7 +56,7 @@ def test_shoulder_and_link_geometry(model):
 @pytest.mark.parametrize("name", ["shorter", "longer"])
 def test_other_arms_are_the_same_description(name):
     spec = arm.ArmSpec.from_params(ArmParams(name=name))
-    upper, fore = choices.ARM_LENGTHS[name]
+    upper, fore = constants.ARM_LENGTHS[name]
     model = arm.build_model(spec)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -154,7 +154,7 @@ def test_authors_geometry_masses(name):
 def test_authors_geometry_inertias_and_centres(name):
     """Every geom of the authors' model, summed here from the capsule and box formulas: a geom
     missing, moved or resized changes some body's mass, centre or inertia."""
-    upper, fore = choices.ARM_LENGTHS[name]
+    upper, fore = constants.ARM_LENGTHS[name]
     model = arm.build_model(arm.ArmSpec.from_params(ArmParams(name=name, geometry="authors")))
     for body, parts in spec_bodies(upper, fore).items():
         b = model.body(body).id

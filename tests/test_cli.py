@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from synergy_core.experiment.files import read_npz
-from synergy_core.generalize import Arena
+from synergy_core.generalize import Simulators
 from synergy_core.arm import ArmSpec
 from synergy_core.params import TaskParams
 from synergy_core.simulate import reach_errors_cm, simulate_controls
@@ -54,11 +54,11 @@ def test_trajectories_recompute_the_reported_errors(smoke_run):
         assert arrays["targets"].shape == (8, 3)
         assert arrays["torques"].shape == (8, 100, 7) and np.abs(arrays["torques"]).max() <= 1
         assert arrays["hand"].shape == (8, 101, 3)
-        arena = Arena.build(arm, ReachingTask.from_params(TaskParams(target_set=r["target_set"]), arm))
+        sims = Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set=r["target_set"]), arm))
         torques = arrays.get("torques_all_repeats", arrays["torques"][None]).reshape(-1, 100, 7)
-        hand = simulate_controls(arena.sim, arena.kin, torques).hand
-        err, home = reach_errors_cm(hand, np.tile(arrays["targets"], (len(torques) // 8, 1)), arena.task)
-        arena.sim.close()
+        hand = simulate_controls(sims.sim, sims.kin, torques).hand
+        err, home = reach_errors_cm(hand, np.tile(arrays["targets"], (len(torques) // 8, 1)), sims.task)
+        sims.sim.close()
         assert err.mean() == pytest.approx(r["target_error_cm"]["mean"], rel=1e-9)
         assert home.mean() == pytest.approx(r["initial_error_cm"]["mean"], rel=1e-9)
 

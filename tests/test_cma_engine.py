@@ -21,7 +21,7 @@ import cma
 import numpy as np
 import pytest
 
-from synergy_core import cma_batch, choices, generalize, simulate
+from synergy_core import cma_batch, constants, generalize, simulate
 from synergy_core.cma_batch import BatchedCMA
 from synergy_core.params import CMAParams, ExtractParams, TaskParams
 from synergy_core.synergies import extract_synergies
@@ -68,7 +68,7 @@ def _side_by_side(n: int, popsize: int, generations: int, f, seeds=(11, 12, 13, 
 
 @pytest.mark.parametrize("n", DIMS)
 def test_matches_pycma_bit_for_bit_on_a_rotated_ellipsoid(n):
-    popsize = choices.cma_population_size(n)
+    popsize = constants.cma_population_size(n)
     assert popsize >= cma_batch.MIN_POPSIZE
     engine = _side_by_side(n, popsize, 150, _rotated_ellipsoid(n, 1e4))
     assert engine.last_update.max() > 10  # the lazy eigen-decomposition ran many times
@@ -80,27 +80,27 @@ def test_matches_pycma_on_the_reach_objective():
     from synergy_core.arm import ArmSpec
 
     arm = ArmSpec()
-    arena = generalize.Arena.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=1)
+    sims = generalize.Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=1)
     try:
         rng = np.random.default_rng(3)
-        W = np.abs(rng.standard_normal((2 * choices.N_JOINTS * choices.EPISODE_STEPS, 5)))  # 2MT x L'
-        target = arena.task.targets[2]
+        W = np.abs(rng.standard_normal((2 * constants.N_JOINTS * constants.EPISODE_STEPS, 5)))  # 2MT x L'
+        target = sims.task.targets[2]
 
         def f(X):
             controls = generalize.decode(W, np.abs(X.reshape(-1, X.shape[-1])))
-            G, _, _ = simulate.open_loop_returns(arena.sim, arena.kin, controls, np.broadcast_to(target, (len(controls), 3)), arena.task)
+            G, _, _ = simulate.open_loop_returns(sims.sim, sims.kin, controls, np.broadcast_to(target, (len(controls), 3)), sims.task)
             return -G.reshape(X.shape[:2])
 
-        _side_by_side(5, choices.cma_population_size(5), 40, f)
+        _side_by_side(5, constants.cma_population_size(5), 40, f)
     finally:
-        arena.sim.close()
+        sims.sim.close()
 
 
 @pytest.mark.parametrize("n", (3, 5))
 def test_coordinate_conditioning_alleviation_matches(n):
     """An axis-parallel ellipsoid of condition 1e9 drives diag(C) past pycma's 1e8, where
     pycma turns C into a correlation matrix and moves the scales into sigma_vec."""
-    engine = _side_by_side(n, choices.cma_population_size(n), 250, _rotated_ellipsoid(n, 1e9, rotate=False), seeds=(7, 8, 9))
+    engine = _side_by_side(n, constants.cma_population_size(n), 250, _rotated_ellipsoid(n, 1e9, rotate=False), seeds=(7, 8, 9))
     assert np.any(engine.scaling != 1)
 
 
@@ -151,16 +151,16 @@ def test_run_searches_gives_pycma_numbers(extractions, answer):
     cells = [(1, 0), (2, 1), (1, 2), (2, 2)]
     results = {}
     for engine in ("batched", "pycma"):
-        arena = generalize.Arena.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
+        sims = generalize.Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
         try:
             groups = [
-                generalize.SearchGroup(generalize.combine([extractions[0].repertory(lh), extractions[1].repertory(ls)]), arena.task.targets, 2)
+                generalize.SearchGroup(generalize.combine([extractions[0].repertory(lh), extractions[1].repertory(ls)]), sims.task.targets, 2)
                 for lh, ls in cells
             ]
             params = CMAParams(generations=25, repeats=2, engine=engine, answer=answer)
-            results[engine] = generalize.run_searches(groups, arena, params)
+            results[engine] = generalize.run_searches(groups, sims, params)
         finally:
-            arena.sim.close()
+            sims.sim.close()
     for a, b in zip(results["batched"], results["pycma"]):
         for field in ("h", "torques", "target_error_cm", "home_error_cm", "fitness_history", "error_history_cm", "mean_snapshots"):
             np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
@@ -168,4 +168,4 @@ def test_run_searches_gives_pycma_numbers(extractions, answer):
 
 
 def test_batched_is_the_default():
-    assert CMAParams().engine == "batched" == choices.CMA_ENGINE
+    assert CMAParams().engine == "batched" == constants.CMA_ENGINE

@@ -24,6 +24,20 @@ def test_every_step_reads_back_from_its_role_and_runs_as_a_known_kind(preset: st
         assert step.kind in KINDS
 
 
+@pytest.mark.parametrize("preset", ["smoke", "demo", "fast", "paper"])
+def test_every_step_reads_only_earlier_stages_and_makes_its_kinds_output(preset: str) -> None:
+    plan = plan_experiment(ExperimentParams(preset=preset, shipped_policies=False))
+    done: set[graph.StepKey] = set()
+    for stage in (graph.train_stage(plan), graph.analyze_stage(plan), graph.sweep_stage(plan)):
+        for step in stage:
+            assert set(step.inputs(plan)) <= done, step
+            assert step.output == KINDS[step.kind].output
+        done |= set(stage)
+    sweep = graph.Sweep("frontal")
+    assert sweep.inputs(plan) == (graph.Extract("horizontal"), graph.Extract("sagittal"))
+    assert graph.Evaluate("sagittal", "upper").inputs(plan) == (graph.Train("sagittal"),)
+
+
 def test_the_stages_hold_what_the_paper_runs() -> None:
     plan = plan_experiment(ExperimentParams(preset="fast", shipped_policies=False))
     assert [s.role for s in graph.train_stage(plan)] == [f"train:{k}" for k in plan.train]

@@ -201,20 +201,20 @@ def test_never_imports_pyplot():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
 def test_cma_progress_with_the_real_arm():
-    """The simulate_hand the service passes: the batched MuJoCo rollout of an Arena."""
+    """The simulate_hand the service passes: the batched MuJoCo rollout of an Simulators."""
     from synergy_core.arm import ArmSpec
-    from synergy_core.generalize import Arena
+    from synergy_core.generalize import Simulators
     from synergy_core.params import TaskParams
     from synergy_core.simulate import simulate_controls
     from synergy_core.task import ReachingTask
 
     arm = ArmSpec()
     task = ReachingTask.from_params(TaskParams(target_set="frontal"), arm)
-    arena = Arena.build(arm, task, nthread=1)
+    sims = Simulators.build(arm, task, nthread=1)
     try:
         W, res = _generalization()
         res.targets = task.targets
         check_png(figures.cma_progress_png(
-            res, W, lambda a: simulate_controls(arena.sim, arena.kin, a).hand, [1], home=task.home))
+            res, W, lambda a: simulate_controls(sims.sim, sims.kin, a).hand, [1], home=task.home))
     finally:
-        arena.sim.close()
+        sims.sim.close()

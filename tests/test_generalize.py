@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from synergy_core import choices, generalize, sweep
+from synergy_core import constants, generalize, sweep
 from synergy_core.experiment.files import read_npz
 from synergy_core.experiment.run import resumable_sweep
 from synergy_core.params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams
@@ -38,8 +38,8 @@ def run(extractions, lh, ls, **cma):
 
 
 def test_population_size_formula():
-    assert choices.cma_population_size(9) == 4 + int(np.floor(3 * np.log(9)))
-    assert choices.cma_population_size(1) == 4
+    assert constants.cma_population_size(9) == 4 + int(np.floor(3 * np.log(9)))
+    assert constants.cma_population_size(1) == 4
 
 
 def test_shapes_and_improvement(extractions):
@@ -79,21 +79,21 @@ def test_cancel_stops_the_search(extractions):
         generalize.generalize(mats, params(2, 2, generations=500), reporter)
 
 
-@pytest.mark.parametrize("lanes", [1, 3])
-def test_lanes_change_no_number(extractions, lanes):
-    """Searches split over any number of cores (uneven parts too) give the numbers of one lane."""
+@pytest.mark.parametrize("cores", [1, 3])
+def test_lanes_change_no_number(extractions, cores):
+    """Searches split over any number of cores (uneven parts too) give the numbers of one core."""
     mats = [extractions[0].repertory(2), extractions[1].repertory(1)]
     p = params(2, 1, generations=12, repeats=2)
     arm = generalize.ArmSpec()
     task = generalize.ReachingTask.from_params(p.task, arm)
     results = []
-    for n in (2, lanes):
-        arena = generalize.Arena.build(arm, task, nthread=n)
+    for n in (2, cores):
+        sims = generalize.Simulators.build(arm, task, nthread=n)
         try:
-            assert len(arena.lanes) == n
-            results.append(generalize.generalize(mats, p, arena=arena))
+            assert len(sims.cores) == n
+            results.append(generalize.generalize(mats, p, sims=sims))
         finally:
-            arena.close()
+            sims.close()
     a, b = results
     for field in ("h", "torques", "target_error_cm", "fitness_history", "error_history_cm", "mean_snapshots"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
@@ -111,12 +111,12 @@ def test_errors_recomputed_from_torques(extractions):
     from synergy_core.simulate import BatchSimulator, reach_errors_cm, simulate_controls
 
     r = run(extractions, 2, 2)
-    arena = generalize.Arena.build(generalize.ArmSpec(), generalize.ReachingTask.from_params(params(2, 2).task, generalize.ArmSpec()))
-    traj = simulate_controls(arena.sim, arena.kin, r.torques[0])
-    err, home = reach_errors_cm(traj.hand, r.targets, arena.task)
+    sims = generalize.Simulators.build(generalize.ArmSpec(), generalize.ReachingTask.from_params(params(2, 2).task, generalize.ArmSpec()))
+    traj = simulate_controls(sims.sim, sims.kin, r.torques[0])
+    err, home = reach_errors_cm(traj.hand, r.targets, sims.task)
     np.testing.assert_allclose(err, r.target_error_cm[0], atol=1e-9)
     np.testing.assert_allclose(home, r.home_error_cm[0], atol=1e-9)
-    assert isinstance(arena.sim, BatchSimulator)
+    assert isinstance(sims.sim, BatchSimulator)
 
 
 def test_sweep_cells_match_alone(extractions):

@@ -8,7 +8,7 @@ import cma
 import numpy as np
 import pytest
 
-from synergy_core import choices, cma_batch, generalize, sweep
+from synergy_core import constants, cma_batch, generalize, sweep
 from synergy_core.arm import ArmSpec
 from synergy_core.cma_batch import BatchedCMA, Tolerances
 from synergy_core.experiment import files
@@ -57,7 +57,7 @@ STOPS = ("tolfun", "tolfunhist", "tolx")
 def test_converged_is_pycmas_stop(n, tol, fires):
     """Each generation, the engine's converged() says what pycma's stop() says about
     tolfun/tolfunhist/tolx, search by search, and the numbers stay pycma's to the bit."""
-    seeds, popsize, f = (21, 22, 23), choices.cma_population_size(n), _ellipsoid(n)
+    seeds, popsize, f = (21, 22, 23), constants.cma_population_size(n), _ellipsoid(n)
     strategies = _pycma(n, popsize, seeds, tol)
     engine = BatchedCMA(len(seeds), n, popsize, 1e-3, [np.random.default_rng(s) for s in seeds])
     stopped_at = np.full(len(seeds), -1)
@@ -146,7 +146,7 @@ def test_converged_searches_end_early_and_keep_their_counts(extractions):
 
 def _arena(nthread=None):
     arm = ArmSpec()
-    return generalize.Arena.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=nthread)
+    return generalize.Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=nthread)
 
 
 def _group(extractions, lh, ls, *starts):
@@ -188,43 +188,43 @@ def test_a_neighbour_map_is_deterministic_and_each_cell_reproducible_alone(extra
 def test_a_warm_start_begins_at_the_neighbours_answer(extractions):
     """A group started from its parent inside the call equals one started from the parent's h."""
     cma_params = CMAParams(generations=30, repeats=2, **LOOSE)
-    arena = _arena()
+    sims = _arena()
     try:
         parent = _group(extractions, 1, 1)
         child = _group(extractions, 2, 1, sweep.warm_start(2, 1, (1, 1), group=0))
-        inside = generalize.run_searches([parent, child], arena, cma_params)
+        inside = generalize.run_searches([parent, child], sims, cma_params)
         h = inside[0].h.reshape(-1, 2)
-        outside = generalize.run_searches([_group(extractions, 2, 1, sweep.warm_start(2, 1, (1, 1), h=h))], arena, cma_params)[0]
+        outside = generalize.run_searches([_group(extractions, 2, 1, sweep.warm_start(2, 1, (1, 1), h=h))], sims, cma_params)[0]
         np.testing.assert_array_equal(outside.h, inside[1].h)
         # its first snapshot (generation 1) is one step from the padded answer
         first = outside.mean_snapshots[:, :, 0]
         assert np.max(np.abs(first - WarmStart(1, 1).mean(h[0], 3)[None, None])) < 1
     finally:
-        arena.close()
+        sims.close()
 
 
 def test_a_search_with_two_neighbours_starts_from_the_one_that_scores_best(extractions):
     """Each search of (2, 2) begins at whichever neighbour's padded answer scores the higher
     G in (2, 2)'s own repertory: the same numbers as started from that neighbour alone."""
     cma_params = CMAParams(generations=20, repeats=2, **LOOSE)
-    arena = _arena()
+    sims = _arena()
     try:
-        found = generalize.run_searches([_group(extractions, 1, 2), _group(extractions, 2, 1)], arena, cma_params)
+        found = generalize.run_searches([_group(extractions, 1, 2), _group(extractions, 2, 1)], sims, cma_params)
         starts = tuple(sweep.warm_start(2, 2, c, h=r.h.reshape(-1, 3)) for c, r in zip([(1, 2), (2, 1)], found))
         child = _group(extractions, 2, 2, *starts)
-        both = generalize.run_searches([child], arena, cma_params, keep_history=False)[0].h.reshape(-1, 4)
+        both = generalize.run_searches([child], sims, cma_params, keep_history=False)[0].h.reshape(-1, 4)
         goals = np.tile(child.targets, (2, 1))
         G = [
-            open_loop_returns(arena.sim, arena.kin, decode(child.W, np.array([s.mean(x, 4) for x in s.h])), goals, arena.task)[0]
+            open_loop_returns(sims.sim, sims.kin, decode(child.W, np.array([s.mean(x, 4) for x in s.h])), goals, sims.task)[0]
             for s in starts
         ]
         second = G[1] > G[0]
         assert second.any() and not second.all()  # each neighbour is the better start somewhere
         for k, rows in enumerate([~second, second]):
-            alone = generalize.run_searches([_group(extractions, 2, 2, starts[k])], arena, cma_params, keep_history=False)[0]
+            alone = generalize.run_searches([_group(extractions, 2, 2, starts[k])], sims, cma_params, keep_history=False)[0]
             np.testing.assert_array_equal(both[rows], alone.h.reshape(-1, 4)[rows])
     finally:
-        arena.close()
+        sims.close()
 
 
 @pytest.mark.parametrize("stop", ["paper", "converged"])
@@ -232,11 +232,11 @@ def test_lanes_change_no_number_when_searches_leave(extractions, stop):
     cma_params = CMAParams(generations=40, repeats=2, **(LOOSE | {"stop": stop}))
     out = []
     for nthread in (1, 2):
-        arena = _arena(nthread)
+        sims = _arena(nthread)
         try:
-            out.append(generalize.run_searches([_group(extractions, 2, 1), _group(extractions, 1, 2)], arena, cma_params, keep_history=False))
+            out.append(generalize.run_searches([_group(extractions, 2, 1), _group(extractions, 1, 2)], sims, cma_params, keep_history=False))
         finally:
-            arena.close()
+            sims.close()
     for a, b in zip(*out):
         np.testing.assert_array_equal(a.h, b.h)
         np.testing.assert_array_equal(a.search_generations, b.search_generations)

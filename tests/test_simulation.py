@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from synergy_core import arm, choices, kinematics, simulate, task, vecenv
+from synergy_core import arm, constants, kinematics, simulate, task, vecenv
 from synergy_core.params import ArmParams, TaskParams
 
 
@@ -130,7 +130,7 @@ def test_authors_hand_reading_is_mujoco_py_reading_xpos_straight_after_mj_step(g
     right after mj_step, which still holds the pose from before that step's integration."""
     spec = arm.ArmSpec.from_params(ArmParams(geometry=geometry))
     model = arm.build_model(spec)
-    controls = np.random.default_rng(3).uniform(-0.6, 0.6, (2, choices.EPISODE_STEPS, model.nu))
+    controls = np.random.default_rng(3).uniform(-0.6, 0.6, (2, constants.EPISODE_STEPS, model.nu))
     stale = []
     for u_seq in controls:
         data = mujoco.MjData(model)

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from synergy_core import arm, choices, task
+from synergy_core import arm, constants, task
 from synergy_core.params import TaskParams
 from synergy_core.targets import target_positions
 
@@ -85,7 +85,7 @@ def test_observation_layout_and_start_pose():
     np.testing.assert_allclose(obs[14:17], env.unwrapped.task.targets[info["target_index"]], atol=1e-7)
     assert obs[17] == 0
     obs, *_ = env.step(np.zeros(7))
-    assert obs[17] == pytest.approx(1 / choices.EPISODE_STEPS)
+    assert obs[17] == pytest.approx(1 / constants.EPISODE_STEPS)
 
 
 def test_authors_hand_reading_lags_one_step():
@@ -109,7 +109,7 @@ def test_raw_effort_charges_the_sampled_action_and_clamps_the_physics():
     as with the clamped control; "clipped" charges the clamped control."""
     from synergy_core.vecenv import ReachVecEnv
 
-    sampled = np.full((2, choices.N_JOINTS), 2.0)
+    sampled = np.full((2, constants.N_JOINTS), 2.0)
     runs = {}
     for effort_on in ("raw", "clipped"):
         env = ReachVecEnv(2, seed=0, effort_on=effort_on)
@@ -117,10 +117,10 @@ def test_raw_effort_charges_the_sampled_action_and_clamps_the_physics():
         env.step_async(sampled)
         obs, rewards, _, _ = env.step_wait()
         runs[effort_on] = (obs, rewards, env.action_space.high[0])
-    k2_dt = choices.K2_EFFORT * choices.CONTROL_DT
-    np.testing.assert_allclose(runs["raw"][1], -k2_dt * 4.0 * choices.N_JOINTS, rtol=1e-6)
-    np.testing.assert_allclose(runs["clipped"][1], -k2_dt * 1.0 * choices.N_JOINTS, rtol=1e-6)
+    k2_dt = constants.K2_EFFORT * constants.CONTROL_DT
+    np.testing.assert_allclose(runs["raw"][1], -k2_dt * 4.0 * constants.N_JOINTS, rtol=1e-6)
+    np.testing.assert_allclose(runs["clipped"][1], -k2_dt * 1.0 * constants.N_JOINTS, rtol=1e-6)
     np.testing.assert_array_equal(runs["raw"][0], runs["clipped"][0])
-    assert runs["raw"][2] == choices.RAW_ACTION_BOUND and runs["clipped"][2] == 1.0
+    assert runs["raw"][2] == constants.RAW_ACTION_BOUND and runs["clipped"][2] == 1.0
     with pytest.raises(ValueError, match="effort_on"):
         ReachVecEnv(2, effort_on="squared")

@@ -11,7 +11,7 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from synergy_core import choices
+from synergy_core import constants
 from synergy_core.params import TrainParams
 from synergy_core.progress import Cancelled, Reporter
 from synergy_core.training import PPO_PRESETS as PRESETS, latest_checkpoint, load_checkpoint, load_policy, resolve, train_policy
@@ -38,17 +38,17 @@ def model_of(result) -> PPO:
 def test_paper_preset_matches_table_2():
     hp = PRESETS["paper"]
     assert hp["n_envs"] * hp["n_steps"] == 10_000 and hp["batch_size"] == 10_000
-    assert hp["n_steps"] % choices.EPISODE_STEPS == 0  # whole episodes per rollout
+    assert hp["n_steps"] % constants.EPISODE_STEPS == 0  # whole episodes per rollout
     assert (hp["n_epochs"], hp["target_kl"], hp["gamma"], hp["gae_lambda"], hp["clip_range"]) == (80, 0.01, 0.99, 0.97, 0.2)
     assert hp["learning_rate"] == 3e-4 and hp["learning_rate"] * hp["vf_lr_scale"] == pytest.approx(1e-3)
-    assert hp["total_steps"] == 30_000_000 and hp["log_std_init"] == choices.PPO_LOG_STD_INIT
+    assert hp["total_steps"] == 30_000_000 and hp["log_std_init"] == constants.PPO_LOG_STD_INIT
 
 
 def test_every_preset_has_the_same_keys_and_whole_episodes():
     keys = set(PRESETS["paper"])
     for name, hp in PRESETS.items():
         assert set(hp) == keys, name
-        assert hp["n_steps"] % choices.EPISODE_STEPS == 0, name
+        assert hp["n_steps"] % constants.EPISODE_STEPS == 0, name
 
 
 def test_resolve_applies_overrides_and_keeps_minibatch_count():

@@ -16,7 +16,7 @@ from pathlib import Path
 from synergy_core.arm import ArmSpec
 from synergy_core.evaluation import evaluate_policy
 from synergy_core.experiment.files import load_policy_file
-from synergy_core.generalize import Arena
+from synergy_core.generalize import Simulators
 from synergy_core.params import ArmParams, TaskParams
 from synergy_core.simulate import open_loop_returns
 from synergy_core.task import ReachingTask, effort_cost
@@ -37,10 +37,10 @@ def scores(path: Path, task: TaskParams, arm: ArmParams) -> dict[str, float | in
     weights, config, sidecar = load_policy_file(path)
     actions = evaluate_policy(load_policy_weights(weights, config), task, arm).actions
     spec = ArmSpec.from_params(arm)
-    arena = Arena.build(spec, ReachingTask.from_params(task, spec), nthread=1)
-    g, target_cm, home_cm = open_loop_returns(arena.sim, arena.kin, actions, arena.task.targets, arena.task)
-    arena.close()
-    effort = effort_cost(actions, arena.task).sum(axis=1)
+    sims = Simulators.build(spec, ReachingTask.from_params(task, spec), nthread=1)
+    g, target_cm, home_cm = open_loop_returns(sims.sim, sims.kin, actions, sims.task.targets, sims.task)
+    sims.close()
+    effort = effort_cost(actions, sims.task).sum(axis=1)
     rows = {"G": g, "effort": effort, "target_error_cm": target_cm, "home_error_cm": home_cm}
     out: dict[str, float | int | list[float]] = {"steps": sidecar["steps"]}
     out |= {k: [round(float(x), 6) for x in v] for k, v in rows.items()}

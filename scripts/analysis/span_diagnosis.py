@@ -28,10 +28,10 @@ import sys
 
 import numpy as np
 
-from synergy_core import choices
+from synergy_core import constants
 from synergy_core.arm import ArmSpec
 from synergy_core.figures._common import new_figure, renders, to_png
-from synergy_core.generalize import Arena, SearchGroup, run_searches
+from synergy_core.generalize import Simulators, SearchGroup, run_searches
 from synergy_core.params import CMAParams, TaskParams
 from synergy_core.simulate import open_loop_returns
 from synergy_core.synergies import decode
@@ -41,11 +41,11 @@ SETS = ("horizontal", "sagittal")
 LS = (4, 5, 8)
 
 
-def score(arena: Arena, W: np.ndarray, h: np.ndarray) -> dict[str, list[float]]:
+def score(sims: Simulators, W: np.ndarray, h: np.ndarray) -> dict[str, list[float]]:
     """G, its effort part and both errors (cm) of activations h (N, L), one row per target."""
     controls = np.clip(decode(W, h), -1.0, 1.0)
-    g, target_cm, home_cm = open_loop_returns(arena.sim, arena.kin, controls, arena.task.targets, arena.task)
-    effort = effort_cost(controls, arena.task).sum(axis=1)
+    g, target_cm, home_cm = open_loop_returns(sims.sim, sims.kin, controls, sims.task.targets, sims.task)
+    effort = effort_cost(controls, sims.task).sum(axis=1)
     return {"G": g.tolist(), "effort": effort.tolist(), "target_error_cm": target_cm.tolist(), "home_error_cm": home_cm.tolist()}
 
 
@@ -86,21 +86,21 @@ def trade_png(report: dict[str, dict]) -> bytes:
 def main() -> None:
     folder = sys.argv[1] if len(sys.argv) > 1 else "results/paper/synergies"
     arm = ArmSpec()
-    report: dict[str, dict] = {"synergies": folder, "generations": choices.CMA_GENERATIONS}
+    report: dict[str, dict] = {"synergies": folder, "generations": constants.CMA_GENERATIONS}
     for target_set in SETS:
-        arena = Arena.build(arm, ReachingTask.from_params(TaskParams(target_set=target_set), arm))
+        sims = Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set=target_set), arm))
         data = np.load(f"{folder}/{target_set}.npz")
         try:
             for L in LS:
                 W, H = data[f"W{L}"], data[f"H{L}"]
-                found = run_searches([SearchGroup(W=W, targets=arena.task.targets, repeats=1)], arena, CMAParams(), None)[0]
+                found = run_searches([SearchGroup(W=W, targets=sims.task.targets, repeats=1)], sims, CMAParams(), None)[0]
                 rows = {
-                    "trial": score(arena, W, H.T),
-                    "search": score(arena, W, found.h[0]),
+                    "trial": score(sims, W, H.T),
+                    "search": score(sims, W, found.h[0]),
                 }
                 report[f"{target_set}_L{L}"] = {"summary": summarise(rows), "per_target": rows}
         finally:
-            arena.close()
+            sims.close()
     if len(sys.argv) > 2:
         with open(sys.argv[2], "wb") as f:
             f.write(trade_png(report))

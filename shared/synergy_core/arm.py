@@ -11,7 +11,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from . import choices
+from . import constants
 from .params import ArmParams
 
 HAND_SITE = "hand"
@@ -32,9 +32,9 @@ class ArmSpec:
     of their published model, or the simplified copy the first runs were made on.
     """
 
-    upper: float = choices.UPPER_ARM_LENGTH
-    fore: float = choices.FOREARM_LENGTH
-    geometry: Geometry = choices.DEFAULT_ARM_GEOMETRY
+    upper: float = constants.UPPER_ARM_LENGTH
+    fore: float = constants.FOREARM_LENGTH
+    geometry: Geometry = constants.DEFAULT_ARM_GEOMETRY
 
     @classmethod
     def from_params(cls, params: ArmParams | None) -> "ArmSpec":
@@ -45,8 +45,8 @@ class ArmSpec:
     @property
     def hand_home(self) -> np.ndarray:
         """Hand point at the zero pose: shoulder + (fore + hand offset, 0, -upper)."""
-        sx, sy, sz = choices.SHOULDER_POS
-        return np.array([sx + self.fore + choices.HAND_OFFSET, sy, sz - self.upper])
+        sx, sy, sz = constants.SHOULDER_POS
+        return np.array([sx + self.fore + constants.HAND_OFFSET, sy, sz - self.upper])
 
 
 def _vec(v: Iterable[float]) -> str:
@@ -54,8 +54,8 @@ def _vec(v: Iterable[float]) -> str:
 
 
 def _joint(i: int) -> str:
-    lo, hi = choices.JOINT_RANGES[i]
-    return f'<joint name="{choices.JOINT_NAMES[i]}" axis="{_vec(choices.JOINT_AXES[i])}" range="{lo} {hi}" damping="{choices.JOINT_DAMPING[i]:g}"/>'
+    lo, hi = constants.JOINT_RANGES[i]
+    return f'<joint name="{constants.JOINT_NAMES[i]}" axis="{_vec(constants.JOINT_AXES[i])}" range="{lo} {hi}" damping="{constants.JOINT_DAMPING[i]:g}"/>'
 
 
 def _capsule(name: str, a: Iterable[float], b: Iterable[float], radius: float) -> str:
@@ -64,21 +64,21 @@ def _capsule(name: str, a: Iterable[float], b: Iterable[float], radius: float) -
 
 def _authors_hand() -> tuple[str, str, str]:
     """(palm geoms, finger geoms, thumb body) of the authors' published model."""
-    palm = f'<geom name="palm" type="box" pos="{_vec(choices.PALM_BOX_CENTRE)}" size="{_vec(choices.PALM_HALF_SIZE)}"/>'
+    palm = f'<geom name="palm" type="box" pos="{_vec(constants.PALM_BOX_CENTRE)}" size="{_vec(constants.PALM_HALF_SIZE)}"/>'
     fingers = "\n            ".join(
-        _capsule(f"finger{i}_{j}", (a[0], y, a[1]), (b[0], y, b[1]), r) for i, y in enumerate(choices.FINGER_OFFSETS_Y) for j, (a, b, r) in enumerate(choices.FINGER_SEGMENTS)
+        _capsule(f"finger{i}_{j}", (a[0], y, a[1]), (b[0], y, b[1]), r) for i, y in enumerate(constants.FINGER_OFFSETS_Y) for j, (a, b, r) in enumerate(constants.FINGER_SEGMENTS)
     )
-    thumb_geoms = "\n            ".join(_capsule(f"thumb_{j}", a, b, r) for j, (a, b, r) in enumerate(choices.THUMB_SEGMENTS))
+    thumb_geoms = "\n            ".join(_capsule(f"thumb_{j}", a, b, r) for j, (a, b, r) in enumerate(constants.THUMB_SEGMENTS))
     thumb = f"""
-          <body name="thumb" pos="{_vec(choices.THUMB_POS)}">
+          <body name="thumb" pos="{_vec(constants.THUMB_POS)}">
             {thumb_geoms}
           </body>"""
     return palm, fingers, thumb
 
 
 def _simplified_hand() -> tuple[str, str, str]:
-    px, py, pz = choices.SIMPLIFIED_PALM_HALF_SIZE
-    fl, fr = choices.SIMPLIFIED_FINGER_LENGTH, choices.SIMPLIFIED_FINGER_RADIUS
+    px, py, pz = constants.SIMPLIFIED_PALM_HALF_SIZE
+    fl, fr = constants.SIMPLIFIED_FINGER_LENGTH, constants.SIMPLIFIED_FINGER_RADIUS
     palm = f'<geom name="palm" type="box" pos="{px + 0.01:.6g} 0 0" size="{px:g} {py:g} {pz:g}"/>'
     fingers = f"{_capsule('finger_upper', (0, 0, 0.01), (fl, 0, 0.01), fr)}\n            {_capsule('finger_lower', (0, 0, -0.01), (fl, 0, -0.01), fr)}"
     return palm, fingers, ""
@@ -86,38 +86,38 @@ def _simplified_hand() -> tuple[str, str, str]:
 
 def _capsule_gaps(geometry: Geometry) -> tuple[float, float]:
     if geometry == "authors":
-        return choices.UPPER_ARM_CAPSULE_GAP, choices.FOREARM_CAPSULE_GAP
-    return choices.SIMPLIFIED_UPPER_ARM_CAPSULE_GAP, choices.SIMPLIFIED_FOREARM_CAPSULE_GAP
+        return constants.UPPER_ARM_CAPSULE_GAP, constants.FOREARM_CAPSULE_GAP
+    return constants.SIMPLIFIED_UPPER_ARM_CAPSULE_GAP, constants.SIMPLIFIED_FOREARM_CAPSULE_GAP
 
 
 def arm_mjcf(spec: ArmSpec = ArmSpec()) -> str:
-    """MJCF text of the arm with the given link lengths; every other number is in choices."""
-    u, f, h = spec.upper, spec.fore, choices.HAND_OFFSET
+    """MJCF text of the arm with the given link lengths; every other number is in constants."""
+    u, f, h = spec.upper, spec.fore, constants.HAND_OFFSET
     gap_u, gap_f = _capsule_gaps(spec.geometry)
     palm, fingers, thumb = _authors_hand() if spec.geometry == "authors" else _simplified_hand()
-    motors = "\n    ".join(f'<motor name="{n}" joint="{n}" gear="{g:g}" ctrlrange="-1 1" ctrllimited="true"/>' for n, g in zip(choices.JOINT_NAMES, choices.MOTOR_GEARS))
+    motors = "\n    ".join(f'<motor name="{n}" joint="{n}" gear="{g:g}" ctrlrange="-1 1" ctrllimited="true"/>' for n, g in zip(constants.JOINT_NAMES, constants.MOTOR_GEARS))
     return f"""<!-- Generated by synergy_core.arm.arm_mjcf(upper={u:g}, fore={f:g}, geometry={spec.geometry}); do not edit by hand. -->
 <mujoco model="arm7dof">
   <compiler angle="radian" inertiafromgeom="true"/>
-  <option timestep="{choices.TIMESTEP:g}" integrator="Euler" gravity="0 0 {choices.GRAVITY:g}">
+  <option timestep="{constants.TIMESTEP:g}" integrator="Euler" gravity="0 0 {constants.GRAVITY:g}">
     <flag contact="disable"/>
   </option>
   <default>
-    <joint type="hinge" limited="true" armature="{choices.ARMATURE:g}"/>
-    <geom density="{choices.DENSITY:g}" contype="0" conaffinity="0" rgba="0.7 0.7 0.8 1"/>
+    <joint type="hinge" limited="true" armature="{constants.ARMATURE:g}"/>
+    <geom density="{constants.DENSITY:g}" contype="0" conaffinity="0" rgba="0.7 0.7 0.8 1"/>
   </default>
   <worldbody>
     <light pos="0 -1 2" dir="0 0.5 -1"/>
-    <geom name="torso" type="box" pos="{choices.SHOULDER_POS[0]:g} 0.2 0.45" size="0.06 0.1 0.2" mass="0" rgba="0.5 0.5 0.5 0.3"/>
-    <body name="upper_arm" pos="{_vec(choices.SHOULDER_POS)}">
+    <geom name="torso" type="box" pos="{constants.SHOULDER_POS[0]:g} 0.2 0.45" size="0.06 0.1 0.2" mass="0" rgba="0.5 0.5 0.5 0.3"/>
+    <body name="upper_arm" pos="{_vec(constants.SHOULDER_POS)}">
       {_joint(0)}
       {_joint(1)}
       {_joint(2)}
-      {_capsule("upper_arm", (0, 0, 0), (0, 0, -(u - gap_u)), choices.UPPER_ARM_RADIUS)}
+      {_capsule("upper_arm", (0, 0, 0), (0, 0, -(u - gap_u)), constants.UPPER_ARM_RADIUS)}
       <body name="forearm" pos="0 0 {-u:.6g}">
         {_joint(3)}
         {_joint(4)}
-        {_capsule("forearm", (0, 0, 0), (f - gap_f, 0, 0), choices.FOREARM_RADIUS)}
+        {_capsule("forearm", (0, 0, 0), (f - gap_f, 0, 0), constants.FOREARM_RADIUS)}
         <body name="palm" pos="{f:.6g} 0 0">
           {_joint(5)}
           {_joint(6)}

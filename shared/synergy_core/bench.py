@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from . import choices
+from . import constants
 from .arm import build_model
 from .params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, TaskParams
 from .simulate import BatchSimulator, default_threads
@@ -25,7 +25,7 @@ from .synergies import decode, extract_synergies
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecEnv
 
-T = choices.EPISODE_STEPS
+T = constants.EPISODE_STEPS
 
 
 def _best_rate(fn: Callable[[], int], repeats: int) -> float:
@@ -136,7 +136,7 @@ def bench_generalize(mats: list[np.ndarray], generations: int, repeats: int = 1)
         t0 = time.perf_counter()
         result = generalize(mats, params)
         seconds.append(time.perf_counter() - t0)
-    popsize = choices.cma_population_size(sum(m.shape[1] for m in mats))
+    popsize = constants.cma_population_size(sum(m.shape[1] for m in mats))
     steps = len(result.targets) * generations * popsize * T
     return {"generalize_seconds": min(seconds), "generalize_generations": generations, "generalize_control_steps": steps}
 
@@ -148,7 +148,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, float]:
     result: dict[str, float] = {"cpu_count": os.cpu_count() or 1, "threads_used": default_threads()}
     result |= bench_physics(visited_torques(mats, 400 if quick else 800), repeats)
     result |= bench_envs(50 if quick else 200, repeats)
-    result |= bench_generalize(mats, 100 if quick else choices.CMA_GENERATIONS, 1 if quick else 3)
+    result |= bench_generalize(mats, 100 if quick else constants.CMA_GENERATIONS, 1 if quick else 3)
     cores = result["threads_used"]
     at_raw = result["generalize_control_steps"] / (result["raw_mj_step_per_s_per_core"] * cores)
     result["generalize_vs_raw_all_cores"] = result["generalize_seconds"] / at_raw

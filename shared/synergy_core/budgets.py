@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from . import choices
+from . import constants
 
 if TYPE_CHECKING:
     from .params import ArmName, TargetSetName
@@ -29,7 +29,7 @@ class ExperimentPreset(BaseModel):
     repeats: int = Field(default=3, description="CMA-ES runs per target.")
     grid_max: int = Field(default=8, description="The maps sweep L_h, L_s over 0..grid_max.")
     arm_transfer: bool | Literal["if shipped"] = Field(default=True, description="Figure 7's arm transfer; 'if shipped': only when those arms' policies are shipped.")
-    nmf_max_iter_r2: int = Field(default=choices.NMF_MAX_ITER_R2, description="NMF iterations per fit of the R^2 curve.")
+    nmf_max_iter_r2: int = Field(default=constants.NMF_MAX_ITER_R2, description="NMF iterations per fit of the R^2 curve.")
     shipped: bool = Field(default=False, description="Load the shipped policies instead of training them.")
     cells: Literal["grid", "paper"] = Field(default="grid", description="grid: every set over 0..grid_max; paper: the new sets at the L_h and L_s of the paper's cells (and 0).")
     map_rule: Literal["paper", "converged"] = Field(

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import budgets, choices
+from . import budgets, constants
 from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
 from .ppo_presets import PPO_PRESETS
 
@@ -56,7 +56,7 @@ class Cost:
 def train_peak_bytes(preset: str, n_envs: int | None) -> int:
     envs, batch = TRAIN_PRESET_BATCH[preset]
     if n_envs is not None:  # the preset's minibatches per update are kept (ppo_presets.resolve)
-        batch = max(1, n_envs * choices.EPISODE_STEPS // max(1, envs * choices.EPISODE_STEPS // batch))
+        batch = max(1, n_envs * constants.EPISODE_STEPS // max(1, envs * constants.EPISODE_STEPS // batch))
         envs = n_envs
     return BASE_PROCESS_BYTES + PPO_BYTES + envs * ENV_BYTES + batch * SAMPLE_BYTES
 
@@ -74,7 +74,7 @@ def train_cost(p: TrainParams) -> Cost:
 
 
 def rollout_cost(task: TaskParams | None) -> int:
-    return n_targets(task or TaskParams()) * choices.EPISODE_STEPS
+    return n_targets(task or TaskParams()) * constants.EPISODE_STEPS
 
 
 def evaluate_cost(p: EvaluateParams) -> Cost:
@@ -87,8 +87,8 @@ def extract_cost(p: ExtractParams) -> Cost:
 
 def search_steps(n_synergies: int, task: TaskParams, cma: CMAParams) -> int:
     """Every CMA-ES search of one repertory size over a task's targets, all repeats."""
-    popsize = cma.popsize or choices.cma_population_size(n_synergies)
-    return cma.repeats * n_targets(task) * popsize * cma.generations * choices.EPISODE_STEPS
+    popsize = cma.popsize or constants.cma_population_size(n_synergies)
+    return cma.repeats * n_targets(task) * popsize * cma.generations * constants.EPISODE_STEPS
 
 
 CMA_FIELDS = ("cma.generations", "cma.repeats", "cma.popsize", "task.targets")
@@ -106,7 +106,7 @@ def sweep_cells(lh_values: list[int], ls_values: list[int]) -> list[tuple[int, i
 def sweep_searches_at_once(n_cells: int, task: TaskParams, cma: CMAParams) -> int:
     """A map runs its cells' searches a chunk at a time, and a cell's searches together."""
     per_cell = cma.repeats * n_targets(task)
-    return min(n_cells * per_cell, max(choices.SEARCHES_PER_CHUNK, per_cell))
+    return min(n_cells * per_cell, max(constants.SEARCHES_PER_CHUNK, per_cell))
 
 
 def sweep_cost(p: SweepParams) -> Cost:
@@ -125,10 +125,11 @@ def experiment_cost(p: ExperimentParams) -> Cost:
     per_policy = p.train_steps or TRAIN_PRESET_STEPS[preset.train_preset]
     train = (arms * len(budgets.TRAINED_SETS) - given) * per_policy
     analyze = (
-        len(budgets.TRAINED_SETS) * (len(budgets.ALL_SETS) * 8 * choices.EPISODE_STEPS + EVALUATE_DIRECTIONS * choices.EPISODE_STEPS) + arms * len(budgets.TRAINED_SETS) * 8 * choices.EPISODE_STEPS
+        len(budgets.TRAINED_SETS) * (len(budgets.ALL_SETS) * 8 * constants.EPISODE_STEPS + EVALUATE_DIRECTIONS * constants.EPISODE_STEPS)
+        + arms * len(budgets.TRAINED_SETS) * 8 * constants.EPISODE_STEPS
     )
     cma = CMAParams(generations=p.generations or preset.generations, repeats=p.repeats or preset.repeats)
-    grid_max = p.grid_max if p.grid_max is not None else min(preset.grid_max, choices.MAX_SYNERGIES)
+    grid_max = p.grid_max if p.grid_max is not None else min(preset.grid_max, constants.MAX_SYNERGIES)
     sweep_sets = tuple(dict.fromkeys(p.sweep_sets)) if p.sweep_sets else (budgets.NEW_SETS + budgets.TRAINED_SETS if preset.cells == "grid" else budgets.NEW_SETS)
     searches = 0
     for ts in sweep_sets:

@@ -13,7 +13,7 @@ from typing import Any, Protocol, cast
 
 import numpy as np
 
-from . import choices
+from . import constants
 from .params import ArmParams, TaskParams
 from .results import EvaluationResult
 from .simulate import reach_errors_cm, simulate_controls
@@ -31,14 +31,14 @@ def _actions(policy: Actor, obs: np.ndarray) -> np.ndarray:
     out = policy.predict(obs)
     if isinstance(out, tuple):  # an SB3 model or policy: (actions, state)
         raise TypeError("pass a PolicyHandle (training.load_policy) or an object whose predict returns actions")
-    return np.asarray(out, dtype=np.float64).reshape(obs.shape[0], choices.N_JOINTS)
+    return np.asarray(out, dtype=np.float64).reshape(obs.shape[0], constants.N_JOINTS)
 
 
 def rollout_actions(policy: Actor, env: ReachVecEnv) -> np.ndarray:
     """One closed-loop episode of every env: the applied actions (N, T, 7), clipped."""
     obs = env.reset()
     steps = env.task.t_finish
-    actions = np.empty((env.num_envs, steps, choices.N_JOINTS))
+    actions = np.empty((env.num_envs, steps, constants.N_JOINTS))
     for t in range(steps):
         a = np.clip(_actions(policy, obs), -1.0, 1.0)
         actions[:, t] = a

@@ -33,7 +33,7 @@ from .simulate import BatchSimulator, reach_errors_cm, simulate_controls
 from .synergies import decode
 from .task import ReachingTask
 
-__all__ = ["Arena", "SearchGroup", "WarmStart", "activations", "combine", "decode", "generalize", "make_strategy", "population_size", "replay_searches", "run_searches", "search_seed"]
+__all__ = ["Simulators", "SearchGroup", "WarmStart", "activations", "combine", "decode", "generalize", "make_strategy", "population_size", "replay_searches", "run_searches", "search_seed"]
 
 SNAPSHOT_GENERATIONS = (1, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
@@ -57,33 +57,33 @@ class SearchGroup:
 
 
 @dataclass
-class Arena:
-    """The simulated arm and the task every search of a call is scored on.
+class Simulators:
+    """The simulators of the arm, and the task, that every search of a call is scored on.
 
-    ``sim`` rolls a batch out on all cores; ``lanes`` are one single-thread simulator per
-    core, on which the searches' populations run side by side (``_search_in_lanes``).
+    ``sim`` rolls a batch out on all cores; ``cores`` holds one single-thread simulator per
+    core, on which the searches' populations run side by side (``_search_on_cores``).
     """
 
     sim: BatchSimulator
     kin: HandKinematics
     task: ReachingTask
-    lanes: list[BatchSimulator]
+    cores: list[BatchSimulator]
 
     @classmethod
-    def build(cls, arm: ArmSpec, task: ReachingTask, nthread: int | None = None) -> "Arena":
+    def build(cls, arm: ArmSpec, task: ReachingTask, nthread: int | None = None) -> "Simulators":
         model = build_model(arm)
         sim = BatchSimulator(model, nthread)
-        lanes = [BatchSimulator(model, 1) for _ in range(sim.nthread)]
-        return cls(sim, HandKinematics.from_model(model), task, lanes)
+        cores = [BatchSimulator(model, 1) for _ in range(sim.nthread)]
+        return cls(sim, HandKinematics.from_model(model), task, cores)
 
     def close(self) -> None:
-        for sim in (self.sim, *self.lanes):
+        for sim in (self.sim, *self.cores):
             sim.close()
 
 
 def run_searches(
     groups: list[SearchGroup],
-    arena: Arena,
+    sims: Simulators,
     params: CMAParams,
     reporter: Reporter | None = None,
     keep_history: bool = True,
@@ -97,8 +97,8 @@ def run_searches(
     "pycma" or the population is below 6 (pycma then mirrors): those run pycma itself.
     Each search draws from its own stream (seed, repeat, target) and starts at 0 or at the
     best of its group's ``starts`` (``search_pool.WarmStart``), so a search gives the same numbers
-    whatever runs beside it; the lanes hold at most ``capacity`` searches each (default:
-    an equal share of all) and take ready ones as theirs end (``_search_in_lanes``).
+    whatever runs beside it; the cores hold at most ``capacity`` searches each (default:
+    an equal share of all) and take ready ones as theirs end (``_search_on_cores``).
     ``on_result(k, result)`` receives each group's result as soon as its searches ended.
     """
     reporter = reporter or Reporter()
@@ -106,71 +106,71 @@ def run_searches(
     snapshots = [s for s in SNAPSHOT_GENERATIONS if s <= n_gen] or [n_gen]
     jobs = [Job(g.W, g.targets, g.repeats, g.starts) for g in groups]
     n_searches = sum(g.n_searches for g in groups)
-    n_lanes = max(1, min(len(arena.lanes), n_searches))
-    capacity = capacity or math.ceil(n_searches / n_lanes)
-    ledger = Ledger(jobs, params, keep_history, snapshots, n_lanes, capacity)
+    n_cores = max(1, min(len(sims.cores), n_searches))
+    capacity = capacity or math.ceil(n_searches / n_cores)
+    ledger = Ledger(jobs, params, keep_history, snapshots, n_cores, capacity)
     results: dict[int, GeneralizationResult] = {}
 
     def finalize(k: int) -> None:
-        results[k] = _group_result(groups[k], ledger, k, arena, keep_history)
+        results[k] = _group_result(groups[k], ledger, k, sims, keep_history)
         if on_result is not None:
             on_result(k, results[k])
 
-    _search_in_lanes(ledger, arena, reporter, finalize)
+    _search_on_cores(ledger, sims, reporter, finalize)
     for k in range(len(groups)):
         if k not in results:
             finalize(k)
     return [results[k] for k in range(len(groups))]
 
 
-def _group_result(g: SearchGroup, ledger: Ledger, k: int, arena: Arena, keep_history: bool) -> GeneralizationResult:
+def _group_result(g: SearchGroup, ledger: Ledger, k: int, sims: Simulators, keep_history: bool) -> GeneralizationResult:
     sl = ledger.group_slice(k)
     h = np.array(ledger.answers[sl])
     n_gen = ledger.n_gen
     fitness = ledger.fitness[sl] if ledger.fitness is not None else np.zeros((g.n_searches, n_gen))
     errors = ledger.errors[sl] if ledger.errors is not None else np.zeros((g.n_searches, n_gen))
     means = np.array(ledger.means[sl]) if ledger.means is not None else None
-    return _final_result(g, h, arena, fitness, errors, means, ledger.snapshots, keep_history, ledger.gens[sl])
+    return _final_result(g, h, sims, fitness, errors, means, ledger.snapshots, keep_history, ledger.gens[sl])
 
 
-def _search_in_lanes(ledger: Ledger, arena: Arena, reporter: Reporter, finalize: Callable[[int], None]) -> None:
+def _search_on_cores(ledger: Ledger, sims: Simulators, reporter: Reporter, finalize: Callable[[int], None]) -> None:
     """Advance one population per core until every search has ended.
 
-    Lane i's thread takes its share of the ready searches, then asks, rolls out on lane i
+    Lane i's thread takes its share of the ready searches, then asks, rolls out on core i
     (a single-thread rollout, without the GIL), scores and tells, generation after
     generation, dropping searches as they end and taking ready ones in their place; this
     thread reports progress, finalizes the groups whose searches have all ended and passes
-    on a cancel. Searches are independent, so which lane runs one changes no number.
+    on a cancel. Searches are independent, so which core runs one changes no number.
     Compared with one population split over MuJoCo's pool, no core waits for another's
     bookkeeping, for the slowest chunk of a call or for the pool's hand-off
     (docs/performance.md).
     """
-    n_lanes, n_gen = ledger.n_lanes, ledger.n_gen
-    steps = [0] * n_lanes
+    n_cores, n_gen = ledger.n_cores, ledger.n_gen
+    steps = [0] * n_cores
     stop = threading.Event()
 
     def advance(i: int) -> None:
-        population, lane = Population(ledger), arena.lanes[i]
+        population, core = Population(ledger), sims.cores[i]
         while not stop.is_set():
             taken = ledger.take(i, block=population.live == 0, stop=stop)
             if taken is None:
                 return
-            population.admit(taken, lane, arena)
+            population.admit(taken, core, sims)
             if population.live:
-                ended, answers = population.step(lane, arena)
+                ended, answers = population.step(core, sims)
                 ledger.finish(i, ended, answers)
                 steps[i] += 1
 
     # Idle BLAS threads would spin on the cores the rollouts need.
-    with threadpool_limits(1), ThreadPoolExecutor(n_lanes, thread_name_prefix="lane") as workers:
-        running = [workers.submit(advance, i) for i in range(n_lanes)]
+    with threadpool_limits(1), ThreadPoolExecutor(n_cores, thread_name_prefix="core") as workers:
+        running = [workers.submit(advance, i) for i in range(n_cores)]
         reported = 0
         try:
             while True:
                 wait(running, timeout=0.05, return_when=FIRST_EXCEPTION)
                 for future in running:
                     if future.done():
-                        future.result()  # a lane's error (e.g. PhysicsError) ends the search
+                        future.result()  # a core's error (e.g. PhysicsError) ends the search
                 reporter.check()
                 while ledger.completed:
                     finalize(ledger.completed.popleft())
@@ -206,7 +206,7 @@ def _per_repeat(a: np.ndarray, repeats: int) -> np.ndarray:
 def _final_result(
     g: SearchGroup,
     h: np.ndarray,
-    arena: Arena,
+    sims: Simulators,
     fitness: np.ndarray,
     errors: np.ndarray,
     means: np.ndarray | None,
@@ -218,8 +218,8 @@ def _final_result(
     holds each search's generation count (NaN where not known)."""
     r, n = g.repeats, len(g.targets)
     torques = np.clip(decode(g.W, h), -1.0, 1.0)
-    traj = simulate_controls(arena.sim, arena.kin, torques)
-    target_err, home_err = reach_errors_cm(traj.hand, np.tile(g.targets, (r, 1)), arena.task)
+    traj = simulate_controls(sims.sim, sims.kin, torques)
+    target_err, home_err = reach_errors_cm(traj.hand, np.tile(g.targets, (r, 1)), sims.task)
     if keep_history:
         history = [np.swapaxes(_per_repeat(a, r), 1, 2) for a in (fitness, errors)]
         snaps = _per_repeat(cast("np.ndarray", means), r)  # kept with the history
@@ -243,14 +243,14 @@ def _final_result(
     )
 
 
-def replay_searches(group: SearchGroup, h: np.ndarray, arena: Arena, params: CMAParams) -> GeneralizationResult:
+def replay_searches(group: SearchGroup, h: np.ndarray, sims: Simulators, params: CMAParams) -> GeneralizationResult:
     """Answers found before, h (R*N, L'), decoded and simulated again (no search history):
     how an interrupted sweep resumes, exactly, from the activations it saved. Under the
     paper rule every search ran ``params.generations``; under another the count is not
     saved with h, so it is NaN."""
     nothing = np.zeros((group.n_searches, params.generations))
     gens = np.full(group.n_searches, params.generations if params.stop == "paper" else np.nan)
-    return _final_result(group, np.asarray(h, dtype=float), arena, nothing, nothing, None, [], False, gens)
+    return _final_result(group, np.asarray(h, dtype=float), sims, nothing, nothing, None, [], False, gens)
 
 
 def combine(repertories: list[np.ndarray]) -> np.ndarray:
@@ -258,16 +258,16 @@ def combine(repertories: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(repertories, axis=1)
 
 
-def generalize(repertories: list[np.ndarray], params: GeneralizeParams, reporter: Reporter | None = None, arena: Arena | None = None) -> GeneralizationResult:
+def generalize(repertories: list[np.ndarray], params: GeneralizeParams, reporter: Reporter | None = None, sims: Simulators | None = None) -> GeneralizationResult:
     """Tune activations of the combined repertories for every target of ``params.task``."""
     arm = ArmSpec.from_params(params.arm)
-    own = arena is None
-    arena = arena or Arena.build(arm, ReachingTask.from_params(params.task, arm))
+    own = sims is None
+    sims = sims or Simulators.build(arm, ReachingTask.from_params(params.task, arm))
     try:
-        group = SearchGroup(W=combine(repertories), targets=arena.task.targets, repeats=params.cma.repeats)
-        result = run_searches([group], arena, params.cma, reporter)[0]
+        group = SearchGroup(W=combine(repertories), targets=sims.task.targets, repeats=params.cma.repeats)
+        result = run_searches([group], sims, params.cma, reporter)[0]
     finally:
         if own:
-            arena.close()
+            sims.close()
     result.n_synergies = [int(w.shape[1]) for w in repertories]
     return result

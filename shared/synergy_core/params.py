@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from . import choices
+from . import constants
 
 if TYPE_CHECKING:
     from .cma_batch import Tolerances
@@ -45,12 +45,12 @@ class ArmParams(StrictModel):
     upper_arm_length: Annotated[float, Field(ge=0.15, le=0.6)] | None = None
     forearm_length: Annotated[float, Field(ge=0.1, le=0.5)] | None = None
     geometry: Literal["authors", "simplified"] = Field(
-        default=choices.DEFAULT_ARM_GEOMETRY,
+        default=constants.DEFAULT_ARM_GEOMETRY,
         description="authors: the authors' palm, four three-phalanx fingers and thumb (4.529 kg for the original arm); simplified: an earlier copy with two finger capsules and no thumb (4.463 kg).",
     )
 
     def lengths(self) -> tuple[float, float]:
-        upper, fore = choices.ARM_LENGTHS[self.name]
+        upper, fore = constants.ARM_LENGTHS[self.name]
         return (self.upper_arm_length or upper, self.forearm_length or fore)
 
 
@@ -62,9 +62,9 @@ class TaskParams(StrictModel):
     targets: Annotated[list[tuple[Coordinate, Coordinate, Coordinate]], Field(min_length=1, max_length=MAX_TARGETS)] | None = Field(
         default=None, description="User-given targets (m, world frame); overrides target_set."
     )
-    velocity_term: Literal["joint", "hand"] = choices.DEFAULT_VELOCITY_TERM
-    direction_convention: Literal["code", "paper"] = choices.DEFAULT_DIRECTION_CONVENTION
-    hand_reading: Literal["after_step", "authors"] = choices.DEFAULT_HAND_READING
+    velocity_term: Literal["joint", "hand"] = constants.DEFAULT_VELOCITY_TERM
+    direction_convention: Literal["code", "paper"] = constants.DEFAULT_DIRECTION_CONVENTION
+    hand_reading: Literal["after_step", "authors"] = constants.DEFAULT_HAND_READING
 
 
 class TrainParams(StrictModel):
@@ -75,7 +75,7 @@ class TrainParams(StrictModel):
     task: TaskParams = TaskParams()
     total_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(default=None, description="Environment steps; default: the preset's.")
     n_envs: Annotated[int, Field(ge=1, le=256)] | None = None
-    activation: Literal["tanh", "relu"] = choices.DEFAULT_ACTIVATION
+    activation: Literal["tanh", "relu"] = constants.DEFAULT_ACTIVATION
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
     checkpoint_every: Annotated[int, Field(ge=1, le=10_000)] = Field(default=10, description="Save a checkpoint every N PPO updates.")
     torch_threads: Annotated[int, Field(ge=1, le=64)] = 2
@@ -100,22 +100,22 @@ class ExtractParams(StrictModel):
 
     policy: Reference
     task: TaskParams | None = Field(default=None, description="Default: the policy's own targets.")
-    max_synergies: Annotated[int, Field(ge=1, le=choices.MAX_SYNERGIES)] = choices.MAX_SYNERGIES
-    max_iter: Annotated[int, Field(ge=10, le=20_000)] = choices.NMF_MAX_ITER
-    max_iter_r2: Annotated[int, Field(ge=10, le=20_000)] = choices.NMF_MAX_ITER_R2
+    max_synergies: Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)] = constants.MAX_SYNERGIES
+    max_iter: Annotated[int, Field(ge=10, le=20_000)] = constants.NMF_MAX_ITER
+    max_iter_r2: Annotated[int, Field(ge=10, le=20_000)] = constants.NMF_MAX_ITER_R2
 
 
 class CMAParams(StrictModel):
     """CMA-ES over activations h = |x| (paper §2.4)."""
 
-    generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = choices.CMA_GENERATIONS
-    sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = choices.CMA_SIGMA0
+    generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = constants.CMA_GENERATIONS
+    sigma0: Annotated[float, Field(gt=0.0, le=10.0)] = constants.CMA_SIGMA0
     popsize: Annotated[int, Field(ge=2, le=200)] | None = Field(default=None, description="Default: 4 + floor(3 ln L').")
     answer: Literal["mean", "best"] = Field(default="mean", description="The code keeps |mean| of the last distribution; 'best' keeps the best sample seen.")
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] = 1
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
     engine: Literal["batched", "pycma"] = Field(
-        default=choices.CMA_ENGINE,
+        default=constants.CMA_ENGINE,
         description="batched: many searches as stacked arrays, reproducing pycma's default CMA-ES to "
         "floating-point precision (bit for bit in our tests); pycma: one pycma object per search, the reference.",
     )
@@ -168,7 +168,7 @@ class RepertoryRef(StrictModel):
     """The first ``n_synergies`` synergies of one extraction."""
 
     source: Reference
-    n_synergies: Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]
+    n_synergies: Annotated[int, Field(ge=0, le=constants.MAX_SYNERGIES)]
 
 
 class GeneralizeParams(StrictModel):
@@ -203,9 +203,9 @@ class SweepParams(StrictModel):
     sources: Annotated[list[Reference], Field(min_length=2, max_length=2)] = Field(description="Two extractions: the first gives L_h, the second L_s.")
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams(target_set="frontal")
-    lh_values: Annotated[list[Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]], Field(min_length=1, max_length=9, json_schema_extra={"uniqueItems": True})] = list(range(9))
-    ls_values: Annotated[list[Annotated[int, Field(ge=0, le=choices.MAX_SYNERGIES)]], Field(min_length=1, max_length=9, json_schema_extra={"uniqueItems": True})] = list(range(9))
-    cma: CMAParams = CMAParams(repeats=choices.CMA_REPEATS)
+    lh_values: Annotated[list[Annotated[int, Field(ge=0, le=constants.MAX_SYNERGIES)]], Field(min_length=1, max_length=9, json_schema_extra={"uniqueItems": True})] = list(range(9))
+    ls_values: Annotated[list[Annotated[int, Field(ge=0, le=constants.MAX_SYNERGIES)]], Field(min_length=1, max_length=9, json_schema_extra={"uniqueItems": True})] = list(range(9))
+    cma: CMAParams = CMAParams(repeats=constants.CMA_REPEATS)
 
     @field_validator("lh_values", "ls_values")
     @classmethod
@@ -235,7 +235,7 @@ class ExperimentParams(StrictModel):
     train_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = None
     generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] | None = None
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] | None = None
-    grid_max: Annotated[int, Field(ge=1, le=choices.MAX_SYNERGIES)] | None = Field(default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's.")
+    grid_max: Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)] | None = Field(default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's.")
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
     saved_cells_only: bool = Field(
         default=False,

@@ -15,7 +15,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from . import choices
+from . import constants
 from .params import TrainParams
 
 
@@ -24,8 +24,8 @@ class NetArch(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    pi: list[Annotated[int, Field(ge=1)]] = Field(default_factory=lambda: list(choices.PPO_HIDDEN))
-    vf: list[Annotated[int, Field(ge=1)]] = Field(default_factory=lambda: list(choices.PPO_HIDDEN))
+    pi: list[Annotated[int, Field(ge=1)]] = Field(default_factory=lambda: list(constants.PPO_HIDDEN))
+    vf: list[Annotated[int, Field(ge=1)]] = Field(default_factory=lambda: list(constants.PPO_HIDDEN))
 
 
 class PPOHyperparams(BaseModel):
@@ -60,7 +60,7 @@ class PPOHyperparams(BaseModel):
     reward_scale: Annotated[float, Field(gt=0.0)] = Field(description="Rewards are multiplied by this before PPO sees them.")
     effort_on: Literal["clipped", "raw"] = Field(default="clipped", description="The effort term on the clipped control or on the raw sampled action (the authors').")
     eval_every: Annotated[int, Field(ge=0)] = Field(description="Deterministic errors in the learning curve every N updates (0: never).")
-    activation: Literal["tanh", "relu"] = Field(default=choices.DEFAULT_ACTIVATION, description="Hidden units' activation.")
+    activation: Literal["tanh", "relu"] = Field(default=constants.DEFAULT_ACTIVATION, description="Hidden units' activation.")
     net_arch: NetArch = Field(default_factory=NetArch, description="Hidden layer widths.")
 
     # Read as a mapping of field names, like the JSON record: hp["n_envs"], set(hp), {**hp}.
@@ -124,7 +124,7 @@ PPO_PRESETS: dict[str, PPOHyperparams] = {
         ent_coef=0.0,
         max_grad_norm=1e6,  # Spinning Up does not clip gradients
         normalize_advantage=True,  # Spinning Up normalises advantages (over the batch)
-        log_std_init=choices.PPO_LOG_STD_INIT,
+        log_std_init=constants.PPO_LOG_STD_INIT,
         ortho_init=False,  # Spinning Up keeps PyTorch's default init
         normalize_obs=False,  # the code scales neither observations nor rewards
         reward_scale=1.0,

@@ -2,9 +2,9 @@
 
 Every search (group, repeat, target) has its own random stream, start and stopping test,
 so its numbers depend on nothing that runs beside it. That lets the scheduler treat
-searches as units of work: each core (lane) holds a population of searches that advance
+searches as units of work: each core holds a population of searches that advance
 one generation together (stacked engines, one rollout per generation), a search leaves the
-population as soon as it ends (``CMAParams.stop``) and the lane takes ready searches from
+population as soon as it ends (``CMAParams.stop``) and the core takes ready searches from
 a shared queue to keep its share of the work. A search warm-started from others' answers
 (``WarmStart``) becomes ready when they have ended, and begins at the one that scores best.
 """
@@ -20,13 +20,13 @@ from typing import TYPE_CHECKING, Any, cast
 import cma
 import numpy as np
 
-from . import choices, cma_batch
+from . import constants, cma_batch
 from .params import CMAParams
 from .simulate import BatchSimulator, open_loop_returns, score_open_loop
 from .synergies import decode
 
 if TYPE_CHECKING:
-    from .generalize import Arena
+    from .generalize import Simulators
 
 
 def search_seed(seed: int, repeat: int, target: int) -> np.random.Generator:
@@ -35,12 +35,12 @@ def search_seed(seed: int, repeat: int, target: int) -> np.random.Generator:
 
 
 def population_size(n_synergies: int, params: CMAParams) -> int:
-    return params.popsize or choices.cma_population_size(n_synergies)
+    return params.popsize or constants.cma_population_size(n_synergies)
 
 
 def search_dimension(n_synergies: int) -> int:
-    """L' = 1 searches in 2-D (choices.CMA_MIN_DIMENSION)."""
-    return max(n_synergies, choices.CMA_MIN_DIMENSION)
+    """L' = 1 searches in 2-D (constants.CMA_MIN_DIMENSION)."""
+    return max(n_synergies, constants.CMA_MIN_DIMENSION)
 
 
 def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
@@ -133,16 +133,16 @@ class Job:
 
 
 class Ledger:
-    """Every search of a call: its state of play, records and answer, shared by the lanes.
+    """Every search of a call: its state of play, records and answer, shared by the cores.
 
-    Search ``i`` is (group, repeat, target) in the order groups, repeats, targets. A lane
+    Search ``i`` is (group, repeat, target) in the order groups, repeats, targets. A core
     takes searches from ``ready`` (its fair share of the live and ready work, at most
     ``capacity``) and hands finished ones back; their warm-started children become ready.
     """
 
-    def __init__(self, jobs: list[Job], params: CMAParams, keep_history: bool, snapshots: list[int], n_lanes: int, capacity: int):
+    def __init__(self, jobs: list[Job], params: CMAParams, keep_history: bool, snapshots: list[int], n_cores: int, capacity: int):
         self.jobs, self.params, self.snapshots = jobs, params, snapshots
-        self.n_gen, self.n_lanes, self.capacity = params.generations, n_lanes, capacity
+        self.n_gen, self.n_cores, self.capacity = params.generations, n_cores, capacity
         self.searches = [(k, r, n) for k, g in enumerate(jobs) for r in range(g.repeats) for n in range(len(g.targets))]
         first = np.cumsum([0] + [g.repeats * len(g.targets) for g in jobs])
         self.first = first  # position of each group's first search
@@ -161,14 +161,14 @@ class Ledger:
         self.means: list[np.ndarray] | None = [np.zeros((len(snapshots), jobs[k].n_synergies)) for k, _, _ in self.searches] if keep_history else None
         self.start_mean: dict[int, np.ndarray] = {}
         # A warm-started search's candidate means, one per start (None until its parent
-        # ends); a search with more than one keeps them until a lane scores them.
+        # ends); a search with more than one keeps them until a core scores them.
         self.start_options: dict[int, list[np.ndarray | None]] = {}
         self.start_sigma = np.full(P, params.sigma0)
         self.children: dict[int, list[tuple[int, int]]] = {}
         self.ready: deque[int] = deque()
         self.left_in_group = [g.repeats * len(g.targets) for g in jobs]
         self.completed: deque[int] = deque()  # groups whose searches have all ended
-        self.live = [0] * n_lanes
+        self.live = [0] * n_cores
         self.taken = 0
         self.n_ended = 0
         self.cond = threading.Condition()
@@ -202,22 +202,22 @@ class Ledger:
     def n_searches(self) -> int:
         return len(self.searches)
 
-    def take(self, lane: int, block: bool, stop: threading.Event) -> list[int] | None:
-        """Ready searches for ``lane`` (its fair share), waiting for some if ``block``;
-        None when every search has been handed out and the lane has nothing left to run."""
+    def take(self, core: int, block: bool, stop: threading.Event) -> list[int] | None:
+        """Ready searches for ``core`` (its fair share), waiting for some if ``block``;
+        None when every search has been handed out and the core has nothing left to run."""
         with self.cond:
             while block and not self.ready and self.taken < self.n_searches and not stop.is_set():
                 self.cond.wait(0.05)
             if block and (not self.ready or stop.is_set()):
                 return None
-            share = math.ceil((sum(self.live) + len(self.ready)) / self.n_lanes)
-            n = max(0, min(self.capacity, share) - self.live[lane])
+            share = math.ceil((sum(self.live) + len(self.ready)) / self.n_cores)
+            n = max(0, min(self.capacity, share) - self.live[core])
             taken = [self.ready.popleft() for _ in range(min(n, len(self.ready)))]
-            self.live[lane] += len(taken)
+            self.live[core] += len(taken)
             self.taken += len(taken)
             return taken
 
-    def finish(self, lane: int, ended: list[int], answers: list[np.ndarray]) -> None:
+    def finish(self, core: int, ended: list[int], answers: list[np.ndarray]) -> None:
         """Record the answers of searches that ended and release their children."""
         with self.cond:
             for i, x in zip(ended, answers):
@@ -230,7 +230,7 @@ class Ledger:
                 self.left_in_group[k] -= 1
                 if self.left_in_group[k] == 0:
                     self.completed.append(k)
-            self.live[lane] -= len(ended)
+            self.live[core] -= len(ended)
             self.n_ended += len(ended)
             self.cond.notify_all()
 
@@ -248,7 +248,7 @@ class _Segment:
 
 
 class Population:
-    """One lane's live searches: one engine per (dimension, popsize), one rollout a generation."""
+    """One core's live searches: one engine per (dimension, popsize), one rollout a generation."""
 
     def __init__(self, ledger: Ledger):
         self.ledger = ledger
@@ -260,10 +260,10 @@ class Population:
     def live(self) -> int:
         return sum(len(m) for m in self.members.values())
 
-    def admit(self, positions: list[int], lane: BatchSimulator, arena: Arena) -> None:
+    def admit(self, positions: list[int], core: BatchSimulator, sims: Simulators) -> None:
         """Start the searches ``positions`` (grouped by engine) in this population."""
         L, params = self.ledger, self.ledger.params
-        self._choose_starts([i for i in positions if i in L.start_options], lane, arena)
+        self._choose_starts([i for i in positions if i in L.start_options], core, sims)
         by_key: dict[tuple[int, int], list[int]] = {}
         for i in positions:
             n_syn = L.jobs[L.searches[i][0]].n_synergies
@@ -279,7 +279,7 @@ class Population:
                 self.engines[key], self.members[key] = engine, list(idx)
         self._segment()
 
-    def _choose_starts(self, positions: list[int], lane: BatchSimulator, arena: Arena) -> None:
+    def _choose_starts(self, positions: list[int], core: BatchSimulator, sims: Simulators) -> None:
         """A search with several starts begins at the one whose torques score the highest
         return G for its target in its own W' (the first on ties): one rollout a start."""
         if not positions:
@@ -292,7 +292,7 @@ class Population:
             k, _, n = L.searches[i]
             controls.append(decode(L.jobs[k].W, activations(X, L.jobs[k].n_synergies)))
             goals.append(np.repeat(L.jobs[k].targets[n][None], len(X), axis=0))
-        G, _, _ = open_loop_returns(lane, arena.kin, np.concatenate(controls), np.concatenate(goals), arena.task)
+        G, _, _ = open_loop_returns(core, sims.kin, np.concatenate(controls), np.concatenate(goals), sims.task)
         offset = 0
         for i, X in options.items():
             L.start_mean[i] = X[int(np.argmax(G[offset : offset + len(X)]))]
@@ -305,7 +305,7 @@ class Population:
             for k in dict.fromkeys(groups.tolist()):
                 self.segments.append(_Segment(key, np.nonzero(groups == k)[0], k))
 
-    def step(self, lane: BatchSimulator, arena: Arena) -> tuple[list[int], list[np.ndarray]]:
+    def step(self, core: BatchSimulator, sims: Simulators) -> tuple[list[int], list[np.ndarray]]:
         """One generation of every live search; returns the searches that ended and their answers."""
         L = self.ledger
         asked = {key: e.ask() for key, e in self.engines.items()}
@@ -316,9 +316,9 @@ class Population:
             targets = np.array([L.searches[self.members[seg.key][r]][2] for r in seg.rows])
             goals.append(np.repeat(job.targets[targets], X.shape[1], axis=0))
         c = np.clip(np.concatenate(controls), -1.0, 1.0)
-        states = np.empty((*c.shape[:2], lane.nstate))
-        lane.run(lane.home_states(len(c)), c, states)
-        G, err, _ = score_open_loop(lane, arena.kin, c, states, np.concatenate(goals), arena.task)
+        states = np.empty((*c.shape[:2], core.nstate))
+        core.run(core.home_states(len(c)), c, states)
+        G, err, _ = score_open_loop(core, sims.kin, c, states, np.concatenate(goals), sims.task)
         fitness = {key: np.zeros(X.shape[:2]) for key, X in asked.items()}
         offset = 0
         for seg in self.segments:

@@ -2,10 +2,10 @@
 
 Each cell combines the first L_h synergies of one extraction with the first L_s of the
 other and runs CMA-ES for every target and repeat. The searches of all cells share the
-cores, each generation's candidates of many cells in one batched rollout, a lane taking
+cores, each generation's candidates of many cells in one batched rollout, each core taking
 new searches as its own end. Seeds depend only on (seed, repeat, target), so with searches
-from 0 a cell gives the same numbers alone (``sweep_cell``, as the service fans cells out)
-as inside a whole sweep. With ``init="neighbour"`` a cell's searches start from the
+from 0 a cell gives the same numbers alone (``sweep_cell``) or in any chunk of the grid
+(``chunks``, as the service hands cells out) as inside a whole sweep. With ``init="neighbour"`` a cell's searches start from the
 answers of its neighbours (``neighbours``: one synergy fewer of either kind), each search
 from the one that scores best in the cell's own repertory: cells then run in order of L'
 and a cell alone needs its neighbours' answers.
@@ -18,17 +18,17 @@ from typing import Any, Callable, cast
 
 import numpy as np
 
-from . import choices
+from . import constants
 from .arm import ArmSpec
-from .generalize import Arena, SearchGroup, WarmStart, combine, replay_searches, run_searches
+from .generalize import Simulators, SearchGroup, WarmStart, combine, replay_searches, run_searches
 from .params import SweepParams
 from .progress import Reporter
 from .results import ExtractionResult, GeneralizationResult, SweepResult
 from .task import ReachingTask
 
-# Searches running at once, all lanes together (choices.SEARCHES_PER_CHUNK); a module
+# Searches running at once, all cores together (constants.SEARCHES_PER_CHUNK); a module
 # attribute, so a test can run another schedule.
-SEARCHES_PER_CHUNK = choices.SEARCHES_PER_CHUNK
+SEARCHES_PER_CHUNK = constants.SEARCHES_PER_CHUNK
 
 
 Cell = tuple[int, int]
@@ -39,6 +39,20 @@ def cells(params: SweepParams) -> list[Cell]:
     with neighbour starts in order of L' (then L_h), so every neighbour comes first."""
     grid = [(lh, ls) for lh in params.lh_values for ls in params.ls_values if lh + ls > 0]
     return sorted(grid, key=lambda c: (c[0] + c[1], c[0])) if params.cma.init == "neighbour" else grid
+
+
+def chunks(params: SweepParams, n: int) -> list[list[Cell]]:
+    """The grid's cells dealt into at most ``n`` chunks of about equal cost, each to be
+    searched by one ``sweep(..., only=chunk)``: largest L' first, round robin, so every chunk
+    gets as many of the dear cells. A search from 0 does not depend on the cells beside it,
+    so the chunks give the map the whole sweep gives; with ``init="neighbour"`` every cell
+    depends on its neighbours, and the map is one chunk."""
+    grid = cells(params)
+    if params.cma.init == "neighbour" or n <= 1:
+        return [grid] if grid else []
+    by_cost = sorted(grid, key=lambda c: (-(c[0] + c[1]), c))
+    dealt = [by_cost[k::n] for k in range(min(n, len(grid)))]
+    return [sorted(chunk, key=grid.index) for chunk in dealt]
 
 
 def neighbours(lh: int, ls: int, params: SweepParams) -> list[Cell]:
@@ -64,9 +78,9 @@ def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.nd
     return SearchGroup(W=W, targets=targets, repeats=repeats, starts=starts)
 
 
-def _arena(params: SweepParams) -> Arena:
+def _arena(params: SweepParams) -> Simulators:
     arm = ArmSpec.from_params(params.arm)
-    return Arena.build(arm, ReachingTask.from_params(params.task, arm))
+    return Simulators.build(arm, ReachingTask.from_params(params.task, arm))
 
 
 def sweep_cell(
@@ -85,12 +99,12 @@ def sweep_cell(
         raise ValueError(f"cma.init='neighbour': cell ({lh}, {ls}) starts from the answers of cells {parents}; sweep the map as a whole or pass the h of {missing}")
     # every parent is in neighbour_h here (missing is empty), so it is not None
     starts = tuple(warm_start(lh, ls, c, h=np.reshape(cast("dict[Cell, np.ndarray]", neighbour_h)[c], (-1, sum(c)))) for c in parents)
-    arena = _arena(params)
+    sims = _arena(params)
     try:
-        group = cell_group(sources, lh, ls, arena.task.targets, params.cma.repeats, starts)
-        result = run_searches([group], arena, params.cma, reporter, keep_history=False)[0]
+        group = cell_group(sources, lh, ls, sims.task.targets, params.cma.repeats, starts)
+        result = run_searches([group], sims, params.cma, reporter, keep_history=False)[0]
     finally:
-        arena.close()
+        sims.close()
     result.n_synergies = [lh, ls]
     return result
 
@@ -142,6 +156,8 @@ def sweep(
     done: dict[Cell, np.ndarray] | None = None,
     on_chunk: Callable[[dict[Cell, GeneralizationResult]], object] | None = None,
     search: bool = True,
+    only: list[Cell] | None = None,
+    on_cell: Callable[[Cell, GeneralizationResult], object] | None = None,
 ) -> tuple[SweepResult, dict[Cell, GeneralizationResult]]:
     """The whole map, and each cell's result (torques and trajectories, no search history).
 
@@ -149,18 +165,31 @@ def sweep(
     params and sources: they are replayed, not searched again. ``on_chunk`` receives every
     result so far each time another ``SEARCHES_PER_CHUNK`` searches' worth of cells has
     ended, and at the end, so a caller can save them and resume after a crash.
-    ``search=False`` replays ``done`` only and leaves the other cells NaN.
+    ``search=False`` replays ``done`` only and leaves the other cells NaN. ``only`` searches
+    just those cells of the grid (one chunk of a map, batched as the whole map is; with
+    ``init="neighbour"`` every neighbour must be among them or in ``done``); ``on_cell``
+    receives each searched cell's result as it ends.
     """
     reporter = reporter or Reporter()
-    arena = _arena(params)
-    targets, repeats = arena.task.targets, params.cma.repeats
+    in_grid = set(cells(params))
+    unknown = [c for c in (only or []) if c not in in_grid]
+    if unknown:
+        raise ValueError(f"cells {unknown} are not in the grid of lh_values {params.lh_values} and ls_values {params.ls_values} (with L' > 0)")
+    sims = _arena(params)
+    targets, repeats = sims.task.targets, params.cma.repeats
     per_chunk = max(1, SEARCHES_PER_CHUNK // (len(targets) * repeats))
     results: dict[Cell, GeneralizationResult] = {}
     for (lh, ls), h in (done or {}).items():
-        results[(lh, ls)] = replay_searches(cell_group(sources, lh, ls, targets, repeats), np.reshape(h, (-1, lh + ls)), arena, params.cma)
+        results[(lh, ls)] = replay_searches(cell_group(sources, lh, ls, targets, repeats), np.reshape(h, (-1, lh + ls)), sims, params.cma)
         results[(lh, ls)].n_synergies = [lh, ls]
-    grid = [c for c in cells(params) if c not in results] if search else []
+    wanted = set(only) if only is not None else None
+    grid = [c for c in cells(params) if c not in results and (wanted is None or c in wanted)] if search else []
     index = {c: k for k, c in enumerate(grid)}
+    if params.cma.init == "neighbour":
+        orphans = sorted({p for c in grid for p in neighbours(*c, params) if p not in results and p not in index})
+        if orphans:
+            sims.close()
+            raise ValueError(f"cma.init='neighbour': the cells searched start from the answers of cells {orphans}, which are neither searched with them nor done")
     groups = []
     for lh, ls in grid:
         parents = neighbours(lh, ls, params) if params.cma.init == "neighbour" else []
@@ -171,6 +200,8 @@ def sweep(
     def cell_done(k: int, r: GeneralizationResult) -> None:
         r.n_synergies = list(grid[k])
         results[grid[k]] = r
+        if on_cell is not None:
+            on_cell(grid[k], r)
         unsaved.append(grid[k])
         if on_chunk is not None and (len(unsaved) >= per_chunk or all(c in results for c in grid)):
             on_chunk(results)
@@ -178,8 +209,8 @@ def sweep(
 
     try:
         if groups:
-            capacity = max(1, SEARCHES_PER_CHUNK // max(1, len(arena.lanes)))
-            run_searches(groups, arena, params.cma, reporter, keep_history=False, capacity=capacity, on_result=cell_done)
+            capacity = max(1, SEARCHES_PER_CHUNK // max(1, len(sims.cores)))
+            run_searches(groups, sims, params.cma, reporter, keep_history=False, capacity=capacity, on_result=cell_done)
     finally:
-        arena.close()
+        sims.close()
     return assemble(params, results), results

@@ -15,7 +15,7 @@ from sklearn.decomposition import NMF
 from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
-from . import choices
+from . import constants
 from .params import ExtractParams
 from .results import ExtractionResult, SynergySet
 
@@ -32,7 +32,7 @@ def synergy_matrix(actions: np.ndarray) -> np.ndarray:
     return np.concatenate([pos.reshape(n, -1), neg.reshape(n, -1)], axis=1).T
 
 
-def decode(W: np.ndarray, h: np.ndarray, n_steps: int = choices.EPISODE_STEPS) -> np.ndarray:
+def decode(W: np.ndarray, h: np.ndarray, n_steps: int = constants.EPISODE_STEPS) -> np.ndarray:
     """Torques from activations: h (..., L) -> a (..., T, M), a = a+ - a- of W h."""
     stacked = np.asarray(h) @ W.T
     half = W.shape[0] // 2
@@ -49,15 +49,15 @@ def reconstruction_r2(actions: np.ndarray, reconstructed: np.ndarray) -> float:
     return float(1.0 - resid / total) if total > 0 else 1.0
 
 
-def fit_nmf(X: np.ndarray, n_synergies: int, max_iter: int = choices.NMF_MAX_ITER) -> tuple[np.ndarray, np.ndarray]:
+def fit_nmf(X: np.ndarray, n_synergies: int, max_iter: int = constants.NMF_MAX_ITER) -> tuple[np.ndarray, np.ndarray]:
     """W (2MT x L), H (L x N) with the code's settings: Frobenius, coordinate descent, nndsvd."""
     model = NMF(
         n_components=n_synergies,
-        init=choices.NMF_INIT,
-        solver=choices.NMF_SOLVER,
+        init=constants.NMF_INIT,
+        solver=constants.NMF_SOLVER,
         beta_loss="frobenius",
         max_iter=max_iter,
-        random_state=choices.NMF_RANDOM_STATE,
+        random_state=constants.NMF_RANDOM_STATE,
     )
     # One BLAS thread: with several, the SVD and products change in the last bits with the
     # machine's thread count, and W's last bits decide every later CMA-ES path.
@@ -74,7 +74,7 @@ def synergy_set(actions: np.ndarray, X: np.ndarray, n_synergies: int, max_iter: 
     return SynergySet(W=W, H=H, r2=r2)
 
 
-def r2_curve(actions: np.ndarray, max_synergies: int, max_iter: int = choices.NMF_MAX_ITER_R2) -> np.ndarray:
+def r2_curve(actions: np.ndarray, max_synergies: int, max_iter: int = constants.NMF_MAX_ITER_R2) -> np.ndarray:
     """R^2 of the reconstruction for L = 1..max_synergies (index L-1)."""
     X = synergy_matrix(actions)
     return np.array([synergy_set(actions, X, n, max_iter).r2 for n in range(1, max_synergies + 1)])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import choices
+from . import constants
 from .params import TaskParams
 
 # Unit direction of target n on each plane as a function of theta_n, per convention.
@@ -35,6 +35,6 @@ def target_positions(task: TaskParams, home: np.ndarray) -> np.ndarray:
         return np.asarray(task.targets, dtype=float).reshape(-1, 3)
     th = direction_angles(task.n_directions)
     d = np.stack(_DIRECTIONS[task.direction_convention][task.target_set](np.sin(th), np.cos(th)), axis=1)
-    raise_z = choices.UPPER_RAISE if task.target_set == "upper" else 0.0
-    out: np.ndarray = np.asarray(home, dtype=float) + choices.TARGET_RADIUS * d + np.array([0.0, 0.0, raise_z])
+    raise_z = constants.UPPER_RAISE if task.target_set == "upper" else 0.0
+    out: np.ndarray = np.asarray(home, dtype=float) + constants.TARGET_RADIUS * d + np.array([0.0, 0.0, raise_z])
     return out

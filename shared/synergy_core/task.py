@@ -17,13 +17,13 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from . import choices
+from . import constants
 from .arm import ArmSpec, build_model
 from .kinematics import HandKinematics
 from .params import ArmParams, TaskParams
 from .targets import target_positions
 
-OBS_DIM = 2 * choices.N_JOINTS + 3 + 1
+OBS_DIM = 2 * constants.N_JOINTS + 3 + 1
 
 
 @dataclass(frozen=True)
@@ -32,13 +32,13 @@ class ReachingTask:
 
     targets: np.ndarray  # (N, 3)
     home: np.ndarray  # (3,) q_initial
-    velocity_term: str = choices.DEFAULT_VELOCITY_TERM
-    hand_reading: str = choices.DEFAULT_HAND_READING
-    k1: float = choices.K1_VELOCITY
-    k2: float = choices.K2_EFFORT
-    dt: float = choices.CONTROL_DT
-    t_target: int = choices.TARGET_STEP
-    t_finish: int = choices.EPISODE_STEPS
+    velocity_term: str = constants.DEFAULT_VELOCITY_TERM
+    hand_reading: str = constants.DEFAULT_HAND_READING
+    k1: float = constants.K1_VELOCITY
+    k2: float = constants.K2_EFFORT
+    dt: float = constants.CONTROL_DT
+    t_target: int = constants.TARGET_STEP
+    t_finish: int = constants.EPISODE_STEPS
 
     @classmethod
     def from_params(cls, task: TaskParams, arm: ArmSpec) -> "ReachingTask":
@@ -130,7 +130,7 @@ class ReachEnv(gym.Env):
         self.data = mujoco.MjData(self.model)
         self.kin = HandKinematics.from_model(self.model)
         self.task = ReachingTask.from_params(task_params, self.arm)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (choices.N_JOINTS,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (constants.N_JOINTS,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
         self._target = self.task.targets[0]
         self._step = 0

@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from . import choices
+from . import constants
 from .arm import ArmSpec, build_model
 from .kinematics import HandKinematics
 from .params import ArmParams, TaskParams
@@ -60,14 +60,14 @@ class ReachVecEnv(VecEnv):
         self._raw_effort = effort_on == "raw"
         # "raw": SB3 clips to the action space, so a wide one lets the sampled action
         # through to the reward; the physics still clamps the control to [-1, 1].
-        bound = choices.RAW_ACTION_BOUND if self._raw_effort else 1.0
+        bound = constants.RAW_ACTION_BOUND if self._raw_effort else 1.0
         super().__init__(
             n_envs,
             spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32),
-            spaces.Box(-bound, bound, (choices.N_JOINTS,), np.float32),
+            spaces.Box(-bound, bound, (constants.N_JOINTS,), np.float32),
         )
         self._rng = np.random.default_rng(seed)
-        self._actions = np.zeros((n_envs, choices.N_JOINTS))
+        self._actions = np.zeros((n_envs, constants.N_JOINTS))
         self._sampled = self._actions
         self._state_out = np.empty((n_envs, 1, self.sim.nstate))
         self._start_episodes()

@@ -269,19 +269,6 @@ def release_to_parent(s: Session, job_id: uuid.UUID, owner: str, stage: str, sta
     return res.rowcount == 1
 
 
-def advance_stage(s: Session, job_id: uuid.UUID, from_stage: str, to_stage: str, state: dict[str, Any] | None = None, progress: float | None = None, message: str | None = None) -> bool:
-    """Move an orchestrating job on by one stage; of several callers exactly one wins."""
-    values: dict[str, Any] = {"stage": to_stage, "updated_at": db_now(s)}
-    if state is not None:
-        values["state"] = state
-    if progress is not None:
-        values["progress"] = progress
-    if message is not None:
-        values["message"] = message
-    res = s.execute(update(Job).where(Job.id == job_id, Job.status == "running", Job.stage == from_stage, Job.lease_owner.is_(None)).values(**values).execution_options(synchronize_session=False))
-    return res.rowcount == 1
-
-
 class Conflict(Exception):
     pass
 

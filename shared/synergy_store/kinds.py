@@ -133,6 +133,7 @@ KINDS: dict[str, Kind] = {
             summary="The paper end to end: policies, synergies, maps, table 3, figures.",
         ),
         Kind("sweep_cell", None, COMPUTE_QUEUE, "step", "generalization", summary="One cell of a sweep's map."),
+        Kind("sweep_chunk", None, COMPUTE_QUEUE, "step", "generalization", summary="Cells of a sweep's map, searched batched; one generalization per cell."),
     )
 }
 PUBLIC_KINDS: tuple[str, ...] = tuple(name for name, k in KINDS.items() if k.params is not None)

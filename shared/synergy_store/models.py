@@ -152,6 +152,9 @@ class SynergySetRow(_Output, Base):
 class Generalization(_Output, Base):
     __tablename__ = "generalizations"
 
+    # A sweep's chunk job stores one row per cell it searched.
+    job_id: Mapped[uuid.UUID] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+
     # Columns per repertory (a sweep cell is [L_h, L_s]).
     n_synergies: Mapped[list[Any]] = mapped_column(JSON)
     generations: Mapped[int] = mapped_column(Integer)

@@ -185,6 +185,11 @@ def output_of_job(s: Session, table: type, job_id: uuid.UUID) -> Any:
     return s.scalars(select(table).where(table.job_id == job_id)).first()
 
 
+def outputs_of_job(s: Session, table: type, job_id: uuid.UUID) -> list[Any]:
+    """Every row of ``table`` a job stored, in the order it stored them."""
+    return list(s.scalars(select(table).where(table.job_id == job_id).order_by(table.created_at, table.id)))
+
+
 def resolve(s: Session, table: type, ref: str) -> Any:
     """A reference names an output by its own id or by the id of the job that made it."""
     try:

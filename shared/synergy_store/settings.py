@@ -30,6 +30,17 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=1, le=65535)
     embedded_worker: bool | None = Field(default=None, description="`synergy serve` also starts a worker; default: on for the embedded broker.")
     worker_concurrency: int = Field(default=1, ge=1, le=64)
+    sweep_chunks: int = Field(
+        default=0,
+        ge=0,
+        le=10_000,
+        description=(
+            "Jobs a sweep's cells run in, each searching its cells batched as `synergy sweep` does: 0 one per worker slot "
+            "(worker_concurrency; set it to the slots of all workers for a cluster). A job of one cell is that cell's "
+            "`sweep_cell` job, so a number at least the map's cells runs every cell as its own job. A map whose searches "
+            "start from their neighbours' answers (cma.init='neighbour') is always one job."
+        ),
+    )
     worker_nice: int = Field(default=10, ge=0, le=19, description="`synergy worker` lowers its CPU priority by this much (0: not at all).")
     api_workers: int = Field(default=1, ge=1, le=64, description="API processes `synergy serve` starts (uvicorn workers).")
     lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
@@ -46,6 +57,7 @@ class Settings(BaseSettings):
     job_deadline_extract: float = Field(default=2 * HOUR, gt=0, description="Seconds an extract job may run.")
     job_deadline_generalize: float = Field(default=DAY, gt=0, description="Seconds a generalize job may run.")
     job_deadline_sweep_cell: float = Field(default=DAY, gt=0, description="Seconds one cell of a sweep may run.")
+    job_deadline_sweep_chunk: float = Field(default=7 * DAY, gt=0, description="Seconds one chunk of a sweep's cells may run.")
     job_deadline_sweep: float = Field(default=7 * DAY, gt=0, description="Seconds a sweep, all its cells, may run.")
     job_deadline_experiment: float = Field(default=14 * DAY, gt=0, description="Seconds an experiment, all its steps, may run.")
     visibility_timeout: int = Field(default=7 * 24 * 3600, description="Redis redelivery delay; longer than any task.")
@@ -119,6 +131,9 @@ class Settings(BaseSettings):
         if self.auth == "off":
             return "auth: off (SYNERGY_AUTH=off, bound to localhost only)"
         return "auth: off (embedded default, bound to localhost only)"
+
+    def sweep_chunk_count(self) -> int:
+        return self.sweep_chunks or self.worker_concurrency
 
     def job_deadlines(self) -> dict[str, float]:
         """Kind -> seconds a running job of that kind may run (``SYNERGY_JOB_DEADLINE_<KIND>``)."""

@@ -13,7 +13,8 @@ import httpx
 import numpy as np
 import pytest
 
-from synergy_store import jobs, keys, series
+from service.fakes import generalization_result
+from synergy_store import jobs, keys, outputs, series
 from synergy_store.db import session_scope
 from synergy_store.settings import Settings
 
@@ -153,6 +154,28 @@ def test_sweep_cells_turn_from_pending_to_done_as_the_series_grows(page: Any, si
     assert best.count() == 1 and (best.get_attribute("data-lh"), best.get_attribute("data-ls")) == ("2", "1")
     assert page.locator('td[data-lh="1"][data-ls="1"] a').get_attribute("href") == f"/ui/jobs/{cells[(1, 1)]}"
     shot(page, "sweep_filling")
+
+
+def test_a_cell_of_a_chunk_job_links_to_its_own_result(page: Any, site: tuple[str, Settings]) -> None:
+    """A chunk job stores several cells: the map's link names the cell, and the job's page
+    shows that cell's errors, not the chunk's first."""
+    base, settings = site
+    params = {"sources": ["a", "b"], "lh_values": [0, 1], "ls_values": [0, 1], "task": {"target_set": "frontal"}}
+    with session_scope(settings.database_url) as s:
+        sw = jobs.create_job(s, "sweep", params)
+        jobs.claim(s, sw.id, "test", 60)
+        chunk = jobs.create_job(s, "sweep_chunk", {}, parent_id=sw.id, role="chunk:0")
+        rows = {tuple(c): outputs.save_generalization(s, chunk.id, generalization_result(c, seed=i)).id for i, c in enumerate(([1, 0], [1, 1]))}
+        for (lh, ls), gid in rows.items():
+            series.append(s, sw.id, [{"L_h": lh, "L_s": ls, "target_error_cm": {"mean": 1.0 + lh + ls, "std": 0.1}, "home_error_cm": {"mean": 0.5, "std": 0.1},
+                                      "job_id": str(chunk.id), "generalization_id": str(gid), "chunk": True}])
+    page.goto(f"{base}/ui/jobs/{sw.id}")
+    link = page.locator('td[data-lh="1"][data-ls="1"] a')
+    link.wait_for(timeout=6000)
+    assert link.get_attribute("href") == f"/ui/jobs/{chunk.id}?generalization={rows[(1, 1)]}"
+    link.click()
+    page.wait_for_selector("table.errors")
+    assert "L = 1 + 1" in page.locator("h2", has_text="errors per target").inner_text()
 
 
 def test_nulls_show_as_na_never_zero(page: Any, site: tuple[str, Settings], experiment: dict) -> None:

@@ -8,7 +8,7 @@ import uuid
 import numpy as np
 from sqlalchemy.orm import Session
 
-from synergy_core.results import EvaluationResult, ExtractionResult, SynergySet, TrainResult
+from synergy_core.results import EvaluationResult, ExtractionResult, GeneralizationResult, SynergySet, TrainResult
 from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy
 from synergy_store import jobs, outputs
 from synergy_store.models import Policy
@@ -56,3 +56,14 @@ def add_policy(s: Session, junk: bool = False) -> uuid.UUID:
     shipped = load_shipped_policy(SHIPPED_POLICY_DIR / "original_horizontal.pt")
     tr = TrainResult(policy_zip=shipped.policy_zip, config=shipped.config, learning_curve=[{"steps": 1.0}], steps=1000, wall_time_s=1.0)
     return outputs.save_policy(s, jid, tr, {"name": "original"}, "horizontal").id
+
+
+def generalization_result(n_synergies: list[int], seed: int = 0) -> GeneralizationResult:
+    """A stand-in cell result of the stored shapes (1 repeat, 8 targets, 100 steps)."""
+    rng = np.random.default_rng(seed)
+    lp = sum(n_synergies)
+    return GeneralizationResult(
+        targets=rng.random((8, 3)), h=rng.random((1, 8, lp)), torques=rng.uniform(-1, 1, (1, 8, 100, 7)), hand=rng.random((1, 8, 101, 3)),
+        target_error_cm=rng.random((1, 8)), home_error_cm=rng.random((1, 8)), fitness_history=rng.random((1, 2, 8)), error_history_cm=rng.random((1, 2, 8)),
+        mean_snapshots=rng.random((1, 8, 1, lp)), snapshot_generations=[1], n_synergies=list(n_synergies), generations=2,
+    )

@@ -14,7 +14,7 @@ from synergy_store.db import dispose_all, get_engine
 from synergy_store.models import Base
 
 TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series"}
-HEAD = "0004"
+HEAD = "0005"
 
 
 def _tables(url: str) -> set[str]:
@@ -80,5 +80,36 @@ def test_a_stored_policy_keeps_its_weights_down_to_the_zip_and_back(tmp_path: Pa
             after = load_weights(conn.execute(text("SELECT weights FROM policies")).scalar_one())
         for state in (zipped, after):
             assert state.keys() == before.keys() and all(th.equal(state[k], before[k]) for k in before)
+    finally:
+        dispose_all()
+
+
+def test_downgrading_below_0005_drops_a_chunks_cells_and_keeps_single_results(tmp_path: Path) -> None:
+    """0005 lets a sweep's chunk job store one generalization per cell; below it job_id is
+    unique again: the downgrade deletes the chunk's cells and keeps every job's only one."""
+    from sqlalchemy import func, select
+
+    from synergy_store import jobs, outputs
+    from synergy_store.db import session_scope
+    from synergy_store.models import Generalization
+
+    from .fakes import generalization_result
+
+    url = f"sqlite:///{tmp_path / 'g.sqlite'}"
+    try:
+        migrate.upgrade(url)
+        with session_scope(url) as s:
+            chunk = jobs.create_job(s, "sweep_chunk", {}).id
+            for cell in ([1, 0], [1, 1]):
+                outputs.save_generalization(s, chunk, generalization_result(cell))
+            alone = outputs.save_generalization(s, jobs.create_job(s, "generalize", {}).id, generalization_result([2])).id
+        migrate.downgrade(url, "0004")
+        assert migrate.current(url) == "0004"
+        t = Generalization.__table__
+        with get_engine(url).connect() as conn:
+            assert conn.execute(select(t.c.id)).scalars().all() == [alone]
+            assert conn.execute(select(func.count()).select_from(t).where(t.c.job_id == chunk)).scalar() == 0
+        migrate.upgrade(url)
+        _no_diff(url)
     finally:
         dispose_all()

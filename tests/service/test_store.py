@@ -134,8 +134,9 @@ def test_stage_advances_once(settings: Settings) -> None:
     with session_scope(settings.database_url) as s:
         jobs.claim(s, jid, "w", 30)
         assert jobs.release_to_parent(s, jid, "w", "cells", {}, "waiting")
-        assert jobs.advance_stage(s, jid, "cells", "done")
-        assert not jobs.advance_stage(s, jid, "cells", "done")
+        # the advance that takes the waiting job wins; one more finds it taken
+        assert jobs.take_for_advance(s, jid, "w2", "cells", 30)
+        assert not jobs.take_for_advance(s, jid, "w3", "cells", 30)
 
 
 def test_cursor_pagination_is_stable_and_rejects_junk(settings: Settings) -> None:

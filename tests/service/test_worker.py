@@ -40,7 +40,8 @@ def test_generalize_runs_and_reads_back(client: TestClient, celery_worker: Any, 
     assert np.array(g["torques"]).shape == (1, 8, 100, 7) and np.isfinite(np.array(g["target_error_cm"])).all()
 
 
-def test_sweep_fans_cells_out_as_child_jobs(client: TestClient, celery_worker: Any, synergies: list[str]) -> None:
+def test_sweep_fans_cells_out_as_child_jobs(client: TestClient, celery_worker: Any, settings: Settings, synergies: list[str]) -> None:
+    settings.sweep_chunks = 1000  # every cell its own job (test_sweep_chunks: cells in chunks)
     body = {"kind": "sweep", "params": {"sources": synergies, "lh_values": [0, 1], "ls_values": [0, 1], "cma": CMA}}
     job = wait_for(client, client.post("/jobs", json=body).json()["id"])
     assert job["status"] == "succeeded", job
@@ -141,12 +142,12 @@ def test_a_real_divergence_fails_the_job_readably_and_the_worker_runs_the_next(
     No request parameter can do this (torques are clipped, link lengths bounded), hence the
     patched gear table; tests/integration/test_physics_blowup.py gets a blow-up from a
     stored input instead, with nothing patched."""
-    from synergy_core import choices
+    from synergy_core import constants
 
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working folder
     body = {"kind": "generalize", "params": {"repertories": [{"source": synergies[0], "n_synergies": 2}], "cma": CMA}}
     with monkeypatch.context() as m:
-        m.setattr(choices, "MOTOR_GEARS", tuple(g * 1e9 for g in choices.MOTOR_GEARS))
+        m.setattr(constants, "MOTOR_GEARS", tuple(g * 1e9 for g in constants.MOTOR_GEARS))
         bad = wait_for(client, client.post("/jobs", json=body).json()["id"])
     assert bad["status"] == "failed" and bad["outputs"] == [], bad
     assert bad["error"].startswith("PhysicsError: the simulation diverged") and "Traceback" not in bad["error"]
@@ -160,7 +161,7 @@ def test_synergy_rows_are_1400_by_l(synergies: list[str], client: TestClient) ->
     assert W.shape == (ROWS, 2)
 
 
-def test_a_failed_step_ends_the_parent_at_once_and_stops_its_siblings(client: TestClient, celery_app: Any, monkeypatch: pytest.MonkeyPatch, synergies: list[str]) -> None:
+def test_a_failed_step_ends_the_parent_at_once_and_stops_its_siblings(client: TestClient, celery_app: Any, settings: Settings, monkeypatch: pytest.MonkeyPatch, synergies: list[str]) -> None:
     from celery.contrib.testing.worker import start_worker
 
     from synergy_worker import steps
@@ -172,6 +173,7 @@ def test_a_failed_step_ends_the_parent_at_once_and_stops_its_siblings(client: Te
         return _slow_step(ctx)
 
     monkeypatch.setitem(steps.STEPS, "sweep_cell", cell)
+    settings.sweep_chunks = 1000  # every cell its own job, side by side
     body = {"kind": "sweep", "params": {"sources": synergies, "lh_values": [1], "ls_values": [0, 1], "cma": CMA}}
     with start_worker(celery_app, pool="threads", concurrency=3, perform_ping_check=False, queues=["train", "compute"], shutdown_timeout=30.0):
         t0 = time.monotonic()

@@ -81,26 +81,35 @@ def _get(s: Session, table: type, ident: str) -> Any:
 
 
 def sweep_start(ctx: JobContext) -> Step:
-    from synergy_core.sweep import cells
+    from synergy_core.sweep import chunks
 
     p = SweepParams.model_validate(ctx.params)
-    if p.cma.init == "neighbour":
-        raise ValueError(
-            "cma.init='neighbour' starts each cell from its neighbour's answers, so its cells cannot run as "
-            "independent child jobs; use cma.init='zero' here (cma.stop='converged' still ends searches early), "
-            "or run the map with `synergy sweep`"
-        )
     with ctx.reads() as s:  # pin the sources to synergy-set ids once, for every cell
         sources = [str(load_synergy_row(s, ref).id) for ref in p.sources]
     p = p.model_copy(update={"sources": sources})
     body = p.model_dump(mode="json")
-    kids = [Child(f"cell:{lh}:{ls}", "sweep_cell", {"sweep": body, "L_h": lh, "L_s": ls}) for lh, ls in cells(p)]
-    return Next("cells", kids, (0.02, 0.95), f"{len(kids)} cells fanned out", {"sweep": body})
+    kids = [_chunk_child(body, i, chunk) for i, chunk in enumerate(chunks(p, ctx.settings.sweep_chunk_count()))]
+    cells = sum(len(c.params.get("cells", [None])) for c in kids)
+    return Next("cells", kids, (0.02, 0.95), f"{cells} cells in {len(kids)} jobs", {"sweep": body})
+
+
+def _chunk_child(body: dict[str, Any], index: int, chunk: list[tuple[int, int]]) -> Child:
+    """A chunk of one cell is that cell's own job; a larger one searches its cells batched."""
+    if len(chunk) == 1:
+        ((lh, ls),) = chunk
+        return Child(f"cell:{lh}:{ls}", "sweep_cell", {"sweep": body, "L_h": lh, "L_s": ls})
+    return Child(f"chunk:{index}", "sweep_chunk", {"sweep": body, "cells": [list(c) for c in chunk]})
+
+
+def map_cells(s: Session, kids: list[Job]) -> dict[tuple[int, int], Any]:
+    """Every cell result a sweep's children stored (one per cell job, several per chunk)."""
+    rows = [row for k in kids if k.kind in ("sweep_cell", "sweep_chunk") for row in outputs.outputs_of_job(s, Generalization, k.id)]
+    return {(int(r.n_synergies[0]), int(r.n_synergies[1])): outputs.load_generalization(s, r) for r in rows}
 
 
 def sweep_cells(ctx: JobContext, kids: Kids) -> dict[tuple[int, int], Any]:
     with ctx.reads() as s:
-        return {(int(k.params["L_h"]), int(k.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, k)) for k in kids.values() if k.kind == "sweep_cell"}
+        return map_cells(s, list(kids.values()))
 
 
 def sweep_finish(ctx: JobContext, kids: Kids) -> Step:
@@ -203,10 +212,7 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     for step in graph.sweep_stage(plan):
         if isinstance(step, graph.Sweep):
             sp = plan.sweep_params(step.target_set)
-            # The cells fan out as independent jobs, so a preset's neighbour warm start (fast)
-            # becomes searches from 0 here, under the same stopping rule.
-            cma = sp.cma.model_copy(update={"init": "zero"})
-            params = sp.model_copy(update={"sources": [syn[k] for k in sp.sources], "cma": cma}).model_dump(mode="json")
+            params = sp.model_copy(update={"sources": [syn[k] for k in sp.sources]}).model_dump(mode="json")
         elif isinstance(step, graph.Transfer):
             params = pinned(plan.transfer_params(step.arm))
         else:
@@ -231,8 +237,7 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
         for step, k in steps(kids):
             if isinstance(step, graph.Sweep):
                 row = _out(s, Sweep, k)
-                cells = {(int(c.params["L_h"]), int(c.params["L_s"])): outputs.load_generalization(s, _out(s, Generalization, c)) for c in store.children(s, k.id)}
-                sweeps[step.target_set] = (outputs.load_sweep(s, row), cells)
+                sweeps[step.target_set] = (outputs.load_sweep(s, row), map_cells(s, store.children(s, k.id)))
                 sweep_ids[step.target_set] = str(row.id)
             elif isinstance(step, (graph.Transfer, graph.Progress)):
                 gens[step] = outputs.load_generalization(s, _out(s, Generalization, k))

@@ -1,8 +1,8 @@
 """What a job appends to its series (``GET /jobs/{id}/series``) as it runs.
 
 train: one point per PPO update, from the row the training callback reports; generalize:
-one per reported CMA-ES generation; sweep: one per finished cell, written by the cell's
-job into its parent's series with the cell's outputs; experiment: one per stage it starts
+one per reported CMA-ES generation; sweep: one per finished cell, written by the cell's (or
+its chunk's) job into its parent's series with the cell's outputs; experiment: one per stage it starts
 and one when it finishes.
 """
 
@@ -39,7 +39,8 @@ def append(s: Session, job_id: uuid.UUID, points: list[dict[str, Any]]) -> None:
 
 
 def append_cell(s: Session, cell_job_id: uuid.UUID, generalization_id: uuid.UUID, point: dict[str, Any]) -> None:
-    """A finished sweep cell, into its sweep's series (links to the cell's job and result)."""
+    """A finished sweep cell, into its sweep's series (links to the job that searched it and
+    the cell's result)."""
     parent = s.get(Job, cell_job_id).parent_id  # type: ignore[union-attr]
     if parent is not None:
         store.append(s, parent, [{**point, "job_id": str(cell_job_id), "generalization_id": str(generalization_id)}])

@@ -168,4 +168,41 @@ def sweep_cell(ctx: JobContext) -> Writer:
     return write
 
 
-STEPS = {"train": train, "evaluate": evaluate, "extract": extract, "generalize": generalize, "sweep_cell": sweep_cell}
+def sweep_chunk(ctx: JobContext) -> Writer:
+    """Several cells of a sweep, searched in one batched core call as ``synergy sweep`` does.
+    Each cell's result is stored, and put into the sweep's series, as it ends (each in its
+    own transaction, while the job still holds its lease), so a chunk run again after its
+    worker died searches only the cells it had not stored."""
+    from synergy_core.sweep import cell_point, sweep as run
+
+    from synergy_store import jobs as store
+    from synergy_store.db import session_factory
+    from synergy_store.models import Generalization
+
+    from .runner import LeaseLost, commit_retrying
+
+    p = SweepParams.model_validate(ctx.params["sweep"])
+    chunk = [(int(lh), int(ls)) for lh, ls in ctx.params["cells"]]
+    with ctx.reads() as s:
+        sources = [outputs.load_extraction(s, load_synergy_row(s, ref)) for ref in p.sources]
+        stored = {(int(r.n_synergies[0]), int(r.n_synergies[1])): r for r in outputs.outputs_of_job(s, Generalization, ctx.job_id)}
+        # neighbour starts need the answers of the cells searched before the crash
+        done = {c: outputs.load_generalization(s, r).h for c, r in stored.items()} if p.cma.init == "neighbour" else {}
+    writes = session_factory(ctx.settings.database_url, write=True)
+
+    def store_cell(cell: tuple[int, int], result: Any) -> None:
+        def write(s: Session) -> None:
+            if not store.heartbeat(s, ctx.job_id, ctx.owner, ctx.settings.lease_seconds).owned:
+                raise LeaseLost(ctx.job_id)
+            row = outputs.save_generalization(s, ctx.job_id, result)
+            series.append_cell(s, ctx.job_id, row.id, cell_point(*cell, result) | {"chunk": True})
+
+        commit_retrying(writes, write)
+
+    todo = [c for c in chunk if c not in stored]
+    if todo:
+        run(sources, p, ctx.reporter, done=done, only=todo, on_cell=store_cell)
+    return lambda s: None
+
+
+STEPS = {"train": train, "evaluate": evaluate, "extract": extract, "generalize": generalize, "sweep_cell": sweep_cell, "sweep_chunk": sweep_chunk}

@@ -2,8 +2,9 @@
 
 Both executors walk these stages in order: ``run_experiment`` in-process into a folder,
 the job service as child jobs, one per key, whose ``role`` is the key's text
-(``StepKey.role``, read back with ``parse_role``). A stage's steps depend only on the
-stages before it.
+(``StepKey.role``, read back with ``parse_role``). Each key names what it makes
+(``output``, the stored type) and the steps whose outputs it reads (``inputs``); a stage's
+steps read only the stages before it.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Union, cast, get_args, get_type_hints
 
 from ..params import ArmName, TargetSetName, TaskParams
-from .plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS, ExperimentPlan
+from .plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS, ExperimentPlan, policy_key
 
 
 @dataclass(frozen=True)
@@ -21,17 +22,22 @@ class _Step:
 
     prefix: ClassVar[str]
     kind: ClassVar[str]  # the job kind that runs it as a child job
+    output: ClassVar[str]  # what it makes: a policy, a synergy set, an evaluation, ...
 
     @property
     def role(self) -> str:
         return ":".join((self.prefix, *(str(getattr(self, f.name)) for f in fields(self))))
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        """The steps whose outputs this one reads."""
+        return ()
 
 
 @dataclass(frozen=True)
 class Train(_Step):
     """Train (or load) one policy of ``plan.train``."""
 
-    prefix, kind = "train", "train"
+    prefix, kind, output = "train", "train", "policy"
     policy: str
 
 
@@ -39,17 +45,23 @@ class Train(_Step):
 class Extract(_Step):
     """Synergies of a trained policy, from its 8 trials on its own targets."""
 
-    prefix, kind = "extract", "extract"
+    prefix, kind, output = "extract", "extract", "synergy_set"
     policy: str
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        return (Train(self.policy),)
 
 
 @dataclass(frozen=True)
 class Evaluate(_Step):
     """A policy's deterministic trials on the 8 targets of one plane (table 3's policy rows)."""
 
-    prefix, kind = "evaluate", "evaluate"
+    prefix, kind, output = "evaluate", "evaluate", "evaluation"
     source: TargetSetName
     target_set: TargetSetName
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        return (Train(policy_key("original", self.source)),)
 
     def task(self) -> TaskParams:
         return TaskParams(target_set=self.target_set)
@@ -59,8 +71,11 @@ class Evaluate(_Step):
 class Evaluate32(_Step):
     """A policy's trials on 32 directions of its own plane (figure 3's fans)."""
 
-    prefix, kind = "evaluate32", "evaluate"
+    prefix, kind, output = "evaluate32", "evaluate", "evaluation"
     source: TargetSetName
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        return (Train(policy_key("original", self.source)),)
 
     def task(self) -> TaskParams:
         return TaskParams(target_set=self.source, n_directions=32)
@@ -70,23 +85,32 @@ class Evaluate32(_Step):
 class Sweep(_Step):
     """One plane's error map over (L_h, L_s)."""
 
-    prefix, kind = "sweep", "sweep"
+    prefix, kind, output = "sweep", "sweep", "sweep"
     target_set: TargetSetName
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        return tuple(Extract(source) for source in plan.sweep_params(self.target_set).sources)
 
 
 @dataclass(frozen=True)
 class Transfer(_Step):
     """Another arm's synergies on the original arm (figure 7)."""
 
-    prefix, kind = "transfer", "generalize"
+    prefix, kind, output = "transfer", "generalize", "generalization"
     arm: ArmName
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        return tuple(Extract(r.source) for r in plan.transfer_params(self.arm).repertories)
 
 
 @dataclass(frozen=True)
 class Progress(_Step):
     """The one search drawn with its history (the CMA-ES progress figure)."""
 
-    prefix, kind = "progress", "generalize"
+    prefix, kind, output = "progress", "generalize", "generalization"
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        return tuple(Extract(r.source) for r in plan.progress_params().repertories)
 
 
 StepKey = Union[Train, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress]

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, cast
 
-from .. import budgets, choices
+from .. import budgets, constants
 from ..params import ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TargetSetName, TaskParams, TrainParams
 from ..training.shipped import shipped_policy_path
 
@@ -112,7 +112,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
         train=train,
         generations=params.generations or preset.generations,
         repeats=params.repeats or preset.repeats,
-        grid_max=params.grid_max if params.grid_max is not None else min(preset.grid_max, choices.MAX_SYNERGIES),
+        grid_max=params.grid_max if params.grid_max is not None else min(preset.grid_max, constants.MAX_SYNERGIES),
         arm_transfer=transfer,
         nmf_max_iter_r2=preset.nmf_max_iter_r2,
         cells_mode=preset.cells,

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 from .. import figures
 from ..arm import ArmSpec
-from ..generalize import Arena, combine
+from ..generalize import Simulators, combine
 from ..params import TaskParams
 from ..results import EvaluationResult, ExtractionResult, GeneralizationResult, SweepResult
 from ..simulate import simulate_controls
@@ -87,8 +87,8 @@ def _cma_progress(plan: ExperimentPlan, extractions: dict[str, ExtractionResult]
     gp = plan.progress_params()
     W = combine([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories])
     arm = ArmSpec()
-    arena = Arena.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
+    sims = Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
     try:
-        return figures.cma_progress_png(searched, W, lambda torques: simulate_controls(arena.sim, arena.kin, torques).hand, (0, 2), home=arm.hand_home)
+        return figures.cma_progress_png(searched, W, lambda torques: simulate_controls(sims.sim, sims.kin, torques).hand, (0, 2), home=arm.hand_home)
     finally:
-        arena.close()
+        sims.close()

@@ -11,7 +11,7 @@ from matplotlib import colormaps
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.cm import ScalarMappable
 
-from .. import choices
+from .. import constants
 from ..results import GeneralizationResult
 from ..synergies import decode
 from ._common import AXES, equal_3d, message_axes, new_figure, plain_log, renders, to_png
@@ -70,7 +70,7 @@ def cma_progress_png(
     generations: Sequence[int] | None = None,
     home: np.ndarray | None = None,
     view: str = "3d",
-    t_target: int | None = choices.TARGET_STEP,
+    t_target: int | None = constants.TARGET_STEP,
     title: str = "CMA-ES progress",
 ) -> bytes:
     """Left: best-sample target error (cm, log) and return per generation, median and bands
@@ -79,7 +79,7 @@ def cma_progress_png(
     coloured by generation, plus the search's final answer (``result.hand``).
 
     ``W`` (2MT, L') is the repertory the search used; ``simulate_hand(torques (B,T,7)) ->
-    hand (B,T+1,3)`` runs them (e.g. ``simulate_controls(arena.sim, arena.kin, a).hand``).
+    hand (B,T+1,3)`` runs them (e.g. ``simulate_controls(sims.sim, sims.kin, a).hand``).
     ``view`` is "3d" or "plane" (2-D, on the plane the targets span).
     """
     if view not in ("3d", "plane"):

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from .. import choices
+from .. import constants
 from ..targets import direction_angles
 from ._common import message_axes, new_figure, renders, to_png
 
@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 POSITIVE, NEGATIVE = "tab:red", "tab:blue"
 
 
-def split_synergy(W: np.ndarray, n_joints: int = choices.N_JOINTS) -> tuple[np.ndarray, np.ndarray]:
+def split_synergy(W: np.ndarray, n_joints: int = constants.N_JOINTS) -> tuple[np.ndarray, np.ndarray]:
     """W (2MT, L) -> a+ (L, T, M) and a- (L, T, M): rows t*M + m, a+ block then a- block."""
     W = np.asarray(W, dtype=float)
     if W.ndim != 2 or W.shape[0] % (2 * n_joints):
@@ -37,8 +37,8 @@ def synergy_waveforms_png(
     W: np.ndarray,
     title: str = "Spatiotemporal synergies",
     *,
-    dt: float = choices.CONTROL_DT,
-    joint_names: tuple[str, ...] = choices.JOINT_NAMES,
+    dt: float = constants.CONTROL_DT,
+    joint_names: tuple[str, ...] = constants.JOINT_NAMES,
 ) -> bytes:
     """A grid: one column per synergy, one row per joint; in each panel the positive part
     a+ (up, red) and the negative part a- (drawn downward, blue) over time. One y-scale

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import choices
+from .. import constants
 from ._common import AXES, direction_colors, equal_3d, new_figure, renders, to_png
 
 # (horizontal axis, vertical axis, panel title) of the three projections
@@ -66,7 +66,7 @@ def hand_trajectories_png(
     home: np.ndarray | None = None,
     title: str = "Hand trajectories",
     *,
-    t_target: int | None = choices.TARGET_STEP,
+    t_target: int | None = constants.TARGET_STEP,
     projections: bool = True,
 ) -> bytes:
     """Hand paths (N,T+1,3) to targets (N,3) in 3-D; with ``projections`` also the three 2-D views.
@@ -100,7 +100,7 @@ def hand_trajectories_sets_png(
     home: np.ndarray | None = None,
     title: str = "Hand trajectories on every target plane",
     *,
-    t_target: int | None = choices.TARGET_STEP,
+    t_target: int | None = constants.TARGET_STEP,
 ) -> bytes:
     """Several target sets (name -> (hand (N,T+1,3), targets (N,3))) side by side:
     a 3-D view on top and, below, the projection on the plane the set's targets span."""

@@ -24,7 +24,7 @@ import torch as th
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from .. import choices
+from .. import constants
 from ..arm import ArmSpec
 from ..params import TrainParams
 from ..ppo_presets import PPOHyperparams
@@ -43,9 +43,9 @@ def obs_scaling(arm: ArmSpec) -> dict[str, list[float]]:
     theta in rad is already O(1); theta_dot / QVEL_SCALE; (q_target - q_initial) / l;
     phi in [0, 1] -> [-1, 1].
     """
-    n = choices.N_JOINTS
+    n = constants.N_JOINTS
     offset = [0.0] * (2 * n) + [float(x) for x in arm.hand_home] + [0.5]
-    scale = [1.0] * n + [QVEL_SCALE] * n + [choices.TARGET_RADIUS] * 3 + [0.5]
+    scale = [1.0] * n + [QVEL_SCALE] * n + [constants.TARGET_RADIUS] * 3 + [0.5]
     return {"offset": offset, "scale": scale}
 
 
@@ -175,13 +175,13 @@ def load_weights(weights: bytes) -> dict[str, th.Tensor]:
 def _network(config: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box, dict[str, Any]]:
     """The observation and action spaces and the SB3 ``policy_kwargs`` a config describes."""
     hp, scaling = PPOHyperparams.from_record(config["hyperparams"]), config["obs_scaling"]
-    n_obs = len(scaling["offset"]) if scaling else 2 * choices.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
+    n_obs = len(scaling["offset"]) if scaling else 2 * constants.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
     scaling = {"offset": scaling["offset"], "scale": scaling["scale"]} if scaling else None
     kwargs = _policy_kwargs(hp, scaling, ortho_init=False)  # no init: the weights are loaded next
     # Actions leave predict() clipped to [-1, 1] (the control range) whatever the training
     # space was, so the space here only has to hold that range.
     obs_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float32)
-    act_space = gym.spaces.Box(-1.0, 1.0, (choices.N_JOINTS,), dtype=np.float32)
+    act_space = gym.spaces.Box(-1.0, 1.0, (constants.N_JOINTS,), dtype=np.float32)
     return obs_space, act_space, kwargs
 
 

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Path, Query
 from fastapi.responses import Response
 
 from synergy_core import paper
-from synergy_core.choices import MAX_SYNERGIES
+from synergy_core.constants import MAX_SYNERGIES
 from synergy_store.outputs import get_figure
 
 from ..deps import ReadSession

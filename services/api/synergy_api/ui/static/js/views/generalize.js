@@ -1,5 +1,6 @@
-// A generalize job (or one sweep cell): the CMA-ES curve live from its series, then the
-// errors per target and the hand paths as three projections with the targets.
+// A generalize job (or one sweep cell, or one cell of a chunk job's): the CMA-ES curve
+// live from its series, then the errors per target and the hand paths as three
+// projections with the targets.
 
 import { getJSON } from "../api.js";
 import { lineChart, projections } from "../charts.js";
@@ -26,7 +27,8 @@ export function mount(root, job) {
     async update(j) {
       status = j.status;
       if (j.kind === "generalize") series.follow(() => status);
-      const out = j.outputs.find((o) => o.type === "generalization");
+      const want = new URLSearchParams(location.search).get("generalization"); // one cell of a chunk job
+      const out = j.outputs.find((o) => o.type === "generalization" && (!want || o.id === want));
       if (out && !shown) {
         shown = true;
         render(result, await getJSON(out.url));

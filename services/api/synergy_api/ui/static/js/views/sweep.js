@@ -42,7 +42,9 @@ export class ErrorMap {
       td.style.background = colour(m, ...SCALE_CM);
       td.title = `L_h ${p.L_h}, L_s ${p.L_s}: at the target ${fmtMeanStd(p.target_error_cm)} cm, back home ${fmtMeanStd(p.home_error_cm)} cm`;
       td.dataset.mean = String(m);
-      td.replaceChildren(el("a", { href: `/ui/jobs/${p.job_id}` }, fmt(m, 2)));
+      // A chunk job holds many cells' results: the link names this one.
+      const href = p.chunk ? `/ui/jobs/${p.job_id}?generalization=${p.generalization_id}` : `/ui/jobs/${p.job_id}`;
+      td.replaceChildren(el("a", { href }, fmt(m, 2)));
       if (m !== null && (this.best === null || m < Number(this.best.dataset.mean))) {
         this.best?.classList.remove("best");
         this.best = td;

@@ -112,7 +112,7 @@ MAX_SYNERGIES = 8  # code: L_h and L_s range over 0..8
 CMA_SIGMA0 = 1e-3  # paper
 CMA_GENERATIONS = 500  # paper's figures and the code
 CMA_REPEATS = 3  # code: each error-map cell is 3 runs x 8 targets
-# Ours: searches a map runs at once, all lanes together: big enough to fill the rollout
+# Ours: searches a map runs at once, all cores together: big enough to fill the rollout
 # threads, small enough that progress and cancel checks come every few seconds and memory
 # stays near a hundred MB. A map's results are handed on every chunk of that many searches.
 SEARCHES_PER_CHUNK = 256
