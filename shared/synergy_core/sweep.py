@@ -5,10 +5,11 @@ other and runs CMA-ES for every target and repeat. The searches of all cells sha
 cores, each generation's candidates of many cells in one batched rollout, each core taking
 new searches as its own end. Seeds depend only on (seed, repeat, target), so with searches
 from 0 a cell gives the same numbers alone (``sweep_cell``) or in any chunk of the grid
-(``chunks``, as the service hands cells out) as inside a whole sweep. With ``init="neighbour"`` a cell's searches start from the
-answers of its neighbours (``neighbours``: one synergy fewer of either kind), each search
-from the one that scores best in the cell's own repertory: cells then run in order of L'
-and a cell alone needs its neighbours' answers.
+(``chunks``, as the service hands cells out) as inside a whole sweep. With
+``init="neighbour"`` a cell's searches start from the answers of its neighbours
+(``neighbours``: one synergy fewer of either kind), each search from the one that scores
+best in the cell's own repertory: cells then run in order of L' and a cell alone needs its
+neighbours' answers.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.nd
     return SearchGroup(W=W, targets=targets, repeats=repeats, starts=starts)
 
 
-def _arena(params: SweepParams) -> Simulators:
+def _simulators(params: SweepParams) -> Simulators:
     arm = ArmSpec.from_params(params.arm)
     return Simulators.build(arm, ReachingTask.from_params(params.task, arm))
 
@@ -99,7 +100,7 @@ def sweep_cell(
         raise ValueError(f"cma.init='neighbour': cell ({lh}, {ls}) starts from the answers of cells {parents}; sweep the map as a whole or pass the h of {missing}")
     # every parent is in neighbour_h here (missing is empty), so it is not None
     starts = tuple(warm_start(lh, ls, c, h=np.reshape(cast("dict[Cell, np.ndarray]", neighbour_h)[c], (-1, sum(c)))) for c in parents)
-    sims = _arena(params)
+    sims = _simulators(params)
     try:
         group = cell_group(sources, lh, ls, sims.task.targets, params.cma.repeats, starts)
         result = run_searches([group], sims, params.cma, reporter, keep_history=False)[0]
@@ -175,7 +176,7 @@ def sweep(
     unknown = [c for c in (only or []) if c not in in_grid]
     if unknown:
         raise ValueError(f"cells {unknown} are not in the grid of lh_values {params.lh_values} and ls_values {params.ls_values} (with L' > 0)")
-    sims = _arena(params)
+    sims = _simulators(params)
     targets, repeats = sims.task.targets, params.cma.repeats
     per_chunk = max(1, SEARCHES_PER_CHUNK // (len(targets) * repeats))
     results: dict[Cell, GeneralizationResult] = {}

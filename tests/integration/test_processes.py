@@ -36,7 +36,8 @@ def test_worker_process_runs_jobs_from_the_api(settings: Settings, client: TestC
         body = {"kind": "sweep", "params": {"sources": src, "lh_values": [1], "ls_values": [0, 1], "cma": {"generations": 2}}}
         job = wait_for(client, client.post("/jobs", json=body).json()["id"], timeout=120)
         assert job["status"] == "succeeded", (job, log.read_text()[-2000:])
-        assert len(job["children"]) == 2
+        (chunk,) = job["children"]  # the worker's one slot: both cells in one chunk job
+        assert chunk["kind"] == "sweep_chunk" and len(client.get(chunk["url"]).json()["outputs"]) == 2
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)

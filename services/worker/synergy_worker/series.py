@@ -2,8 +2,8 @@
 
 train: one point per PPO update, from the row the training callback reports; generalize:
 one per reported CMA-ES generation; sweep: one per finished cell, written by the cell's (or
-its chunk's) job into its parent's series with the cell's outputs; experiment: one per stage it starts
-and one when it finishes.
+its chunk's) job into its parent's series with the cell's outputs; experiment: one per
+stage it starts and one when it finishes.
 """
 
 from __future__ import annotations
