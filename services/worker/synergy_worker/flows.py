@@ -88,9 +88,9 @@ def sweep_start(ctx: JobContext) -> Step:
         sources = [str(load_synergy_row(s, ref).id) for ref in p.sources]
     p = p.model_copy(update={"sources": sources})
     body = p.model_dump(mode="json")
-    kids = [_chunk_child(body, i, chunk) for i, chunk in enumerate(chunks(p, ctx.settings.sweep_chunk_count()))]
-    cells = sum(len(c.params.get("cells", [None])) for c in kids)
-    return Next("cells", kids, (0.02, 0.95), f"{cells} cells in {len(kids)} jobs", {"sweep": body})
+    dealt = chunks(p, ctx.settings.sweep_chunk_count())
+    kids = [_chunk_child(body, i, chunk) for i, chunk in enumerate(dealt)]
+    return Next("cells", kids, (0.02, 0.95), f"{sum(map(len, dealt))} cells in {len(kids)} jobs", {"sweep": body})
 
 
 def _chunk_child(body: dict[str, Any], index: int, chunk: list[tuple[int, int]]) -> Child:

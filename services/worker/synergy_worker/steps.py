@@ -11,11 +11,13 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams, SweepParams, TrainParams
+from synergy_store import jobs as store
 from synergy_store import outputs
-from synergy_store.models import Policy, SynergySetRow
+from synergy_store.db import session_factory
+from synergy_store.models import Generalization, Policy, SynergySetRow
 
 from . import series
-from .runner import JobContext, Writer
+from .runner import JobContext, LeaseLost, Writer, commit_retrying
 
 
 class MissingInput(Exception):
@@ -174,12 +176,6 @@ def sweep_chunk(ctx: JobContext) -> Writer:
     own transaction, while the job still holds its lease), so a chunk run again after its
     worker died searches only the cells it had not stored."""
     from synergy_core.sweep import cell_point, sweep as run
-
-    from synergy_store import jobs as store
-    from synergy_store.db import session_factory
-    from synergy_store.models import Generalization
-
-    from .runner import LeaseLost, commit_retrying
 
     p = SweepParams.model_validate(ctx.params["sweep"])
     chunk = [(int(lh), int(ls)) for lh, ls in ctx.params["cells"]]
