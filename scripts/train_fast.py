@@ -4,7 +4,8 @@
     .venv/bin/python scripts/train_fast.py --set n_epochs=10 --set learning_rate=5e-4 --out /tmp/run
 
 Writes to --out: learning_curve.json, evaluation.json (per-target errors of the
-deterministic policy on the training targets), policy.zip, config.json, summary.json.
+deterministic policy on the training targets), policy.zip with its sidecar policy.json (as
+`synergy train` writes them, so the policy can be shipped), config.json, summary.json.
 With --checkpoint-dir it saves a checkpoint every 10 updates there and, run again, resumes
 from the latest one exactly as the uninterrupted run would have gone on.
 """
@@ -17,6 +18,7 @@ import time
 from pathlib import Path
 
 from synergy_core.evaluation import evaluate_policy
+from synergy_core.experiment.files import save_policy
 from synergy_core.params import TrainParams
 from synergy_core.progress import Reporter
 from synergy_core.training import PPOHyperparams, latest_checkpoint, load_policy, resolve, train_policy
@@ -65,8 +67,7 @@ def main() -> None:
     result = train_policy(params, Reporter(progress), hyperparams=hp, checkpoint_dir=ckpt, resume_from=resume)
     evaluation = evaluate_policy(load_policy(result.policy_zip, result.config), params.task, params.arm)
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "policy.zip").write_bytes(result.policy_zip)
+    save_policy(args.out, "policy", result)
     (args.out / "learning_curve.json").write_text(json.dumps(result.learning_curve, indent=1))
     (args.out / "config.json").write_text(json.dumps(result.config, indent=1))
     per_target = {

@@ -19,10 +19,18 @@
 #   sh scripts/train_policies.sh shorter_horizontal longer_horizontal:8000000 \
 #     shorter_sagittal:8000000 longer_sagittal:8000000
 # One at a time: two runs side by side on 2 cores each went ~5x slower (their torch and
-# physics threads contend), not half as fast.
+# physics threads contend), not half as fast. Two side by side with one torch thread each
+# run at ~0.7x one run's speed each.
+# RUNS (default runs/policies) holds the runs and their checkpoints, SHIP (default
+# assets/policies) receives the shipped weights, PARAMS adds TrainParams fields as JSON; the
+# six on the authors' arm, for instance (results/exact_arm/command.sh):
+#   RUNS=results/exact_arm/runs SHIP=results/exact_arm/policies \
+#     PARAMS='{"arm": {"geometry": "authors"}, "torch_threads": 1}' sh scripts/train_policies.sh shorter_sagittal:8000000
 set -e
 export OPENBLAS_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}
+RUNS=${RUNS:-runs/policies}
+SHIP=${SHIP:-}
 ALL="original_horizontal original_sagittal shorter_horizontal shorter_sagittal longer_horizontal longer_sagittal"
 for item in ${*:-$ALL}; do
   name=${item%%:*}; steps=""
@@ -31,7 +39,12 @@ for item in ${*:-$ALL}; do
   case $arm in original) a=0;; shorter) a=1;; longer) a=2;; *) echo "unknown arm in $name"; exit 2;; esac
   case $set_ in horizontal) s=0;; sagittal) s=1;; *) echo "unknown target set in $name"; exit 2;; esac
   seed=$((2 * a + s))
-  cmd="synergy train --preset fast --arm $arm --target-set $set_ --seed $seed $steps --resume --out runs/policies/$name"
-  $PY -m synergy_cli ${cmd#synergy }
-  $PY -m synergy_core.training.shipped "runs/policies/$name" "$name" "OPENBLAS_NUM_THREADS=1 $cmd"
+  cmd="synergy train --preset fast --arm $arm --target-set $set_ --seed $seed $steps --resume --out $RUNS/$name"
+  if [ -n "${PARAMS:-}" ]; then
+    $PY -m synergy_cli ${cmd#synergy } --params "$PARAMS"
+    cmd="$cmd --params '$PARAMS'"
+  else
+    $PY -m synergy_cli ${cmd#synergy }
+  fi
+  $PY -m synergy_core.training.shipped "$RUNS/$name" "$name" "OPENBLAS_NUM_THREADS=1 $cmd" $SHIP
 done
