@@ -4,8 +4,8 @@
 # ("after_step", the default) and the authors' ("authors": the pose one step late, as their
 # mujoco-py loop read it). The policies are the same under both; only the evaluation and the
 # CMA-ES objective read the hand differently. Every search: 500 generations from 0, 3 repeats
-# x 8 targets, seed 0 (the paper's rule). From the repository root:
-# A row whose .npz is there is skipped, so the command resumes.
+# x 8 targets, seed 0 (the paper's rule). A row whose .npz is there is skipped, so the
+# command resumes. From the repository root:
 #   sh results/exact_arm/table3_cells/command.sh      # then table.md, from the saved .npz
 set -e
 export OPENBLAS_NUM_THREADS=1
