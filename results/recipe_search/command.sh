@@ -4,7 +4,7 @@
 # after another; THREADS (default 2) sets torch's threads, 1 to run two searches side by side. A run whose summary.json is
 # there is skipped, so the same command resumes the search. Each run writes
 # results/recipe_search/<tag>/ (learning_curve.json, evaluation.json, config.json,
-# summary.json, log.txt; policy.zip is left out of git) and its checkpoints: a run cut short
+# summary.json, log.txt; policy.zip and its sidecar policy.json are left out of git) and its checkpoints: a run cut short
 # resumes from its latest one, exactly. scripts/analysis/recipe_table.py builds the table and the figure.
 #   sh results/recipe_search/command.sh [tag ...]
 set -e

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-READINGS = {
+COLUMNS = {
     "after_step": "ours (after the step)",
     "authors": "the authors' (one step late)",
     "previous_policies": "the previous policies' synergies, ours",
@@ -30,12 +30,12 @@ def cell(path: Path) -> str:
 
 
 def main(directory: Path) -> None:
-    names = sorted({p.name for r in READINGS for p in (directory / r).glob("*.npz")}, key=lambda n: (n.split("__")[0] != "frontal", "policy" not in n, n))
-    head = " | ".join(f"{label}: at the target (cm) | home (cm)" for label in READINGS.values())
-    lines = [f"| target set | row | {head} |", "|---|---|" + "---|---|" * len(READINGS)]
+    names = sorted({p.name for r in COLUMNS for p in (directory / r).glob("*.npz")}, key=lambda n: (n.split("__")[0] != "frontal", "policy" not in n, n))
+    head = " | ".join(f"{label}: at the target (cm) | home (cm)" for label in COLUMNS.values())
+    lines = [f"| target set | row | {head} |", "|---|---|" + "---|---|" * len(COLUMNS)]
     for name in names:
         target, row = name.removesuffix(".npz").split("__")
-        lines.append(f"| {target} | {row} | " + " | ".join(cell(directory / r / name) for r in READINGS) + " |")
+        lines.append(f"| {target} | {row} | " + " | ".join(cell(directory / r / name) for r in COLUMNS) + " |")
     (directory / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
