@@ -6,17 +6,17 @@
     .venv/bin/python bench/map_rules.py report
     .venv/bin/python bench/map_rules.py cell horizontal 4 7
 
-Every map uses the synergies results/paper's maps were searched with
-(results/paper/synergies/*.npz), the default (simplified) arm, 3 repeats x 8 targets and
-seed 0, so the paper side is results/paper/maps itself. ``paper-cells`` searches a few cells
-again under the paper rule: their answers must equal results/paper's saved activations bit
+Every map uses the synergies the simplified hand's maps were searched with
+(results/simplified_arm/paper/synergies/*.npz), that arm, 3 repeats x 8 targets and
+seed 0, so the paper side is results/simplified_arm/paper/maps itself. ``paper-cells`` searches a few cells
+again under the paper rule: their answers must equal those saved activations bit
 for bit, and their wall time, taken in the same run as the maps, prices the paper rule per
 cell. ``paper-block`` sweeps a block of cells under the paper rule the way a whole map is
 swept (one chunk of batched searches), so its seconds per control step price the paper
 rule's maps in the same run as the converged ones. ``maps`` sweeps whole maps under ``stop="converged"``, ``init="neighbour"`` (one
 after another, each into bench/results/map_rules/<set>.json; a map cut short resumes from
 its ``<set>_partial.json``, its seconds summed over the stretches). ``report`` compares them cell
-by cell with results/paper and checks the issue's bounds (map_rules/report.json, the figure
+by cell with results/simplified_arm/paper and checks the issue's bounds (map_rules/report.json, the figure
 docs/figures/map_rules.png). ``cell SET L_h L_s`` replays one cell's saved answers under
 both rules and prints each search's target error and return G. Control steps are exact: each search runs generations x
 popsize rollouts of T = 100 steps, one more for each start it scores (a warm-started
@@ -35,16 +35,16 @@ import numpy as np
 
 from synergy_core import constants
 from synergy_core.experiment.files import environment_record, read_npz
-from synergy_core.params import CMAParams, SweepParams, TaskParams
+from synergy_core.params import ArmParams, CMAParams, SweepParams, TaskParams
 from synergy_core.results import ExtractionResult
 from synergy_core.sweep import cells, neighbours, sweep, sweep_cell
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "results" / "paper"
+PAPER = ROOT / "results" / "simplified_arm" / "paper"
 OUT = Path(__file__).resolve().parent / "results" / "map_rules"
 SETS = ("frontal", "upper", "horizontal", "sagittal")
 FAST = CMAParams(repeats=constants.CMA_REPEATS, stop="converged", init="neighbour")
-# results/paper's maps: searched on two machines (docs/reproduction.md, "A full map ..."):
+# Those maps: searched on two machines (docs/reproduction_simplified_arm.md, "A full map ..."):
 # frontal + upper 2772 s together, horizontal ~26 min, sagittal 9 min for 40 cells + ~15 min
 # for the other 40 with the arm transfer and report; the same-run cell timing below is the
 # measured comparison.
@@ -55,7 +55,7 @@ def sources() -> list[ExtractionResult]:
 
 
 def sweep_params(target_set: str, cma: CMAParams) -> SweepParams:
-    return SweepParams(sources=["horizontal", "sagittal"], task=TaskParams(target_set=target_set), cma=cma)
+    return SweepParams(sources=["horizontal", "sagittal"], arm=ArmParams(geometry="simplified"), task=TaskParams(target_set=target_set), cma=cma)
 
 
 def control_steps(lh: int, ls: int, generations: np.ndarray, scored_starts: int = 0) -> int:
@@ -73,7 +73,7 @@ def scored_starts(lh: int, ls: int, params: SweepParams) -> int:
 
 
 def paper_cells(specs: list[str]) -> dict:
-    """Cells searched again under the paper rule: bit-equal to results/paper? how long?"""
+    """Cells searched again under the paper rule: bit-equal to the saved maps? how long?"""
     src, out = sources(), {}
     for spec in specs:
         target_set, cell = spec.split(":")
@@ -95,7 +95,7 @@ def paper_cells(specs: list[str]) -> dict:
 
 def paper_block(target_set: str, lh_values: list[int], ls_values: list[int]) -> dict:
     """A block of cells under the paper rule, batched as a map is: its wall time and steps
-    price the paper rule per step; its answers are compared with results/paper's."""
+    price the paper rule per step; its answers are compared with the saved maps'."""
     params = sweep_params(target_set, CMAParams(repeats=constants.CMA_REPEATS)).model_copy(update={"lh_values": lh_values, "ls_values": ls_values})
     saved = read_npz(PAPER / "maps" / f"{target_set}_activations.npz")
     t0 = time.monotonic()
@@ -156,7 +156,7 @@ def run_maps(sets: list[str]) -> None:
 
 
 def paper_side(target_set: str) -> tuple[np.ndarray, int]:
-    """results/paper's map and its exact control steps (every search 500 generations)."""
+    """The saved map and its exact control steps (every search 500 generations)."""
     saved = json.loads((PAPER / "maps" / f"{target_set}.json").read_text())
     params = sweep_params(target_set, CMAParams(repeats=constants.CMA_REPEATS))
     n = constants.CMA_REPEATS * 8

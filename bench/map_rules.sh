@@ -1,6 +1,6 @@
 #!/bin/sh
 # The measurement of docs/performance.md, "Error maps in a fraction of the evaluations",
-# from the repository root: a few paper-rule cells (bit equality with results/paper), a
+# from the repository root: a few paper-rule cells (bit equality with results/simplified_arm/paper), a
 # block of paper-rule cells batched as a map is (the paper rule's seconds per step in this
 # run), the four maps under converged + neighbour, the report.
 set -e

@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/sweep_service.py [--generations 10] [--target-set frontal]
 
-Four runs of the same sweep (results/paper's horizontal and sagittal synergies, L_h and
+Four runs of the same sweep (results/simplified_arm/paper's horizontal and sagittal synergies, L_h and
 L_s over 0..8, 3 repeats x 8 targets, seed 0, every search ``--generations`` generations
 from 0), one after another on this machine:
 
@@ -38,7 +38,7 @@ import httpx
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-SYNERGIES = ROOT / "results" / "paper" / "synergies"
+SYNERGIES = ROOT / "results" / "simplified_arm" / "paper" / "synergies"
 OUT = Path(__file__).resolve().parent / "results" / "sweep_service.json"
 GRID = list(range(9))
 
@@ -77,7 +77,7 @@ def seed_store(data_dir: Path) -> list[str]:
     ids = []
     with session_scope(settings.database_url) as s:
         for name in ("horizontal", "sagittal"):
-            job = jobs.create_job(s, "extract", {"policy": f"results/paper {name}"})
+            job = jobs.create_job(s, "extract", {"policy": f"results/simplified_arm/paper {name}"})
             job.status = "succeeded"
             s.flush()
             ids.append(str(outputs.save_extraction(s, job.id, ExtractionResult.from_arrays(read_npz(SYNERGIES / f"{name}.npz")), None, None).id))

@@ -1,12 +1,13 @@
 """Recompute every reported error from the committed torques, with nothing but MuJoCo.
 
 For each row of ``<dir>/summary.json`` this loads ``<dir>/trajectories/<file>.npz``,
-simulates its torques on ``assets/arm7dof.xml`` with a plain ``mj_step`` loop from the
+simulates its torques on ``assets/arm7dof.xml`` (or ``--model``) with a plain ``mj_step`` loop from the
 start pose (all joints 0, at rest), reads the hand site after step 50 (distance to the
 target) and after step 100 (distance to the start point), and compares mean and s.d.
 with the row (all repeats where the file keeps them). Exit status 1 on any mismatch.
 
     .venv/bin/python scripts/verify_reproduction.py results/paper
+    .venv/bin/python scripts/verify_reproduction.py results/simplified_arm/paper --model results/simplified_arm/arm7dof.xml
 """
 
 from __future__ import annotations
@@ -49,9 +50,10 @@ def recompute(model: mujoco.MjModel, arrays: dict[str, np.ndarray]) -> tuple[np.
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("directory", type=Path, nargs="?", default=ROOT / "results" / "paper")
+    ap.add_argument("--model", type=Path, default=ROOT / "assets" / "arm7dof.xml", help="the arm's MJCF the torques were made on")
     ap.add_argument("--tolerance-cm", type=float, default=1e-6)
     args = ap.parse_args()
-    model = mujoco.MjModel.from_xml_path(str(ROOT / "assets" / "arm7dof.xml"))
+    model = mujoco.MjModel.from_xml_path(str(args.model))
     rows = json.loads((args.directory / "summary.json").read_text())["rows"]
     bad = 0
     for row in rows:

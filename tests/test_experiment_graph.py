@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from synergy_core import constants
 from synergy_core.experiment import graph, plan_experiment
 from synergy_core.params import ExperimentParams
 from synergy_store.kinds import KINDS
@@ -55,3 +56,13 @@ def test_the_stages_hold_what_the_paper_runs() -> None:
 @pytest.mark.parametrize("role", [None, "", "step", "cell:1:1", "cell:3", "evaluate:horizontal", "evaluate:horizontal:moon", "sweep:moon", "progress:1"])
 def test_a_role_of_no_experiment_step_is_none(role: str | None) -> None:
     assert graph.parse_role(role) is None
+
+
+@pytest.mark.parametrize("geometry", [None, "authors", "simplified"])
+def test_one_hand_for_every_arm_the_experiment_runs_on(geometry: str | None) -> None:
+    """arm_geometry reaches every policy trained, every search and the evaluations' arm."""
+    plan = plan_experiment(ExperimentParams.model_validate({"preset": "fast", "arm_geometry": geometry}))
+    want = geometry or constants.DEFAULT_ARM_GEOMETRY
+    arms = [tp.arm for tp in plan.train.values()] + [plan.arm(), plan.sweep_params("frontal").arm, plan.transfer_params("shorter").arm, plan.progress_params().arm]
+    assert {a.geometry for a in arms} == {want}
+    assert {a.name for a in arms} == {"original", "shorter", "longer"} and plan.transfer_params("longer").arm.name == "original"

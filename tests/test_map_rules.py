@@ -14,14 +14,15 @@ from synergy_core.cma_batch import BatchedCMA, Tolerances
 from synergy_core.experiment import files
 from synergy_core.experiment.plan import plan_experiment
 from synergy_core.experiment.run import sweep_fingerprint
-from synergy_core.params import CMAParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
+from synergy_core.params import ArmParams, CMAParams, ExperimentParams, ExtractParams, SweepParams, TaskParams
 from synergy_core.results import ExtractionResult
 from synergy_core.search_pool import WarmStart
 from synergy_core.simulate import open_loop_returns
 from synergy_core.synergies import decode, extract_synergies
 from synergy_core.task import ReachingTask
 
-PAPER = files.Path(__file__).resolve().parent.parent / "results" / "paper"
+RESULTS = files.Path(__file__).resolve().parent.parent / "results"
+PAPER, SIMPLIFIED_PAPER = RESULTS / "paper", RESULTS / "simplified_arm" / "paper"
 
 
 def _ellipsoid(n: int):
@@ -254,15 +255,18 @@ def test_presets_pick_the_map_rule():
     assert CMAParams().stop == "paper" and CMAParams().init == "zero"
 
 
-def test_paper_rule_params_still_fingerprint_as_results_paper():
-    """A paper-rule map's fingerprint is the one results/paper's saved maps carry, whole:
-    the new CMA-ES fields at the paper's values and the arm's default geometry (the hand
-    those maps were made on) add nothing to it, so its command still resumes them."""
-    sources = [ExtractionResult.from_arrays(files.read_npz(PAPER / "synergies" / f"{s}.npz")) for s in ("horizontal", "sagittal")]
+@pytest.mark.parametrize(("folder", "geometry"), [(PAPER, constants.DEFAULT_ARM_GEOMETRY), (SIMPLIFIED_PAPER, constants.UNRECORDED_ARM_GEOMETRY)])
+def test_paper_rule_params_still_fingerprint_as_the_committed_maps(folder, geometry):
+    """A paper-rule map's fingerprint is the one the committed maps carry, whole: the new
+    CMA-ES fields at the paper's values add nothing to it, and neither does the simplified
+    hand's geometry (its maps predate the field), so each command still resumes its maps."""
+    sources = [ExtractionResult.from_arrays(files.read_npz(folder / "synergies" / f"{s}.npz")) for s in ("horizontal", "sagittal")]
     plan = plan_experiment(ExperimentParams(preset="fast", map_rule="paper"))
-    for target_set in ("frontal", "sagittal"):
-        saved = json.loads(str(files.read_npz(PAPER / "maps" / f"{target_set}_activations.npz")["params"]))
-        ours = json.loads(sweep_fingerprint(sources, plan.sweep_params(target_set)).params)
-        assert ours == saved
+    maps = sorted((folder / "maps").glob("*_activations.npz"))
+    assert maps, f"no saved map in {folder}"
+    for path in maps:
+        params = plan.sweep_params(path.name.removesuffix("_activations.npz")).model_copy(update={"arm": ArmParams(geometry=geometry)})
+        saved = json.loads(str(files.read_npz(path)["params"]))
+        assert json.loads(sweep_fingerprint(sources, params).params) == saved, path.name
     fast = json.loads(sweep_fingerprint(sources, plan_experiment(ExperimentParams(preset="fast")).sweep_params("frontal")).params)
     assert fast["cma"]["stop"] == "converged" and fast["cma"]["init"] == "neighbour" and "lh_values" in fast

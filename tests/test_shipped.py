@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from synergy_core import constants
 from synergy_core.evaluation import evaluate_policy
 from synergy_core.experiment import files
 from synergy_core.experiment.plan import NEW_SETS, PAPER_CELLS, plan_experiment
@@ -70,6 +71,21 @@ def test_the_shipped_horizontal_policy_reaches_its_targets():
     result = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL))
     summary = evaluate_policy(load_policy(result.policy_zip, result.config)).summary()
     assert summary["target_error_cm"]["mean"] < 1.0 and summary["initial_error_cm"]["mean"] < 1.0
+
+
+def test_a_policy_recorded_before_the_geometry_field_replays_on_the_simplified_hand():
+    """The policies shipped before the authors' hand (results/simplified_arm/policies) hold
+    no geometry in their records; they are read as the hand they were trained on and still
+    reach exactly as the archived reproduction reported."""
+    folder = ROOT / "results" / "simplified_arm"
+    shipped = load_shipped_policy(folder / "policies" / "original_horizontal.pt")
+    assert "geometry" not in shipped.config["params"]["arm"]
+    handle = load_policy(shipped.policy_zip, shipped.config)
+    assert handle.train_params.arm.geometry == constants.UNRECORDED_ARM_GEOMETRY == "simplified"
+    row = next(r for r in json.loads((folder / "paper" / "summary.json").read_text())["rows"] if r["trajectories"] == "horizontal__policy_horizontal.npz")
+    summary = evaluate_policy(handle).summary()
+    for key in ("target_error_cm", "initial_error_cm"):
+        np.testing.assert_allclose(summary[key]["mean"], row[key]["mean"], rtol=1e-6)
 
 
 def test_demo_plan_loads_shipped_policies_and_sweeps_only_the_paper_cells():

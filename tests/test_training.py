@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import pickle
 
 import cloudpickle
@@ -12,7 +13,7 @@ import torch as th
 from stable_baselines3 import PPO
 
 from synergy_core import constants
-from synergy_core.params import TrainParams
+from synergy_core.params import ArmParams, TaskParams, TrainParams
 from synergy_core.progress import Cancelled, Reporter
 from synergy_core.training import PPO_PRESETS as PRESETS, latest_checkpoint, load_checkpoint, load_policy, resolve, train_policy
 from synergy_core.training.checkpoint import save_checkpoint
@@ -196,6 +197,21 @@ def test_resume_keeps_the_checkpoints_recipe_and_may_extend_the_budget(tmp_path)
     longer = train_policy(tiny(2), resume_from=tmp_path)
     assert longer.steps == 2 * UPDATE and len(longer.learning_curve) == 2
     assert longer.config["hyperparams"]["n_envs"] == 16 and longer.config["hyperparams"]["total_steps"] == 2 * UPDATE
+
+
+def test_a_checkpoint_resumes_only_on_its_own_arm_and_targets(tmp_path):
+    train_policy(tiny(1), checkpoint_dir=tmp_path)
+    for other in (tiny(2, arm=ArmParams(name="shorter")), tiny(2, task=TaskParams(target_set="sagittal")), tiny(2, arm=ArmParams(geometry="simplified"))):
+        with pytest.raises(ValueError, match="resume it with the same"):
+            train_policy(other, resume_from=tmp_path)
+    # a checkpoint written before ArmParams had a geometry was trained on the simplified hand
+    state = next(tmp_path.glob("step-*/state.json"))
+    record = json.loads(state.read_text())
+    del record["config"]["params"]["arm"]["geometry"]
+    state.write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="'geometry': 'simplified'"):
+        train_policy(tiny(2), resume_from=tmp_path)
+    assert train_policy(tiny(2, arm=ArmParams(geometry="simplified")), resume_from=tmp_path).steps == 2 * UPDATE
 
 
 def test_paper_preset_trains_with_two_learning_rates_and_raw_observations():

@@ -1,4 +1,5 @@
 #!/bin/sh
+# Made on the simplified hand (ArmParams geometry "simplified"), the default then; results/simplified_arm/README.md.
 # The original arm's two policies trained for 8 M PPO steps each (the fast preset otherwise,
 # seeds 0 and 1 as the plan's: the same runs as results/longer_training's 4 M, on a schedule
 # twice as long), then the full 9 x 9 error maps of the two new planes (3 repeats x 8 targets
@@ -10,4 +11,4 @@
 set -e
 export OPENBLAS_NUM_THREADS=1
 .venv/bin/synergy experiment run --preset fast --seed 0 --out runs/long8m \
-  --params '{"shipped_policies": false, "train_steps": 8000000, "arm_transfer": false, "sweep_sets": ["frontal", "upper"]}'
+  --params '{"arm_geometry": "simplified", "shipped_policies": false, "train_steps": 8000000, "arm_transfer": false, "sweep_sets": ["frontal", "upper"]}'

@@ -1,4 +1,5 @@
 #!/bin/sh
+# Made on the simplified hand (ArmParams geometry "simplified"), the default then; results/simplified_arm/README.md.
 # PPO runs that were not shipped. The longer runs, each the shipped run's recipe and
 # seed (fast preset) on a longer schedule from scratch, 2 cores:
 #   original_sagittal 16 M steps (shipped: 8 M), 2344 s: 1.130 cm on its plane (shipped 1.065);

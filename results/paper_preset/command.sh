@@ -1,4 +1,5 @@
 #!/bin/sh
+# Made on the simplified hand (ArmParams geometry "simplified"), the default then; results/simplified_arm/README.md.
 # The paper preset's original-arm sagittal policy (the authors' Spinning Up recipe, 30 M
 # steps, seed 1 as the plan's), trained in stretches across sessions: 1.8-4.5 k steps/s on
 # 2 cores, the 30 M steps 9002 s in all (NOTES.md). Each stretch resumes from the newest
@@ -18,6 +19,6 @@ if [ ! -d "$RUN/checkpoints" ] && [ -d "$HERE/checkpoint" ]; then
   cp -r "$HERE/checkpoint/"step-* "$RUN/checkpoints/"
 fi
 .venv/bin/synergy train --preset paper --arm original --target-set sagittal --seed 1 \
-  --steps "${1:-30000000}" --resume --out "$RUN"
+  --params '{"arm": {"geometry": "simplified"}}' --steps "${1:-30000000}" --resume --out "$RUN"
 newest=$(ls -d "$RUN/checkpoints/"step-* | tail -1)
 rm -rf "$HERE/checkpoint" && mkdir -p "$HERE/checkpoint" && cp -r "$newest" "$HERE/checkpoint/"

@@ -45,15 +45,16 @@ THUMB_SEGMENTS = (  # code
 )
 # An earlier, simplified copy of the hand (two finger capsules, no thumb, a smaller palm):
 # 4.463 kg where the authors' arm weighs 4.529. Kept only as ArmParams(geometry=
-# "simplified") so the runs made on it can still be replayed.
+# "simplified") so the runs made on it (results/simplified_arm) can still be replayed.
 SIMPLIFIED_UPPER_ARM_CAPSULE_GAP = 0.02
 SIMPLIFIED_FOREARM_CAPSULE_GAP = 0.044
 SIMPLIFIED_PALM_HALF_SIZE = (0.035, 0.025, 0.02)
 SIMPLIFIED_FINGER_RADIUS = 0.012
 SIMPLIFIED_FINGER_LENGTH = 0.0725
-# Ours, for now: the shipped policies and results/paper were made on the simplified hand;
-# the default moves to "authors" with the policies and results recomputed on it.
-DEFAULT_ARM_GEOMETRY: Final = "simplified"
+DEFAULT_ARM_GEOMETRY: Final = "authors"
+# Every record written before ArmParams had a geometry (policy configs, map fingerprints)
+# was made on the simplified hand: a record without the field is read as this one.
+UNRECORDED_ARM_GEOMETRY: Final = "simplified"
 
 JOINT_NAMES = (
     "shoulder_abduction",

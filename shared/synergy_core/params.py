@@ -8,7 +8,7 @@ Bounds are there so no request can ask for a year of compute.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Literal, Self
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -19,6 +19,7 @@ if TYPE_CHECKING:
 
 TargetSetName = Literal["horizontal", "sagittal", "frontal", "upper"]
 ArmName = Literal["original", "shorter", "longer"]
+ArmGeometry = Literal["authors", "simplified"]
 Reference = Annotated[str, Field(min_length=1, max_length=512)]
 Coordinate = Annotated[float, Field(ge=-2.0, le=2.0, allow_inf_nan=False)]
 
@@ -44,7 +45,7 @@ class ArmParams(StrictModel):
     name: ArmName = "original"
     upper_arm_length: Annotated[float, Field(ge=0.15, le=0.6)] | None = None
     forearm_length: Annotated[float, Field(ge=0.1, le=0.5)] | None = None
-    geometry: Literal["authors", "simplified"] = Field(
+    geometry: ArmGeometry = Field(
         default=constants.DEFAULT_ARM_GEOMETRY,
         description="authors: the authors' palm, four three-phalanx fingers and thumb (4.529 kg for the original arm); simplified: an earlier copy with two finger capsules and no thumb (4.463 kg).",
     )
@@ -85,6 +86,16 @@ class TrainParams(StrictModel):
         "(trained by scripts/train_policies.sh with the fast preset) instead of training; "
         "trains as asked when none is shipped.",
     )
+
+
+def recorded_train_params(record: dict[str, Any]) -> TrainParams:
+    """TrainParams as a stored policy's config holds them. A record without an arm geometry
+    predates the field, when every policy was trained on the simplified hand, so it is read
+    as that hand and not as today's default."""
+    arm = record.get("arm") or {}
+    if "geometry" not in arm:
+        record = {**record, "arm": {**arm, "geometry": constants.UNRECORDED_ARM_GEOMETRY}}
+    return TrainParams.model_validate(record)
 
 
 class EvaluateParams(StrictModel):
@@ -237,6 +248,10 @@ class ExperimentParams(StrictModel):
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] | None = None
     grid_max: Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)] | None = Field(default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's.")
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
+    arm_geometry: ArmGeometry | None = Field(
+        default=None,
+        description="The hand of every arm the experiment trains, evaluates and searches on (ArmParams.geometry); default: ArmParams'. The shipped policies were trained on the authors' hand.",
+    )
     saved_cells_only: bool = Field(
         default=False,
         description="Sweep only the map cells an earlier run into the same folder saved (replayed exactly), leaving the others blank: a report of a long run part-way (CLI only).",

@@ -33,14 +33,14 @@ for reading in after_step authors; do
     [ -f $out ] || $S generalize $reps --target-set $target --repeats 3 --seed 0 --params "$params" --out $out
   done
 done
-# Beside them, the combined cells from the previous policies' synergies (results/paper's,
+# Beside them, the combined cells from the previous policies' synergies (results/simplified_arm/paper's,
 # trained on the simplified hand), searched on the authors' arm under our reading.
 mkdir -p $D/previous_policies
 params='{"arm": {"geometry": "authors"}}'
 for cell in frontal:5:4 upper:5:5; do
   target=${cell%%:*}; lh=$(echo $cell | cut -d: -f2); ls=$(echo $cell | cut -d: -f3)
   out=$D/previous_policies/${target}__Lh${lh}_Ls${ls}.npz
-  [ -f $out ] || $S generalize --repertory results/paper/synergies/horizontal.npz:$lh --repertory results/paper/synergies/sagittal.npz:$ls \
+  [ -f $out ] || $S generalize --repertory results/simplified_arm/paper/synergies/horizontal.npz:$lh --repertory results/simplified_arm/paper/synergies/sagittal.npz:$ls \
     --target-set $target --repeats 3 --seed 0 --params "$params" --out $out
 done
 .venv/bin/python scripts/analysis/table3_cells.py $D

@@ -18,7 +18,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from synergy_core.params import ArmParams, EvaluateParams, ExperimentParams, ExtractParams, SweepParams
+from synergy_core.params import EvaluateParams, ExperimentParams, ExtractParams, SweepParams
 from synergy_store import jobs as store
 from synergy_store import outputs
 from synergy_store.models import Evaluation, Generalization, Job, Policy, Sweep, SynergySetRow
@@ -187,7 +187,7 @@ def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
         if isinstance(step, graph.Extract):
             params = ExtractParams(policy=pol[step.policy]).model_dump(mode="json")
         else:
-            params = EvaluateParams(policy=pol[step.source], task=step.task(), arm=ArmParams()).model_dump(mode="json")
+            params = EvaluateParams(policy=pol[step.source], task=step.task(), arm=plan.arm()).model_dump(mode="json")
         children.append(Child(step.role, step.kind, params))
     return Next("analyze", children, (0.55, 0.6), "evaluating policies, extracting synergies", state)
 

@@ -56,10 +56,15 @@ class ExperimentPlan:
         """The maps' CMA-ES: under the converged rule, cells also start from their neighbours."""
         return self.cma.model_copy(update={"init": "neighbour"}) if self.map_rule == "converged" else self.cma
 
+    def arm(self, name: ArmName = "original") -> ArmParams:
+        """One of the experiment's arms, with its hand."""
+        return experiment_arm(self.params, name)
+
     def sweep_params(self, target_set: TargetSetName) -> SweepParams:
         lh_values, ls_values = budgets.sweep_values(target_set, self.grid_max, self.cells_mode)
         return SweepParams(
             sources=[policy_key("original", s) for s in TRAINED_SETS],
+            arm=self.arm(),
             task=TaskParams(target_set=target_set),
             lh_values=lh_values,
             ls_values=ls_values,
@@ -70,7 +75,7 @@ class ExperimentPlan:
         lh, ls = (min(n, self.grid_max) for n in TRANSFER_CELL)
         return GeneralizeParams(
             repertories=[RepertoryRef(source=policy_key(arm, s), n_synergies=n) for s, n in zip(TRAINED_SETS, (lh, ls))],
-            arm=ArmParams(name="original"),
+            arm=self.arm(),
             task=TaskParams(target_set="frontal"),
             cma=self.cma,
         )
@@ -80,6 +85,7 @@ class ExperimentPlan:
         lh, ls = self.reported_cells("frontal")[0]
         return GeneralizeParams(
             repertories=[RepertoryRef(source=s, n_synergies=n) for s, n in zip(TRAINED_SETS, (lh, ls))],
+            arm=self.arm(),
             task=TaskParams(target_set="frontal"),
             cma=self.cma.model_copy(update={"repeats": 1}),
         )
@@ -87,6 +93,10 @@ class ExperimentPlan:
     def reported_cells(self, target_set: str) -> list[tuple[int, int]]:
         """The paper's cells on this set, clipped to the grid (small presets sweep less)."""
         return budgets.reported_cells(target_set, self.grid_max)
+
+
+def experiment_arm(params: ExperimentParams, name: ArmName = "original") -> ArmParams:
+    return ArmParams(name=name, geometry=params.arm_geometry or constants.DEFAULT_ARM_GEOMETRY)
 
 
 def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
@@ -101,7 +111,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
         for s, target_set in enumerate(TRAINED_SETS):
             train[policy_key(arm, target_set)] = TrainParams(
                 preset=preset.train_preset,
-                arm=ArmParams(name=arm),
+                arm=experiment_arm(params, arm),
                 task=TaskParams(target_set=target_set),
                 total_steps=params.train_steps,
                 seed=params.seed + 2 * a + s,  # one seed per policy, as the authors ran

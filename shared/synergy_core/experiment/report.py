@@ -86,7 +86,7 @@ def write_figures(directory: Path, pngs: dict[str, bytes]) -> list[Path]:
 def _cma_progress(plan: ExperimentPlan, extractions: dict[str, ExtractionResult], searched: GeneralizationResult) -> bytes:
     gp = plan.progress_params()
     W = combine([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories])
-    arm = ArmSpec()
+    arm = ArmSpec.from_params(plan.arm())
     sims = Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
     try:
         return figures.cma_progress_png(searched, W, lambda torques: simulate_controls(sims.sim, sims.kin, torques).hand, (0, 2), home=arm.hand_home)

@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from .. import constants
 from ..evaluation import evaluate_policy
 from ..generalize import generalize
-from ..params import ArmParams, ExperimentParams, ExtractParams, SweepParams
+from ..params import ExperimentParams, ExtractParams, SweepParams
 from ..progress import Reporter
 from ..results import EvaluationResult, ExtractionResult, GeneralizationResult, SweepResult
 from ..sweep import cells, sweep
@@ -55,14 +56,15 @@ def sweep_fingerprint(sources: list[ExtractionResult], params: SweepParams) -> f
     (tests/test_generalize.py::test_sweep_cells_match_alone), so any grid may reuse it.
     A warm-started cell (``init="neighbour"``) depends on its neighbours, hence on the grid.
     The arm's ``geometry`` enters only when it is not the simplified hand: the maps saved
-    before the field existed were all made on that hand and keep their fingerprints.
+    before the field existed were all made on that hand (``UNRECORDED_ARM_GEOMETRY``) and
+    keep their fingerprints.
     W enters as a fixed random projection, compared with a tolerance
     (``files.W_SIGNATURE_RTOL``): one policy's W agrees to ~1e-14 on one machine and to
     ~1e-6 across CPUs, other policies differ at O(1).
     """
     grid = {"lh_values": True, "ls_values": True} if params.cma.init == "zero" else {}
     exclude: dict[str, Any] = {"cma": {"engine", *params.cma.unused_fields()}} | grid
-    if params.arm.geometry == "simplified":
+    if params.arm.geometry == constants.UNRECORDED_ARM_GEOMETRY:
         exclude["arm"] = {"geometry"}
     inputs = params.model_dump(mode="json", exclude=exclude)
     w = np.concatenate([ex.synergies[n].W.ravel() for ex in sources for n in sorted(ex.synergies)])
@@ -128,9 +130,9 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
         if isinstance(step, graph.Extract):
             extractions[step.policy] = extract_from(handles[step.policy], plan.extract)
         elif isinstance(step, graph.Evaluate):
-            evaluations[(step.source, step.target_set)] = evaluate_policy(handles[step.source], step.task(), ArmParams())
+            evaluations[(step.source, step.target_set)] = evaluate_policy(handles[step.source], step.task(), plan.arm())
         else:
-            directions32[step.source] = evaluate_policy(handles[step.source], step.task(), ArmParams())
+            directions32[step.source] = evaluate_policy(handles[step.source], step.task(), plan.arm())
     for key, ex in extractions.items():
         files.write_npz(out / "synergies" / f"{files.file_stem(key)}.npz", ex.arrays())
     files.write_json(out / "r2_curves.json", {k: ex.r2_curve for k, ex in extractions.items()})

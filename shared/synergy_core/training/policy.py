@@ -26,7 +26,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from .. import constants
 from ..arm import ArmSpec
-from ..params import TrainParams
+from ..params import TrainParams, recorded_train_params
 from ..ppo_presets import PPOHyperparams
 from ..results import weights_of
 
@@ -161,7 +161,7 @@ class PolicyHandle:
     @property
     def train_params(self) -> TrainParams:
         """The parameters the policy was trained with (its arm and targets)."""
-        return TrainParams.model_validate(self.config["params"])
+        return recorded_train_params(self.config["params"])
 
 
 def load_weights(weights: bytes) -> dict[str, th.Tensor]:

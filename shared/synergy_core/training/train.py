@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from ..arm import ArmSpec
 from ..evaluation import evaluate_policy
-from ..params import TrainParams
+from ..params import TrainParams, recorded_train_params
 from ..ppo_presets import PPOHyperparams, resolve
 from ..progress import Reporter
 from ..results import TrainResult
@@ -149,6 +149,16 @@ def train_config(params: TrainParams, hp: PPOHyperparams) -> dict[str, Any]:
     }
 
 
+def _refuse_another_problem(params: TrainParams, ckpt: Checkpoint) -> None:
+    """A checkpoint goes on only on the arm and targets it was trained on: resuming it
+    elsewhere would train one policy on two problems and record it as one."""
+    recorded = recorded_train_params(ckpt.state["config"]["params"])
+    for field in ("arm", "task"):
+        was, now = getattr(recorded, field), getattr(params, field)
+        if was != now:
+            raise ValueError(f"the checkpoint was trained with {field} {was.model_dump(mode='json')}, not {now.model_dump(mode='json')}: resume it with the same {field} (e.g. --params)")
+
+
 def _hyperparams(params: TrainParams, given: PPOHyperparams | None, ckpt: Checkpoint | None) -> PPOHyperparams:
     """Explicit ``given`` > the checkpoint's own (so a resumed job keeps its recipe even if
     the presets changed since) > the preset. ``params.total_steps`` may extend a resume."""
@@ -176,6 +186,8 @@ def train_policy(
     """
     reporter = reporter or Reporter()
     ckpt = load_checkpoint(resume_from) if resume_from is not None else None
+    if ckpt is not None:
+        _refuse_another_problem(params, ckpt)
     hp = _hyperparams(params, hyperparams, ckpt)
     th.set_num_threads(params.torch_threads)
     config = train_config(params, hp)
