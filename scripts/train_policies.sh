@@ -4,27 +4,22 @@
 # continues an interrupted one; the finished policy is shipped (its weights, .pt, + sidecar with
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
 # are the experiment plan's (2 * arm index + target-set index), so with the same step budget
-# `synergy experiment run --preset fast` trains the same policies. The shipped six and
-# their budgets are listed below (and in each sidecar's `commands`).
-# The original arm's two shipped policies were trained 8 M steps from scratch by
-# results/longer_training_8m/command.sh instead (their sidecars record it).
+# `synergy experiment run --preset fast` trains the same policies. The shipped six are
+# 8 M-step schedules from scratch on the authors' arm, made by results/exact_arm/command.sh
+# (two lanes of this script, the original arm's two through the recipe search; each sidecar
+# records its command).
 # A name may carry a step budget, name:steps, to extend a run past the preset's 2 M steps
 # (the resumed run keeps its recipe; the learning rate follows the longer schedule). With no
 # checkpoint under runs/policies/<name>/ the budget is a schedule from scratch, and its
 # sidecar records that one command only (shipped._earlier_stages).
 #   sh scripts/train_policies.sh [arm_set[:steps] ...]   e.g. shorter_horizontal longer_sagittal:8000000
-# Of the transfer arms' policies, shorter_horizontal is the preset's 2 M steps (its 8 M-step
-# run missed its plane by more: results/not_shipped) and the other three are 8 M-step
-# schedules from scratch (sagittal and longer_horizontal):
-#   sh scripts/train_policies.sh shorter_horizontal longer_horizontal:8000000 \
-#     shorter_sagittal:8000000 longer_sagittal:8000000
 # One at a time: two runs side by side on 2 cores each went ~5x slower (their torch and
 # physics threads contend), not half as fast. Two side by side with one torch thread each
 # run at ~0.7x one run's speed each.
 # RUNS (default runs/policies) holds the runs and their checkpoints, SHIP (default
 # assets/policies) receives the shipped weights, PARAMS adds TrainParams fields as JSON; the
 # six on the authors' arm, for instance (results/exact_arm/command.sh):
-#   RUNS=results/exact_arm/runs SHIP=results/exact_arm/policies \
+#   RUNS=results/exact_arm/runs SHIP=assets/policies \
 #     PARAMS='{"arm": {"geometry": "authors"}, "torch_threads": 1}' sh scripts/train_policies.sh shorter_sagittal:8000000
 set -e
 export OPENBLAS_NUM_THREADS=1

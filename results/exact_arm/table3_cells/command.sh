@@ -1,6 +1,6 @@
 #!/bin/sh
 # Table 3 at the paper's cells, on the authors' arm, from the original arm's two policies of
-# results/exact_arm/policies, under both hand readings (TaskParams.hand_reading): ours
+# assets/policies, under both hand readings (TaskParams.hand_reading): ours
 # ("after_step", the default) and the authors' ("authors": the pose one step late, as their
 # mujoco-py loop read it). The policies are the same under both; only the evaluation and the
 # CMA-ES objective read the hand differently. Every search: 500 generations from 0, 3 repeats
@@ -11,7 +11,7 @@ set -e
 export OPENBLAS_NUM_THREADS=1
 S=${SYNERGY:-.venv/bin/synergy}
 D=results/exact_arm/table3_cells
-P=results/exact_arm/policies
+P=assets/policies
 for set_ in horizontal sagittal; do
   [ -f $D/${set_}_synergies.npz ] || $S extract $P/original_$set_.pt --out $D/${set_}_synergies.npz
 done
