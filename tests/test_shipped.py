@@ -88,6 +88,21 @@ def test_a_policy_recorded_before_the_geometry_field_replays_on_the_simplified_h
         np.testing.assert_allclose(summary[key]["mean"], row[key]["mean"], rtol=1e-6)
 
 
+def test_a_shipped_policy_is_found_only_for_the_hand_it_was_trained_on():
+    """assets/policies holds the authors' hand's policies, results/simplified_arm/policies
+    the simplified hand's, under the same names: each is found for its own hand only, so an
+    experiment on the other hand trains its policies instead of loading another arm's."""
+    simplified = TrainParams(arm=ArmParams(name="original", geometry="simplified"), task=TaskParams(target_set="horizontal"))
+    archive = ROOT / "results" / "simplified_arm" / "policies"
+    assert shipped_policy_path(ORIGINAL_HORIZONTAL) == SHIPPED_POLICY_DIR / "original_horizontal.pt"
+    assert shipped_policy_path(simplified) is None and shipped_policy_path(ORIGINAL_HORIZONTAL, archive) is None
+    assert shipped_policy_path(simplified, archive) == archive / "original_horizontal.pt"
+    longer_links = ORIGINAL_HORIZONTAL.model_copy(update={"arm": ArmParams(name="original", upper_arm_length=0.3)})
+    assert shipped_policy_path(longer_links) is None
+    plan = plan_experiment(ExperimentParams(preset="demo", arm_geometry="simplified"))
+    assert plan.shipped == {} and not plan.arm_transfer
+
+
 def test_demo_plan_loads_shipped_policies_and_sweeps_only_the_paper_cells():
     plan = plan_experiment(ExperimentParams(preset="demo"))
     assert plan.sweep_sets == NEW_SETS and plan.repeats == 1 and plan.generations == 500

@@ -1,11 +1,9 @@
 #!/bin/sh
 # The reproduction, from the repository root, in stretches that resume.
 #
-# 1. The policies: scripts/train_policies.sh trains the six shipped policies with the
-#    `fast` preset (assets/policies/*.json record each one's exact command, seed, curve
-#    and wall time). The original arm's two policies are 8 M-step runs from scratch, made by
-#    results/longer_training_8m/command.sh, whose frontal and upper maps this run replays
-#    (copy that run's maps/*_activations.npz here on a fresh start).
+# 1. The policies: results/exact_arm/command.sh trains the six shipped policies on the
+#    authors' arm with the `fast` preset at 8 M steps (assets/policies/*.json record each
+#    one's exact command, seed, curve and wall time).
 #
 # 2. The experiment from the shipped policies, every search under the paper's rule (500
 #    generations from 0: "map_rule": "paper"; the fast preset alone would stop converged

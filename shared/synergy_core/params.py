@@ -250,7 +250,7 @@ class ExperimentParams(StrictModel):
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
     arm_geometry: ArmGeometry | None = Field(
         default=None,
-        description="The hand of every arm the experiment trains, evaluates and searches on (ArmParams.geometry); default: ArmParams'. The shipped policies were trained on the authors' hand.",
+        description="The hand of every arm the experiment trains, evaluates and searches on (ArmParams.geometry); default: ArmParams'. The shipped policies were trained on the authors' hand: on another hand none is shipped, so shipped_policies trains them.",
     )
     saved_cells_only: bool = Field(
         default=False,

@@ -103,7 +103,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     preset = EXPERIMENT_PRESETS[params.preset]
     transfer = preset.arm_transfer if params.arm_transfer is None else params.arm_transfer
     if transfer == "if shipped":
-        transfer = all(shipped_policy_path(TrainParams(arm=ArmParams(name=arm), task=TaskParams(target_set=s))) for arm in TRANSFER_ARMS for s in TRAINED_SETS)
+        transfer = all(shipped_policy_path(TrainParams(arm=experiment_arm(params, arm), task=TaskParams(target_set=s))) for arm in TRANSFER_ARMS for s in TRAINED_SETS)
     arms = cast("list[ArmName]", ["original"] + (list(TRANSFER_ARMS) if transfer else []))
     shipped = preset.shipped if params.shipped_policies is None else params.shipped_policies
     train = {}

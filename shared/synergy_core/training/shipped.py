@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ..arm import ASSET_DIR
-from ..params import TrainParams
+from ..params import TrainParams, recorded_train_params
 from ..results import TrainResult, weights_of
 
 SHIPPED_POLICY_DIR = ASSET_DIR / "policies"
@@ -28,9 +28,15 @@ def shipped_name(params: TrainParams) -> str:
 
 
 def shipped_policy_path(params: TrainParams, directory: Path | None = None) -> Path | None:
-    """The shipped weights for this arm and target set, if there are any."""
+    """The shipped weights for this arm and target set, if there are any. A policy shipped
+    for another hand or other link lengths under the same name is not this arm's: the file
+    name says only the arm's name, so its sidecar's recorded arm decides."""
     path = (directory or SHIPPED_POLICY_DIR) / f"{shipped_name(params)}{WEIGHTS_SUFFIX}"
-    return path if path.is_file() else None
+    sidecar = path.with_suffix(".json")
+    if not (path.is_file() and sidecar.is_file()):
+        return None
+    recorded = recorded_train_params(json.loads(sidecar.read_text())["config"]["params"])
+    return path if recorded.arm == params.arm and recorded.task.target_set == params.task.target_set else None
 
 
 SUMS = "SHA256SUMS"  # `sha256sum -c` reads it: "<hex>  <file name>" per shipped file

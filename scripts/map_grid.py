@@ -1,0 +1,47 @@
+"""An error map over (L_h, L_s) as a Markdown grid, the best combined cell in bold.
+
+    .venv/bin/python scripts/map_grid.py results/paper/maps/upper.json            # at the target
+    .venv/bin/python scripts/map_grid.py results/paper/maps/upper.json --home     # back home
+
+Cells not searched yet (and L_h = L_s = 0, which has no synergy) print as "–".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+
+def best_combined_cell(means: list[list[float]], lh: list[int], ls: list[int]) -> tuple[int, int] | None:
+    """The (L_h, L_s) with both repertories in use (L_h, L_s > 0) and the lowest mean error."""
+    cells = [(means[i][j], a, b) for i, a in enumerate(lh) for j, b in enumerate(ls) if a > 0 and b > 0 and math.isfinite(means[i][j])]
+    return min(cells)[1:] if cells else None
+
+
+def grid(map_json: dict, key: str) -> str:
+    lh, ls, means = map_json["lh_values"], map_json["ls_values"], map_json[key]
+    best = best_combined_cell(means, lh, ls)
+    lines = ["| L_h \\\\ L_s | " + " | ".join(map(str, ls)) + " |", "|---" * (len(ls) + 1) + "|"]
+    for i, a in enumerate(lh):
+        cells = []
+        for j, b in enumerate(ls):
+            v = means[i][j]
+            text = "–" if not math.isfinite(v) else f"{v:.2f}"
+            cells.append(f"**{text}**" if (a, b) == best else text)
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    searched = sum(math.isfinite(v) for row in means for v in row)
+    return "\n".join(lines) + f"\n\n{searched} of {len(lh) * len(ls) - 1} cells searched; best combined cell {best}.\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("map", type=Path, help="a map's JSON, e.g. results/paper/maps/frontal.json")
+    ap.add_argument("--home", action="store_true", help="the error back home instead of at the target")
+    args = ap.parse_args()
+    print(grid(json.loads(args.map.read_text()), "home_error_mean" if args.home else "target_error_mean"), end="")
+
+
+if __name__ == "__main__":
+    main()
