@@ -1,4 +1,4 @@
-"""An error map over (L_h, L_s) as a Markdown grid, the best combined cell in bold.
+"""An error map over (L_h, L_s) as a Markdown grid, its best cell in bold (as the figure's red box).
 
     .venv/bin/python scripts/map_grid.py results/paper/maps/upper.json            # at the target
     .venv/bin/python scripts/map_grid.py results/paper/maps/upper.json --home     # back home
@@ -14,15 +14,15 @@ import math
 from pathlib import Path
 
 
-def best_combined_cell(means: list[list[float]], lh: list[int], ls: list[int]) -> tuple[int, int] | None:
-    """The (L_h, L_s) with both repertories in use (L_h, L_s > 0) and the lowest mean error."""
-    cells = [(means[i][j], a, b) for i, a in enumerate(lh) for j, b in enumerate(ls) if a > 0 and b > 0 and math.isfinite(means[i][j])]
+def best_cell(means: list[list[float]], lh: list[int], ls: list[int]) -> tuple[int, int] | None:
+    """The searched (L_h, L_s) with the lowest mean error."""
+    cells = [(means[i][j], a, b) for i, a in enumerate(lh) for j, b in enumerate(ls) if math.isfinite(means[i][j])]
     return min(cells)[1:] if cells else None
 
 
 def grid(map_json: dict, key: str) -> str:
     lh, ls, means = map_json["lh_values"], map_json["ls_values"], map_json[key]
-    best = best_combined_cell(means, lh, ls)
+    best = best_cell(means, lh, ls)
     lines = ["| L_h \\\\ L_s | " + " | ".join(map(str, ls)) + " |", "|---" * (len(ls) + 1) + "|"]
     for i, a in enumerate(lh):
         cells = []
@@ -32,7 +32,7 @@ def grid(map_json: dict, key: str) -> str:
             cells.append(f"**{text}**" if (a, b) == best else text)
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     searched = sum(math.isfinite(v) for row in means for v in row)
-    return "\n".join(lines) + f"\n\n{searched} of {len(lh) * len(ls) - 1} cells searched; best combined cell {best}.\n"
+    return "\n".join(lines) + f"\n\n{searched} of {len(lh) * len(ls) - 1} cells searched; best cell {best}.\n"
 
 
 def main() -> None:
