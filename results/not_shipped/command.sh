@@ -10,6 +10,8 @@
 # be resumed, so the script refuses; the finished run is moved to runs/policies/<name>_<tag>/
 # so that a later train_policies.sh <name> does not resume (and ship) it.
 set -e
+# A record of what ran, not a command to rerun from this checkout: it swaps files in assets/policies, which holds the authors' hand's policies now.
+[ "${RERUN_ARCHIVED:-}" = 1 ] || { echo "$0 is archived (results/simplified_arm/README.md); RERUN_ARCHIVED=1 runs it anyway" >&2; exit 2; }
 export OPENBLAS_NUM_THREADS=1
 restore() { git checkout -- "assets/policies/$1.pt" "assets/policies/$1.json" assets/policies/SHA256SUMS; }
 for run in original_sagittal:16000000 shorter_horizontal:8000000; do

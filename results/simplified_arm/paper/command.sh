@@ -26,6 +26,8 @@
 #    A report of the work so far (saved cells replayed, the others left blank):
 #      EXTRA='"saved_cells_only": true, ' SWEEP_SETS='["frontal", "upper"]' ARM_TRANSFER=false sh results/paper/command.sh
 set -e
+# A record of what ran, not a command to rerun from this checkout: it loads assets/policies and writes results/paper, both the authors' hand's now.
+[ "${RERUN_ARCHIVED:-}" = 1 ] || { echo "$0 is archived (results/simplified_arm/README.md); RERUN_ARCHIVED=1 runs it anyway" >&2; exit 2; }
 export OPENBLAS_NUM_THREADS=1
 SETS=${SWEEP_SETS:-'["frontal", "upper", "horizontal", "sagittal"]'}
 TRANSFER=${ARM_TRANSFER:-true}
