@@ -13,16 +13,22 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 
-def best_cell(means: list[list[float]], lh: list[int], ls: list[int]) -> tuple[int, int] | None:
-    """The searched (L_h, L_s) with the lowest mean error."""
-    cells = [(means[i][j], a, b) for i, a in enumerate(lh) for j, b in enumerate(ls) if math.isfinite(means[i][j])]
-    return min(cells)[1:] if cells else None
+
+def best_cell(map_json: dict) -> tuple[int, int] | None:
+    """The searched (L_h, L_s) with the lowest mean error at the target, as SweepResult.best_cell
+    and the figure's red box pick it."""
+    means = np.asarray(map_json["target_error_mean"], float)
+    if not np.isfinite(means).any():
+        return None
+    i, j = np.unravel_index(np.nanargmin(means), means.shape)
+    return map_json["lh_values"][i], map_json["ls_values"][j]
 
 
 def grid(map_json: dict, key: str) -> str:
     lh, ls, means = map_json["lh_values"], map_json["ls_values"], map_json[key]
-    best = best_cell(means, lh, ls)
+    best = best_cell(map_json)
     lines = ["| L_h \\\\ L_s | " + " | ".join(map(str, ls)) + " |", "|---" * (len(ls) + 1) + "|"]
     for i, a in enumerate(lh):
         cells = []

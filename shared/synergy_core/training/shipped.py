@@ -30,13 +30,13 @@ def shipped_name(params: TrainParams) -> str:
 def shipped_policy_path(params: TrainParams, directory: Path | None = None) -> Path | None:
     """The shipped weights for this arm and target set, if there are any. A policy shipped
     for another hand or other link lengths under the same name is not this arm's: the file
-    name says only the arm's name, so its sidecar's recorded arm decides."""
+    name says only the arm's name and the target set, so its sidecar's recorded arm decides."""
     path = (directory or SHIPPED_POLICY_DIR) / f"{shipped_name(params)}{WEIGHTS_SUFFIX}"
     sidecar = path.with_suffix(".json")
     if not (path.is_file() and sidecar.is_file()):
         return None
     recorded = recorded_train_params(json.loads(sidecar.read_text())["config"]["params"])
-    return path if recorded.arm == params.arm and recorded.task.target_set == params.task.target_set else None
+    return path if recorded.arm == params.arm else None
 
 
 SUMS = "SHA256SUMS"  # `sha256sum -c` reads it: "<hex>  <file name>" per shipped file
