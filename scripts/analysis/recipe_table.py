@@ -4,12 +4,14 @@
 
 One row per line of candidates.txt that has finished (summary.json present): the change
 from the fast preset, seed, steps, wall time, and the deterministic policy's mean error
-at the target and back home over the 8 targets (evaluation.json).
+at the target and back home over the 8 targets (evaluation.json); then, for each recipe run
+with several seeds, the median and range over them.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 from pathlib import Path
 
 import matplotlib
@@ -56,6 +58,29 @@ def markdown(runs) -> str:
     return "\n".join(lines) + "\n"
 
 
+def seeds_markdown(runs) -> str:
+    """One row per recipe (plane, steps, flags) run with more than one seed: the median and
+    the range over its seeds, the figure a kept candidate is judged by."""
+    groups: dict[tuple[str, str, str], list[dict]] = {}
+    for row, s, _ in runs:
+        groups.setdefault((row["target_set"], row["steps"], row["flags"]), []).append(s)
+    lines = [
+        "| plane | steps | change from `fast` | seeds | at the target: median (range) (cm) | back home: median (range) (cm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (target_set, steps, flags), summaries in groups.items():
+        if len(summaries) < 2:
+            continue
+        cols = []
+        for key in ("target_error_cm", "initial_error_cm"):
+            means = sorted(s[key]["mean"] for s in summaries)
+            cols.append(f"{statistics.median(means):.3f} ({means[0]:.3f}-{means[-1]:.3f})")
+        seeds = ", ".join(str(s["seed"]) for s in summaries)
+        change = flags.replace("|", "\\|") or "none"
+        lines.append(f"| {target_set} | {int(steps) / 1e6:.1f} M | `{change}` | {seeds} | {cols[0]} | {cols[1]} |")
+    return "\n".join(lines) + "\n"
+
+
 def figure(runs, path: Path) -> None:
     sets = sorted({row["target_set"] for row, _, _ in runs})
     fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 4.2), squeeze=False)
@@ -80,7 +105,7 @@ def figure(runs, path: Path) -> None:
 
 def main() -> None:
     runs = finished(candidates())
-    table = markdown(runs)
+    table = markdown(runs) + "\n" + seeds_markdown(runs)
     (HERE / "table.md").write_text(table)
     figure(runs, HERE / "learning_curves.png")
     print(table)
