@@ -2,7 +2,8 @@
 the kept recipe's policies (``<horizontal tag>__<sagittal tag>/<target set>__Lh<a>_Ls<b>.npz``),
 mean ± s.d. over every search (repeats x targets), beside each policy's own error on its
 learned plane (its recipe-search summary.json); then the crossed pairs (``shipped_*``,
-``previous_*``), the shipped pair's and the previous pair's cells from
+``previous_*``, and ``simplified_*``: a kept-recipe policy trained on the simplified hand,
+its own error on that hand), the shipped pair's and the previous pair's cells from
 results/exact_arm/table3_cells, either horizontal repertory alone, and the spread of each
 cell over the kept recipe's pairs.
 
@@ -32,7 +33,7 @@ def own_error(tag: str, recipe_search: Path) -> str:
 
 
 def is_crossed(pair: Path) -> bool:
-    return pair.name.startswith(("shipped_", "previous_"))
+    return pair.name.startswith(("shipped_", "previous_", "simplified_"))
 
 
 def mean_target_error(path: Path) -> float:

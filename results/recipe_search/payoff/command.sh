@@ -10,7 +10,10 @@
 # so the command resumes; extractions and searches are saved beside it. Then crossed pairs, to
 # tell which plane's repertory moves the cells: the previous (simplified-hand) pair's
 # horizontal repertory with the shipped pair's sagittal one and with each kept sagittal one,
-# and the shipped horizontal one with the previous sagittal one. From the repository root:
+# and the shipped horizontal one with the previous sagittal one. Last, the kept recipe's seed 0
+# trained on the simplified hand instead (the hand the previous pair was trained on; 4 M steps,
+# two torch threads, about 25 min), with the shipped and the kept seed-1 sagittal ones, to
+# tell the hand from the draw. From the repository root:
 #   sh results/recipe_search/payoff/command.sh      # then table.md, from the saved .npz
 set -e
 export OPENBLAS_NUM_THREADS=1
@@ -32,10 +35,17 @@ for tag in $HORIZONTAL $SAGITTAL; do
   out=$D/synergies/$tag.npz
   if [ ! -f $out ] && [ -f $R/$tag/policy.zip ]; then $S extract $R/$tag/policy.zip --out $out; fi
 done
+SIMPLIFIED=simplified_h_raw_4m_ls13
+if [ ! -f $D/synergies/$SIMPLIFIED.npz ]; then
+  [ -f $R/$SIMPLIFIED/policy.zip ] || ${PY:-.venv/bin/python} scripts/train_fast.py --preset fast --seed 0 --steps 4000000 --threads 2 \
+    --set effort_on='"raw"' --set log_std_init=-1.3 --params '{"arm": {"geometry": "simplified"}, "task": {"target_set": "horizontal"}}' \
+    --out $R/$SIMPLIFIED --checkpoint-dir $R/$SIMPLIFIED/checkpoints
+  $S extract $R/$SIMPLIFIED/policy.zip --out $D/synergies/$SIMPLIFIED.npz
+fi
 pairs=""
 for h in $HORIZONTAL; do for s in $SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for s in shipped_sagittal $SAGITTAL; do pairs="$pairs previous_horizontal:$s"; done
-for pair in $pairs shipped_horizontal:previous_sagittal; do
+for pair in $pairs shipped_horizontal:previous_sagittal $SIMPLIFIED:shipped_sagittal $SIMPLIFIED:s_raw_4m_ls13; do
   h=${pair%%:*}; s=${pair#*:}
   [ -f $(synergies $h) ] && [ -f $(synergies $s) ] || continue
   mkdir -p $D/${h}__$s
