@@ -37,9 +37,10 @@ for tag in $HORIZONTAL $SAGITTAL; do
 done
 SIMPLIFIED=simplified_h_raw_4m_ls13
 if [ ! -f $D/synergies/$SIMPLIFIED.npz ]; then
-  [ -f $R/$SIMPLIFIED/policy.zip ] || ${PY:-.venv/bin/python} scripts/train_fast.py --preset fast --seed 0 --steps 4000000 --threads 2 \
-    --set effort_on='"raw"' --set log_std_init=-1.3 --params '{"arm": {"geometry": "simplified"}, "task": {"target_set": "horizontal"}}' \
-    --out $R/$SIMPLIFIED --checkpoint-dir $R/$SIMPLIFIED/checkpoints
+  kept=$(grep '^h_raw_4m_ls13 |' $R/candidates.txt | cut -d'|' -f5)   # the kept recipe's flags, as candidates.txt has them
+  [ -f $R/$SIMPLIFIED/policy.zip ] || eval "${PY:-.venv/bin/python} scripts/train_fast.py --preset fast --seed 0 --steps 4000000 --threads 2 $kept \
+    --params '{\"arm\": {\"geometry\": \"simplified\"}, \"task\": {\"target_set\": \"horizontal\"}}' \
+    --out $R/$SIMPLIFIED --checkpoint-dir $R/$SIMPLIFIED/checkpoints"
   $S extract $R/$SIMPLIFIED/policy.zip --out $D/synergies/$SIMPLIFIED.npz
 fi
 pairs=""
