@@ -13,6 +13,7 @@ from synergy_core.generalize import Simulators
 from synergy_core.arm import ArmSpec
 from synergy_core.params import TaskParams
 from synergy_core.simulate import reach_errors_cm, simulate_controls
+from synergy_core.synergies import synergy_matrix
 from synergy_core.task import ReachingTask
 
 TINY = '{"train_steps": 1000, "generations": 3, "grid_max": 1}'
@@ -80,6 +81,12 @@ def test_step_commands_on_the_smoke_policies(smoke_run, tmp_path):
     assert "error at the target" in out
     assert read_npz(tmp_path / "ev.npz")["hand"].shape == (8, 101, 3)
     synergy("extract", str(policy), "--out", str(tmp_path / "h.npz"), "--max-synergies", "3")
+    shorter = '{"arm": {"name": "shorter"}}'
+    synergy("evaluate", str(policy), "--params", shorter, "--out", str(tmp_path / "ev_shorter.npz"))
+    synergy("extract", str(policy), "--params", shorter, "--out", str(tmp_path / "h_shorter.npz"), "--max-synergies", "1")
+    X_own, X_shorter = read_npz(tmp_path / "h.npz")["X"], read_npz(tmp_path / "h_shorter.npz")["X"]
+    assert np.array_equal(X_shorter, synergy_matrix(read_npz(tmp_path / "ev_shorter.npz")["actions"]))
+    assert not np.array_equal(X_shorter, X_own)
     sag = smoke_run / "synergies" / "sagittal.npz"
     out = synergy("generalize", "--repertory", f"{tmp_path / 'h.npz'}:2", "--repertory", f"{sag}:1",
                   "--target-set", "upper", "--generations", "3", "--out", str(tmp_path / "g.npz")).stdout

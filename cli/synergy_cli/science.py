@@ -105,7 +105,7 @@ def cmd_extract(a: argparse.Namespace) -> None:
 
     p = _model(ExtractParams, {"policy": a.policy, "max_synergies": a.max_synergies}, a.params)
     weights, config, _ = load_policy_file(Path(p.policy))
-    ev = evaluate_policy(load_policy_weights(weights, config), p.task)
+    ev = evaluate_policy(load_policy_weights(weights, config), p.task, p.arm)
     result = extract_synergies(ev.actions, p)
     for n, r2 in enumerate(result.r2_curve, start=1):
         print(f"L = {n}: R^2 = {r2:.4f}")

@@ -5,7 +5,10 @@ learned plane (its recipe-search summary.json); then the crossed pairs (``shippe
 ``previous_*``, and ``simplified_*``: a kept-recipe policy trained on the simplified hand,
 its own error on that hand), the shipped pair's and the previous pair's cells from
 results/exact_arm/table3_cells, either horizontal repertory alone, and the spread of each
-cell over the kept recipe's pairs.
+cell over the kept recipe's pairs. Last, every horizontal repertory beside the same sagittal
+one (``<horizontal>__shipped_sagittal``), with what its policy is, the policy's own error and
+the repertory's alone on the horizontal targets (``own_plane/``); and repertories' X
+refitted from other NMF starts (``nmf_starts/``), each beside the other plane's shipped one.
 
     .venv/bin/python scripts/analysis/payoff_table.py results/recipe_search/payoff
 """
@@ -32,13 +35,107 @@ def own_error(tag: str, recipe_search: Path) -> str:
     return f" {s['target_error_cm']['mean']:.3f} / {s['initial_error_cm']['mean']:.3f}"
 
 
+KEPT = ("h_raw_4m_ls13", "s_raw_4m_ls13")  # every seed's tag of the kept recipe starts with one of these
+
+# What each horizontal repertory's policy is: recipe, steps, seed, the hand it was trained on
+# and the arm its 8 trials (the synergies' torques) were rolled out on; its own error on the
+# horizontal targets comes from its recipe-search summary.json or an evaluation in own_plane/.
+HORIZONTAL = {
+    "shipped_horizontal": ("`fast`, 8 M, seed 0 (assets/policies)", "authors'", "authors'", "h_fast_8m"),
+    "h_fast_8m_seed10": ("`fast`, 8 M, seed 10", "authors'", "authors'", "h_fast_8m_seed10"),
+    "h_fast_8m_seed20": ("`fast`, 8 M, seed 20", "authors'", "authors'", "h_fast_8m_seed20"),
+    "previous_horizontal": ("`fast`, 8 M, seed 0 (results/simplified_arm)", "simplified", "simplified", "previous_horizontal_authors_arm"),
+    "previous_horizontal_authors_arm": ("the same policy", "simplified", "authors'", "previous_horizontal_authors_arm"),
+    "longer_training_horizontal_authors_arm": ("`fast`, 4 M, seed 0 (results/longer_training)", "simplified", "authors'", "longer_training_horizontal_authors_arm"),
+    "h_raw_4m_ls13": ("kept, 4 M, seed 0", "authors'", "authors'", "h_raw_4m_ls13"),
+    "h_raw_4m_ls13_seed10": ("kept, 4 M, seed 10", "authors'", "authors'", "h_raw_4m_ls13_seed10"),
+    "h_raw_4m_ls13_seed20": ("kept, 4 M, seed 20", "authors'", "authors'", "h_raw_4m_ls13_seed20"),
+    "simplified_h_raw_4m_ls13": ("kept, 4 M, seed 0", "simplified", "simplified", "simplified_h_raw_4m_ls13"),
+}
+
+
 def is_crossed(pair: Path) -> bool:
-    return pair.name.startswith(("shipped_", "previous_", "simplified_"))
+    h, s = pair.name.split("__")
+    return not (h.startswith(KEPT[0]) and s.startswith(KEPT[1]))
 
 
 def mean_target_error(path: Path) -> float:
     with np.load(path) as z:
         return float(z["target_error_cm"].mean())
+
+
+def searched_both(folder: Path) -> bool:
+    return all((folder / f"{c}.npz").is_file() for c in CELLS)
+
+
+def policy_error(source: str, directory: Path) -> str:
+    """The policy's own target / home error (cm): its evaluation on the authors' arm, else its run's."""
+    evaluation = directory / "own_plane" / f"{source}.npz"
+    if evaluation.is_file():
+        with np.load(evaluation) as z:
+            return f"{z['target_error_cm'].mean():.3f} / {z['home_error_cm'].mean():.3f}"
+    own = own_error(source, directory.parent).strip()
+    hand = json.loads((directory.parent / source / "config.json").read_text()).get("params", {}).get("arm", {}).get("geometry") if own else None
+    return f"{own}{' (simplified hand)' if hand == 'simplified' else ''}" if own else "—"
+
+
+def activation_sparsity(H: np.ndarray) -> float:
+    """Mean over the trials of Hoyer's sparsity of a trial's activations H[:, n]: 1 when one
+    synergy makes the trial, 0 when all take an equal part."""
+    n = H.shape[0]
+    l1, l2 = np.abs(H).sum(axis=0), np.sqrt((H**2).sum(axis=0))
+    return float(np.mean((np.sqrt(n) - l1 / l2) / (np.sqrt(n) - 1)))
+
+
+def nmf_starts_table(directory: Path) -> list[str]:
+    """Repertories' X refitted from other NMF starts (nmf_starts/, scripts/analysis/nmf_starts.py),
+    each beside the other plane's shipped repertory, and the extraction's own (nndsvd) fits."""
+
+    def row(name: str, start: str, synergies: Path, searched: Path) -> str:
+        beside = "shipped_horizontal" if name.endswith("_sagittal") else "shipped_sagittal"
+        with np.load(synergies) as z:
+            r2, sparsity = float(z["r2_curve"][4]), activation_sparsity(z["H5"])
+        cells = " | ".join(f"{mean_target_error(searched / f'{c}.npz'):.3f}" for c in CELLS)
+        return f"| {name} | {start} | {beside} | {r2:.4f} | {sparsity:.3f} | {cells} |"
+
+    refits = [p for p in sorted((directory / "nmf_starts").glob("*__*.npz")) if searched_both(p.with_suffix(""))]
+    if not refits:
+        return []
+    rows = [row(*p.stem.split("__"), p, p.with_suffix("")) for p in refits]
+    rows += [row(name, "nndsvd (the extraction's)", synergies_path(name, directory), directory / "shipped_horizontal__shipped_sagittal") for name in ("shipped_horizontal", "shipped_sagittal")]
+    rows.append(row("previous_horizontal", "nndsvd (the extraction's)", synergies_path("previous_horizontal", directory), directory / "previous_horizontal__shipped_sagittal"))
+    head = "| repertory's X | NMF start | beside | R² at L = 5 | activation sparsity at L = 5 | frontal Lh5_Ls4 (cm) | upper Lh5_Ls5 (cm) |"
+    return ["", head, "|---|---|---|---|---|---|---|", *sorted(rows)]
+
+
+def horizontal_table(directory: Path) -> list[str]:
+    """Every horizontal repertory on disk beside the shipped sagittal one, best upper cell first."""
+    rows = []
+    for name, (policy, trained_on, trials_on, source) in HORIZONTAL.items():
+        pair = directory / f"{name}__shipped_sagittal"
+        if not searched_both(pair):
+            continue
+        with np.load(synergies_path(name, directory)) as z:
+            r2, sparsity = float(z["r2_curve"][4]), activation_sparsity(z["H5"])
+        own_plane = directory / "own_plane" / f"{name}__horizontal_Lh5.npz"
+        alone = f"{mean_target_error(own_plane):.3f}" if own_plane.is_file() else "—"
+        cells = " | ".join(f"{mean_target_error(pair / f'{c}.npz'):.3f}" for c in CELLS)
+        rows.append(
+            (mean_target_error(pair / f"{CELLS[1]}.npz"), f"| {name} | {policy} | {trained_on} | {trials_on} | {policy_error(source, directory)} | {alone} | {r2:.3f} | {sparsity:.3f} | {cells} |")
+        )
+    if not rows:
+        return []
+    head = "| horizontal repertory | policy: recipe, steps, seed | trained on the hand | trials rolled out on | policy on its targets: target / home (cm) | repertory alone on its targets, L_h = 5 (cm) | R² at L = 5 | activation sparsity at L = 5 | frontal Lh5_Ls4 beside the shipped sagittal (cm) | upper Lh5_Ls5 beside the shipped sagittal (cm) |"
+    return ["", head, "|---|---|---|---|---|---|---|---|---|---|", *(line for _, line in sorted(rows))]
+
+
+def synergies_path(name: str, directory: Path) -> Path:
+    """As command.sh's synergies(): the committed file of a repertory."""
+    if name.startswith("shipped_"):
+        return TABLE3_CELLS / f"{name.removeprefix('shipped_')}_synergies.npz"
+    if name.startswith("previous_") and not name.endswith("_authors_arm"):
+        return TABLE3_CELLS.parents[1] / "simplified_arm" / "paper" / "synergies" / f"{name.removeprefix('previous_')}.npz"
+    return directory / "synergies" / f"{name}.npz"
 
 
 def main(directory: Path) -> None:
@@ -63,6 +160,7 @@ def main(directory: Path) -> None:
                 f"{c.replace('__', ' ')} over the {len(errors)} pairs of the kept recipe: median {np.median(errors):.3f} cm, "
                 f"{min(errors):.3f}-{max(errors):.3f}; goal < {GOAL_CM[c]}; under it: {sum(e < GOAL_CM[c] for e in errors)}"
             )
+    lines += horizontal_table(directory) + nmf_starts_table(directory)
     (directory / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

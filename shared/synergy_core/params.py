@@ -110,6 +110,7 @@ class ExtractParams(StrictModel):
     """NMF synergies from a policy's actions on its learned targets (paper §2.3)."""
 
     policy: Reference
+    arm: ArmParams | None = Field(default=None, description="The arm the trials are rolled out on. Default: the policy's own arm.")
     task: TaskParams | None = Field(default=None, description="Default: the policy's own targets.")
     max_synergies: Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)] = constants.MAX_SYNERGIES
     max_iter: Annotated[int, Field(ge=10, le=20_000)] = constants.NMF_MAX_ITER

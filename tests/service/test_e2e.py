@@ -63,6 +63,15 @@ def test_small_experiment_end_to_end(client: TestClient, celery_worker: Any) -> 
     policy = client.get(f"/policies/{exp['meta']['policies']['horizontal']}").json()
     assert policy["learning_curve"] and client.get(policy["download_url"]).content[:2] == b"PK"
 
+    # The same policy's synergies from its trials on another arm: the evaluation records that arm.
+    body = {"kind": "extract", "params": {"policy": policy["id"], "arm": {"name": "shorter"}, "max_synergies": 2}}
+    other = wait_for(client, client.post("/jobs", json=body).json()["id"], timeout=120)
+    assert other["status"] == "succeeded", other["error"]
+    (link,) = [o for o in other["outputs"] if o["type"] == "synergy_set"]
+    moved = client.get(link["url"]).json()
+    assert client.get(f"/evaluations/{moved['evaluation_id']}").json()["arm"]["name"] == "shorter"
+    assert client.get(f"/evaluations/{syn['evaluation_id']}").json()["arm"]["name"] == "original"
+
 
 def test_cancel_stops_real_ppo_within_seconds(client: TestClient, celery_worker: Any) -> None:
     body = {"kind": "train", "params": {"preset": "smoke", "total_steps": 2_000_000}}

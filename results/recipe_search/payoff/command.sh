@@ -25,13 +25,15 @@ SAGITTAL="s_raw_4m_ls13 s_raw_4m_ls13_seed11 s_raw_4m_ls13_seed21"
 params='{"arm": {"geometry": "authors"}}'
 synergies() {
   case $1 in
+    *_authors_arm) echo $D/synergies/$1.npz ;;
     shipped_*) echo results/exact_arm/table3_cells/${1#shipped_}_synergies.npz ;;
     previous_*) echo results/simplified_arm/paper/synergies/${1#previous_}.npz ;;
     *) echo $D/synergies/$1.npz ;;
   esac
 }
+FAST_8M="h_fast_8m_seed10 h_fast_8m_seed20"   # the shipped recipe (fast, 8 M steps) at two more seeds
 mkdir -p $D/synergies
-for tag in $HORIZONTAL $SAGITTAL; do
+for tag in $HORIZONTAL $SAGITTAL $FAST_8M; do
   out=$D/synergies/$tag.npz
   if [ ! -f $out ] && [ -f $R/$tag/policy.zip ]; then $S extract $R/$tag/policy.zip --out $out; fi
 done
@@ -43,19 +45,36 @@ if [ ! -f $D/synergies/$SIMPLIFIED.npz ]; then
     --out $R/$SIMPLIFIED --checkpoint-dir $R/$SIMPLIFIED/checkpoints"
   $S extract $R/$SIMPLIFIED/policy.zip --out $D/synergies/$SIMPLIFIED.npz
 fi
+# Two policies trained on the simplified hand, their trials rolled out again on the authors'
+# arm (`extract --params` with the arm): the previous pair's horizontal policy, and the fast
+# recipe's 4 M-step one of results/longer_training; their own errors on the authors' arm beside.
+mkdir -p $D/own_plane
+for pair in previous_horizontal_authors_arm:results/simplified_arm/policies/original_horizontal.pt \
+            longer_training_horizontal_authors_arm:results/longer_training/policies/original_horizontal.zip; do
+  name=${pair%%:*}; policy=${pair#*:}
+  [ -f $D/synergies/$name.npz ] || $S extract $policy --params "$params" --out $D/synergies/$name.npz
+  [ -f $D/own_plane/$name.npz ] || $S evaluate $policy --params "$params" --out $D/own_plane/$name.npz
+done
 pairs=""
 for h in $HORIZONTAL; do for s in $SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for s in shipped_sagittal $SAGITTAL; do pairs="$pairs previous_horizontal:$s"; done
-for pair in $pairs shipped_horizontal:previous_sagittal $SIMPLIFIED:shipped_sagittal $SIMPLIFIED:s_raw_4m_ls13; do
-  h=${pair%%:*}; s=${pair#*:}
-  [ -f $(synergies $h) ] && [ -f $(synergies $s) ] || continue
-  mkdir -p $D/${h}__$s
+pairs="$pairs previous_horizontal_authors_arm:s_raw_4m_ls13"
+# Every horizontal repertory beside the same sagittal one, the shipped, to tell what sets the cells.
+EVERY_HORIZONTAL="shipped_horizontal previous_horizontal previous_horizontal_authors_arm longer_training_horizontal_authors_arm $HORIZONTAL $SIMPLIFIED $FAST_8M"
+for h in $EVERY_HORIZONTAL; do pairs="$pairs $h:shipped_sagittal"; done
+cells() {  # cells H.npz S.npz DIR: the two paper cells of one pair of repertories, into DIR
+  mkdir -p $3
   for cell in frontal:5:4 upper:5:5; do
     target=${cell%%:*}; lh=$(echo $cell | cut -d: -f2); ls=$(echo $cell | cut -d: -f3)
-    out=$D/${h}__$s/${target}__Lh${lh}_Ls${ls}.npz
-    [ -f $out ] || $S generalize --repertory $(synergies $h):$lh --repertory $(synergies $s):$ls \
+    out=$3/${target}__Lh${lh}_Ls${ls}.npz
+    [ -f $out ] || $S generalize --repertory $1:$lh --repertory $2:$ls \
       --target-set $target --repeats 3 --seed 0 --params "$params" --out $out
   done
+}
+for pair in $pairs shipped_horizontal:previous_sagittal $SIMPLIFIED:s_raw_4m_ls13; do
+  h=${pair%%:*}; s=${pair#*:}
+  [ -f $(synergies $h) ] && [ -f $(synergies $s) ] || continue
+  cells $(synergies $h) $(synergies $s) $D/${h}__$s
 done
 # Either horizontal repertory alone (L_h = 5, no sagittal synergy) on the new planes.
 for h in shipped_horizontal previous_horizontal; do
@@ -64,5 +83,26 @@ for h in shipped_horizontal previous_horizontal; do
     out=$D/$h/${target}__Lh5_Ls0.npz
     [ -f $out ] || $S generalize --repertory $(synergies $h):5 --target-set $target --repeats 3 --seed 0 --params "$params" --out $out
   done
+done
+# Every horizontal repertory alone on its own plane (L_h = 5, the horizontal targets).
+for h in $EVERY_HORIZONTAL; do
+  out=$D/own_plane/${h}__horizontal_Lh5.npz
+  [ -f $(synergies $h) ] && [ ! -f $out ] || continue
+  $S generalize --repertory $(synergies $h):5 --target-set horizontal --repeats 3 --seed 0 --params "$params" --out $out
+done
+# The same torques factorised again from other NMF starts (scripts/analysis/nmf_starts.py;
+# the extraction's own start is nndsvd): the previous and the shipped horizontal X at L = 5
+# beside the shipped sagittal repertory, the shipped sagittal X at L = 4 and 5 beside the
+# shipped horizontal one.
+N=$D/nmf_starts
+refit() { [ -f $N/$2__$4.npz ] || ${PY:-.venv/bin/python} scripts/analysis/nmf_starts.py $1 $N/$2 $3 $4; }
+for start in nndsvda random0 random1 random2; do refit $(synergies previous_horizontal) previous_horizontal 5 $start; done
+for start in nndsvda random0 random1 random2 random3 random4 random5 random6 random7; do refit $(synergies shipped_horizontal) shipped_horizontal 5 $start; done
+for start in random0 random2; do refit $(synergies shipped_sagittal) shipped_sagittal 4,5 $start; done
+for f in $N/*__*.npz; do
+  case $(basename $f) in
+    *_sagittal__*) cells $(synergies shipped_horizontal) $f ${f%.npz} ;;
+    *) cells $f $(synergies shipped_sagittal) ${f%.npz} ;;
+  esac
 done
 .venv/bin/python scripts/analysis/payoff_table.py $D

@@ -99,7 +99,7 @@ def evaluate(ctx: JobContext) -> Writer:
 
 
 def extract(ctx: JobContext) -> Writer:
-    """Synergies from a policy's trials on its own (or the given) targets."""
+    """Synergies from a policy's trials on its own (or the given) targets and arm."""
     from synergy_core.evaluation import evaluate_policy
     from synergy_core.synergies import extract_synergies
 
@@ -108,14 +108,15 @@ def extract(ctx: JobContext) -> Writer:
         row = load_policy_row(s, p.policy)
     handle = policy_handle(row)
     task = p.task or handle.train_params.task
+    arm = p.arm or handle.train_params.arm
     ctx.reporter(0.1, "rolling out the policy")
-    ev = evaluate_policy(handle, task, None)
+    ev = evaluate_policy(handle, task, arm)
     ctx.reporter.check()
     ctx.reporter(0.3, "NMF on the action matrix")
     result = extract_synergies(ev.actions, p)
 
     def write(s: Session) -> None:
-        ev_row = outputs.save_evaluation(s, ctx.job_id, ev, row.id, handle.train_params.arm.model_dump(mode="json"), task.model_dump(mode="json"))
+        ev_row = outputs.save_evaluation(s, ctx.job_id, ev, row.id, arm.model_dump(mode="json"), task.model_dump(mode="json"))
         syn = outputs.save_extraction(s, ctx.job_id, result, row.id, ev_row.id)
         _r2_figure(s, syn.id, result)
 
