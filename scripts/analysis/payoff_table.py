@@ -102,8 +102,9 @@ def nmf_starts_table(directory: Path) -> list[str]:
     if not refits:
         return []
     rows = [row(*p.stem.split("__"), p, p.with_suffix("")) for p in refits]
-    rows += [row(name, "nndsvd (the extraction's)", synergies_path(name, directory), directory / "shipped_horizontal__shipped_sagittal") for name in ("shipped_horizontal", "shipped_sagittal")]
-    rows.append(row("previous_horizontal", "nndsvd (the extraction's)", synergies_path("previous_horizontal", directory), directory / "previous_horizontal__shipped_sagittal"))
+    for name in sorted({p.stem.split("__")[0] for p in refits}):
+        pair = "shipped_horizontal__shipped_sagittal" if name.endswith("_sagittal") else f"{name}__shipped_sagittal"
+        rows.append(row(name, "nndsvd (the extraction's)", synergies_path(name, directory), directory / pair))
     head = "| repertory's X | NMF start | beside | R² at L = 5 | activation sparsity at L = 5 | frontal Lh5_Ls4 (cm) | upper Lh5_Ls5 (cm) |"
     return ["", head, "|---|---|---|---|---|---|---|", *sorted(rows)]
 

@@ -91,14 +91,16 @@ for h in $EVERY_HORIZONTAL; do
   $S generalize --repertory $(synergies $h):5 --target-set horizontal --repeats 3 --seed 0 --params "$params" --out $out
 done
 # The same torques factorised again from other NMF starts (scripts/analysis/nmf_starts.py;
-# the extraction's own start is nndsvd): the previous and the shipped horizontal X at L = 5
-# beside the shipped sagittal repertory, the shipped sagittal X at L = 4 and 5 beside the
-# shipped horizontal one.
+# the extraction's own start is nndsvd): four horizontal X (the previous, the shipped, two of
+# the seeds above) at L = 5 beside the shipped sagittal repertory, the shipped sagittal X at
+# L = 4 and 5 beside the shipped horizontal one.
 N=$D/nmf_starts
 refit() { [ -f $N/$2__$4.npz ] || ${PY:-.venv/bin/python} scripts/analysis/nmf_starts.py $1 $N/$2 $3 $4; }
 for start in nndsvda random0 random1 random2; do refit $(synergies previous_horizontal) previous_horizontal 5 $start; done
 for start in nndsvda random0 random1 random2 random3 random4 random5 random6 random7; do refit $(synergies shipped_horizontal) shipped_horizontal 5 $start; done
 for start in random0 random2; do refit $(synergies shipped_sagittal) shipped_sagittal 4,5 $start; done
+for start in random0 random2 random3; do refit $(synergies h_fast_8m_seed10) h_fast_8m_seed10 5 $start; done
+refit $(synergies h_raw_4m_ls13) h_raw_4m_ls13 5 random2
 for f in $N/*__*.npz; do
   case $(basename $f) in
     *_sagittal__*) cells $(synergies shipped_horizontal) $f ${f%.npz} ;;
