@@ -1,10 +1,10 @@
 """A repertory's X factorised again from other NMF starts: the same torques, other W and H.
 
 The paper's (and our) extraction starts NMF from nndsvd, deterministically. This refits the
-L synergies (one or more L) of an extraction's X (Frobenius, coordinate descent, max_iter 1000, one BLAS
-thread, as ``synergies.fit_nmf``) from nndsvda and from random starts, and saves each as an
-extraction file (X, W<L>, H<L>, the R² of each fit) that ``synergy generalize
---repertory FILE:L`` reads. It tells whether a repertory's cells follow its policy's torques
+L synergies (one or more L) of an extraction's X with ``synergies.fit_nmf`` (Frobenius,
+coordinate descent, max_iter 1000, one BLAS thread) from nndsvda and from random starts,
+and saves each as an extraction file (X, W<L>, H<L>, the R² of each fit) that ``synergy
+generalize --repertory FILE:L`` reads. It tells whether a repertory's cells follow its policy's torques
 or the factorisation's local optimum.
 
     .venv/bin/python scripts/analysis/nmf_starts.py SYNERGIES.npz OUT_PREFIX [L[,L...] [START ...]]
@@ -13,27 +13,16 @@ or the factorisation's local optimum.
 from __future__ import annotations
 
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
-from sklearn.decomposition import NMF
-from sklearn.exceptions import ConvergenceWarning
-from threadpoolctl import threadpool_limits
 
 from synergy_core import constants
-from synergy_core.synergies import decode, reconstruction_r2
+from synergy_core.synergies import decode, fit_nmf, reconstruction_r2
 
 RANDOM_STARTS = 8
-STARTS: dict[str, dict[str, object]] = {"nndsvda": {"init": "nndsvda"}} | {f"random{k}": {"init": "random", "random_state": k} for k in range(RANDOM_STARTS)}
-
-
-def refit(X: np.ndarray, n_synergies: int, start: dict[str, object]) -> tuple[np.ndarray, np.ndarray]:
-    model = NMF(n_components=n_synergies, solver=constants.NMF_SOLVER, beta_loss="frobenius", max_iter=constants.NMF_MAX_ITER, **start)  # type: ignore[arg-type]
-    with warnings.catch_warnings(), threadpool_limits(1):
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        W = model.fit_transform(X)
-    return W, model.components_
+# name -> (sklearn's init, random_state); random_state matters only to the random starts
+STARTS: dict[str, tuple[str, int]] = {"nndsvda": ("nndsvda", constants.NMF_RANDOM_STATE)} | {f"random{k}": ("random", k) for k in range(RANDOM_STARTS)}
 
 
 def main(source: Path, prefix: Path, sizes: list[int], names: list[str]) -> None:
@@ -45,7 +34,8 @@ def main(source: Path, prefix: Path, sizes: list[int], names: list[str]) -> None
     for name in names:
         arrays, r2_curve = {"X": X}, np.full(max(sizes), np.nan)
         for n in sizes:
-            arrays[f"W{n}"], arrays[f"H{n}"] = refit(X, n, STARTS[name])
+            init, random_state = STARTS[name]
+            arrays[f"W{n}"], arrays[f"H{n}"] = fit_nmf(X, n, init=init, random_state=random_state)
             r2_curve[n - 1] = reconstruction_r2(actions, decode(arrays[f"W{n}"], arrays[f"H{n}"].T, constants.EPISODE_STEPS))
         out = Path(f"{prefix}__{name}.npz")
         np.savez_compressed(out, r2_curve=r2_curve, **arrays)

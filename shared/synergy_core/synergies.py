@@ -49,15 +49,22 @@ def reconstruction_r2(actions: np.ndarray, reconstructed: np.ndarray) -> float:
     return float(1.0 - resid / total) if total > 0 else 1.0
 
 
-def fit_nmf(X: np.ndarray, n_synergies: int, max_iter: int = constants.NMF_MAX_ITER) -> tuple[np.ndarray, np.ndarray]:
-    """W (2MT x L), H (L x N) with the code's settings: Frobenius, coordinate descent, nndsvd."""
+def fit_nmf(
+    X: np.ndarray,
+    n_synergies: int,
+    max_iter: int = constants.NMF_MAX_ITER,
+    init: str = constants.NMF_INIT,
+    random_state: int = constants.NMF_RANDOM_STATE,
+) -> tuple[np.ndarray, np.ndarray]:
+    """W (2MT x L), H (L x N) with the code's settings: Frobenius, coordinate descent, nndsvd
+    (another ``init`` only for diagnostics of the factorisation's local optima)."""
     model = NMF(
         n_components=n_synergies,
-        init=constants.NMF_INIT,
+        init=init,
         solver=constants.NMF_SOLVER,
         beta_loss="frobenius",
         max_iter=max_iter,
-        random_state=constants.NMF_RANDOM_STATE,
+        random_state=random_state,
     )
     # One BLAS thread: with several, the SVD and products change in the last bits with the
     # machine's thread count, and W's last bits decide every later CMA-ES path.
