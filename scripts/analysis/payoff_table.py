@@ -75,8 +75,10 @@ def policy_error(source: str, directory: Path) -> str:
         with np.load(evaluation) as z:
             return f"{z['target_error_cm'].mean():.3f} / {z['home_error_cm'].mean():.3f}"
     own = own_error(source, directory.parent).strip()
-    hand = json.loads((directory.parent / source / "config.json").read_text()).get("params", {}).get("arm", {}).get("geometry") if own else None
-    return f"{own}{' (simplified hand)' if hand == 'simplified' else ''}" if own else "—"
+    if not own:
+        return "—"
+    arm = json.loads((directory.parent / source / "config.json").read_text())["params"]["arm"]
+    return own + (" (simplified hand)" if arm.get("geometry") == "simplified" else "")
 
 
 def activation_sparsity(H: np.ndarray) -> float:
