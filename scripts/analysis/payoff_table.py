@@ -1,14 +1,16 @@
 """The table of results/recipe_search/payoff: table 3's two paper cells from each pair of
-the kept recipe's policies (``<horizontal tag>__<sagittal tag>/<target set>__Lh<a>_Ls<b>.npz``),
-mean ± s.d. over every search (repeats x targets), beside each policy's own error on its
-learned plane (its recipe-search summary.json); then the crossed pairs (``shipped_*``,
-``previous_*``, and ``simplified_*``: a kept-recipe policy trained on the simplified hand,
-its own error on that hand), the shipped pair's and the previous pair's cells from
+a recipe's policies, every horizontal seed with every sagittal one
+(``<horizontal tag>__<sagittal tag>/<target set>__Lh<a>_Ls<b>.npz``), mean ± s.d. over
+every search (repeats x targets), beside each policy's own error on its learned plane (its
+recipe-search summary.json); then the crossed pairs (``shipped_*``, ``previous_*``, and
+``simplified_*``: a kept-recipe policy trained on the simplified hand, its own error on
+that hand), the shipped pair's and the previous pair's cells from
 results/exact_arm/table3_cells, either horizontal repertory alone, and the spread of each
-cell over the kept recipe's pairs. Last, every horizontal repertory beside the same sagittal
-one (``<horizontal>__shipped_sagittal``), with what its policy is, the policy's own error and
-the repertory's alone on the horizontal targets (``own_plane/``); and repertories' X
-refitted from other NMF starts (``nmf_starts/``), each beside the other plane's shipped one.
+cell over each recipe's pairs (``RECIPES``). Last, every horizontal repertory beside the
+same sagittal one (``<horizontal>__shipped_sagittal``), with what its policy is, the
+policy's own error and the repertory's alone on the horizontal targets (``own_plane/``);
+and repertories' X refitted from other NMF starts (``nmf_starts/``), each beside the other
+plane's shipped one.
 
     .venv/bin/python scripts/analysis/payoff_table.py results/recipe_search/payoff
 """
@@ -29,13 +31,18 @@ TABLE3_CELLS = Path(__file__).resolve().parents[2] / "results" / "exact_arm" / "
 
 def own_error(tag: str, recipe_search: Path) -> str:
     summary = recipe_search / tag / "summary.json"
-    if not summary.is_file():  # the shipped or the previous pair's policy: docs/training.md
+    if not summary.is_file():  # the shipped or the previous pair's policy: docs/training.md, docs/payoff.md
         return ""
     s = json.loads(summary.read_text())
     return f" {s['target_error_cm']['mean']:.3f} / {s['initial_error_cm']['mean']:.3f}"
 
 
-KEPT = ("h_raw_4m_ls13", "s_raw_4m_ls13")  # every seed's tag of the kept recipe starts with one of these
+# The recipes whose every horizontal seed was searched beside every sagittal one: the tags of
+# a recipe's seeds start with its horizontal and its sagittal prefix.
+RECIPES = {
+    "the kept recipe": ("h_raw_4m_ls13", "s_raw_4m_ls13"),
+    "the kept recipe at width 128": ("h_raw_ls13_w128_6m4", "s_raw_ls13_w128_6m4"),
+}
 
 # What each horizontal repertory's policy is: recipe, steps, seed, the hand it was trained on
 # and the arm its 8 trials (the synergies' torques) were rolled out on; its own error on the
@@ -51,12 +58,22 @@ HORIZONTAL = {
     "h_raw_4m_ls13_seed10": ("kept, 4 M, seed 10", "authors'", "authors'", "h_raw_4m_ls13_seed10"),
     "h_raw_4m_ls13_seed20": ("kept, 4 M, seed 20", "authors'", "authors'", "h_raw_4m_ls13_seed20"),
     "simplified_h_raw_4m_ls13": ("kept, 4 M, seed 0", "simplified", "simplified", "simplified_h_raw_4m_ls13"),
+    "h_raw_ls13_w128_6m4": ("kept at 128 × 128, 6.4 M, seed 0", "authors'", "authors'", "h_raw_ls13_w128_6m4"),
+    "h_raw_ls13_w128_6m4_seed10": ("kept at 128 × 128, 6.4 M, seed 10", "authors'", "authors'", "h_raw_ls13_w128_6m4_seed10"),
+    "h_raw_ls13_w128_6m4_seed20": ("kept at 128 × 128, 6.4 M, seed 20", "authors'", "authors'", "h_raw_ls13_w128_6m4_seed20"),
 }
 
 
-def is_crossed(pair: Path) -> bool:
+def recipe_of(pair: Path) -> str | None:
+    """The recipe whose two seeds the pair is, or None for a crossed pair."""
     h, s = pair.name.split("__")
-    return not (h.startswith(KEPT[0]) and s.startswith(KEPT[1]))
+    return next((name for name, (hp, sp) in RECIPES.items() if h.startswith(hp) and s.startswith(sp)), None)
+
+
+def pair_order(pair: Path) -> tuple[int, str]:
+    """The recipes' pairs first, recipe by recipe, then the crossed ones; by name within."""
+    recipe = recipe_of(pair)
+    return (list(RECIPES).index(recipe) if recipe else len(RECIPES), pair.name)
 
 
 def mean_target_error(path: Path) -> float:
@@ -142,7 +159,7 @@ def synergies_path(name: str, directory: Path) -> Path:
 
 
 def main(directory: Path) -> None:
-    pairs = sorted((p for p in directory.iterdir() if p.is_dir() and "__" in p.name), key=lambda p: (is_crossed(p), p.name))
+    pairs = sorted((p for p in directory.iterdir() if p.is_dir() and "__" in p.name), key=pair_order)
     head = " | ".join(f"{c.replace('__', ' ')}: at the target (cm) | home (cm)" for c in CELLS)
     lines = [f"| horizontal policy: target / home (cm) | sagittal policy: target / home (cm) | {head} |", "|---|---|" + "---|---|" * len(CELLS)]
     for pair in pairs:
@@ -156,13 +173,14 @@ def main(directory: Path) -> None:
         lines += ["", "| horizontal repertory alone | frontal Lh5_Ls0: at the target (cm) | home (cm) | upper Lh5_Ls0: at the target (cm) | home (cm) |", "|---|---|---|---|---|"]
         lines += [f"| {p.name} | " + " | ".join(cell(p / f"{t}__Lh5_Ls0.npz") for t in ("frontal", "upper")) + " |" for p in alone]
     lines.append("")
-    for c in CELLS:
-        errors = [mean_target_error(pair / f"{c}.npz") for pair in pairs if not is_crossed(pair) and (pair / f"{c}.npz").is_file()]
-        if errors:
-            lines.append(
-                f"{c.replace('__', ' ')} over the {len(errors)} pairs of the kept recipe: median {np.median(errors):.3f} cm, "
-                f"{min(errors):.3f}-{max(errors):.3f}; goal < {GOAL_CM[c]}; under it: {sum(e < GOAL_CM[c] for e in errors)}"
-            )
+    for recipe in RECIPES:
+        for c in CELLS:
+            errors = [mean_target_error(pair / f"{c}.npz") for pair in pairs if recipe_of(pair) == recipe and (pair / f"{c}.npz").is_file()]
+            if errors:
+                lines.append(
+                    f"{c.replace('__', ' ')} over the {len(errors)} pairs of {recipe}: median {np.median(errors):.3f} cm, "
+                    f"{min(errors):.3f}-{max(errors):.3f}; goal < {GOAL_CM[c]}; under it: {sum(e < GOAL_CM[c] for e in errors)}"
+                )
     lines += horizontal_table(directory) + nmf_starts_table(directory)
     (directory / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

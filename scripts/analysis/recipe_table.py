@@ -11,6 +11,7 @@ with several seeds, the median and range over them.
 from __future__ import annotations
 
 import json
+import re
 import statistics
 from pathlib import Path
 
@@ -81,15 +82,27 @@ def seeds_markdown(runs) -> str:
     return "\n".join(lines) + "\n"
 
 
+def recipe_label(tag: str) -> str:
+    """A run's recipe: its tag without the plane's prefix and the seed's suffix."""
+    return re.sub(r"_seed\d+$", "", tag.split("_", 1)[1])
+
+
 def figure(runs, path: Path) -> None:
+    """One panel per plane; a recipe's seeds share a colour and one legend entry."""
     sets = sorted({row["target_set"] for row, _, _ in runs})
-    fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 6.2), squeeze=False)
     for ax, target_set in zip(axes[0], sets):
-        for row, _, curve in runs:
-            if row["target_set"] != target_set:
-                continue
+        plane = [(row, curve) for row, _, curve in runs if row["target_set"] == target_set]
+        recipes = list(dict.fromkeys(recipe_label(row["tag"]) for row, _ in plane))
+        seeds = {r: sum(recipe_label(row["tag"]) == r for row, _ in plane) for r in recipes}
+        colours = plt.get_cmap("tab20")
+        labelled: set[str] = set()
+        for row, curve in plane:
+            recipe = recipe_label(row["tag"])
             pts = [(c["steps"] / 1e6, c["eval_target_error_cm"]) for c in curve if "eval_target_error_cm" in c]
-            ax.plot(*zip(*pts), label=row["tag"], lw=1.2)
+            label = None if recipe in labelled else (f"{recipe} ({seeds[recipe]} seeds)" if seeds[recipe] > 1 else recipe)
+            labelled.add(recipe)
+            ax.plot(*zip(*pts), label=label, lw=1.0, color=colours(recipes.index(recipe) % 20))
         ax.axhline(PAPER_CM[target_set], color="k", ls="--", lw=1, label=f"paper {PAPER_CM[target_set]} cm")
         optimum = HERE / f"reward_optimum_{target_set}.json"
         if optimum.exists():
@@ -98,7 +111,7 @@ def figure(runs, path: Path) -> None:
         ax.set(yscale="log", xlabel="environment steps (M)", ylabel="deterministic error at the target (cm)", title=target_set)
         ax.set_ylim(0.5, 30)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

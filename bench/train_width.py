@@ -1,0 +1,64 @@
+"""PPO training throughput of the `fast` recipe by hidden-layer width, as ratios in one run.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/train_width.py [--steps 192000] [--rounds 2] [--threads 2]
+
+The recipe search's kept flags (raw-action effort, log-std -1.3) on the authors' arm, sagittal
+targets, seed 1, the periodic evaluation off; actor and critic both W x W for W in 256 (the
+paper's), 128 and 64. The PPO update dominates a run's wall time and its cost grows with W², so
+the width sets how many steps fit in a budget of minutes. The widths take turns, round after
+round, so the machine's drift falls on all of them alike; each figure is steps a second over
+the run after its first update (the set-up left out), the median over rounds. Writes
+bench/results/train_width.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+from synergy_core.experiment.files import environment_record
+from synergy_core.params import TrainParams
+from synergy_core.training import resolve, train_policy
+
+WIDTHS = (256, 128, 64)
+OUT = Path(__file__).parent / "results" / "train_width.json"
+
+
+def steps_per_second(width: int, steps: int, threads: int) -> float:
+    """Environment steps a second of one short run, timed from the end of its first update."""
+    params = TrainParams.model_validate({"preset": "fast", "seed": 1, "total_steps": steps, "torch_threads": threads, "arm": {"geometry": "authors"}, "task": {"target_set": "sagittal"}})
+    hp = resolve(params) | {"effort_on": "raw", "log_std_init": -1.3, "eval_every": 0, "net_arch": {"pi": [width, width], "vf": [width, width]}}
+    curve = train_policy(params, hyperparams=hp).learning_curve
+    first, last = curve[0], curve[-1]
+    return (last["steps"] - first["steps"]) / (last["wall_s"] - first["wall_s"])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--steps", type=int, default=192_000)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    rates: dict[int, list[float]] = {w: [] for w in WIDTHS}
+    for _ in range(args.rounds):
+        for width in WIDTHS:
+            rates[width].append(steps_per_second(width, args.steps, args.threads))
+            print(f"width {width}: {rates[width][-1]:.0f} steps/s", flush=True)
+    median = {w: statistics.median(r) for w, r in rates.items()}
+    record = {
+        "command": f"bench/train_width.py --steps {args.steps} --rounds {args.rounds} --threads {args.threads}",
+        "environment": environment_record(),
+        "steps_per_s": {str(w): r for w, r in rates.items()},
+        "median_steps_per_s": {str(w): m for w, m in median.items()},
+        "ratio_to_256": {str(w): m / median[256] for w, m in median.items()},
+        "steps_in_15_min": {str(w): int(m * 900) for w, m in median.items()},
+    }
+    OUT.write_text(json.dumps(record, indent=1) + "\n")
+    for w in WIDTHS:
+        print(f"{w:4d} x {w:<4d} {median[w]:7.0f} steps/s  x{record['ratio_to_256'][str(w)]:.2f}  {record['steps_in_15_min'][str(w)] / 1e6:.1f} M steps in 15 min")
+
+
+if __name__ == "__main__":
+    main()
