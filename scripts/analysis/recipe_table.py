@@ -59,17 +59,25 @@ def markdown(runs) -> str:
     return "\n".join(lines) + "\n"
 
 
+def by_recipe(runs) -> dict[tuple[str, str, str], list]:
+    """The runs grouped by recipe (plane, steps, flags), a recipe's seeds together, in the
+    order of each recipe's first run."""
+    groups: dict[tuple[str, str, str], list] = {}
+    for run in runs:
+        row = run[0]
+        groups.setdefault((row["target_set"], row["steps"], row["flags"]), []).append(run)
+    return groups
+
+
 def seeds_markdown(runs) -> str:
-    """One row per recipe (plane, steps, flags) run with more than one seed: the median and
-    the range over its seeds, the figure a kept candidate is judged by."""
-    groups: dict[tuple[str, str, str], list[dict]] = {}
-    for row, s, _ in runs:
-        groups.setdefault((row["target_set"], row["steps"], row["flags"]), []).append(s)
+    """One row per recipe run with more than one seed: the median and the range over its
+    seeds, the figure a kept candidate is judged by."""
     lines = [
         "| plane | steps | change from `fast` | seeds | at the target: median (range) (cm) | back home: median (range) (cm) |",
         "|---|---|---|---|---|---|",
     ]
-    for (target_set, steps, flags), summaries in groups.items():
+    for (target_set, steps, flags), group in by_recipe(runs).items():
+        summaries = [s for _, s, _ in group]
         if len(summaries) < 2:
             continue
         cols = []
@@ -83,7 +91,8 @@ def seeds_markdown(runs) -> str:
 
 
 def recipe_label(tag: str) -> str:
-    """A run's recipe: its tag without the plane's prefix and the seed's suffix."""
+    """A recipe's name in the figure: its first run's tag without the plane's prefix and the
+    seed's suffix."""
     return re.sub(r"_seed\d+$", "", tag.split("_", 1)[1])
 
 
@@ -91,18 +100,15 @@ def figure(runs, path: Path) -> None:
     """One panel per plane; a recipe's seeds share a colour and one legend entry."""
     sets = sorted({row["target_set"] for row, _, _ in runs})
     fig, axes = plt.subplots(1, len(sets), figsize=(6 * len(sets), 6.2), squeeze=False)
+    colours = plt.get_cmap("tab20")
     for ax, target_set in zip(axes[0], sets):
-        plane = [(row, curve) for row, _, curve in runs if row["target_set"] == target_set]
-        recipes = list(dict.fromkeys(recipe_label(row["tag"]) for row, _ in plane))
-        seeds = {r: sum(recipe_label(row["tag"]) == r for row, _ in plane) for r in recipes}
-        colours = plt.get_cmap("tab20")
-        labelled: set[str] = set()
-        for row, curve in plane:
-            recipe = recipe_label(row["tag"])
-            pts = [(c["steps"] / 1e6, c["eval_target_error_cm"]) for c in curve if "eval_target_error_cm" in c]
-            label = None if recipe in labelled else (f"{recipe} ({seeds[recipe]} seeds)" if seeds[recipe] > 1 else recipe)
-            labelled.add(recipe)
-            ax.plot(*zip(*pts), label=label, lw=1.0, color=colours(recipes.index(recipe) % 20))
+        recipes = [group for (plane, _, _), group in by_recipe(runs).items() if plane == target_set]
+        for index, group in enumerate(recipes):
+            name = recipe_label(group[0][0]["tag"])
+            label = f"{name} ({len(group)} seeds)" if len(group) > 1 else name
+            for k, (_, _, curve) in enumerate(group):
+                pts = [(c["steps"] / 1e6, c["eval_target_error_cm"]) for c in curve if "eval_target_error_cm" in c]
+                ax.plot(*zip(*pts), label=label if k == 0 else None, lw=1.0, color=colours(index % 20))
         ax.axhline(PAPER_CM[target_set], color="k", ls="--", lw=1, label=f"paper {PAPER_CM[target_set]} cm")
         optimum = HERE / f"reward_optimum_{target_set}.json"
         if optimum.exists():
