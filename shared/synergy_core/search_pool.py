@@ -49,6 +49,12 @@ def activations(x: np.ndarray, n_synergies: int) -> np.ndarray:
     return out
 
 
+# pycma parses its option strings with ast.literal_eval, and CPython 3.11's parser is not
+# thread-safe (SystemError "AST constructor recursion depth mismatch" when the cores' threads
+# build strategies at once): one strategy is built at a time.
+_STRATEGY_BUILD = threading.Lock()
+
+
 def make_strategy(n_synergies: int, rng: np.random.Generator, params: CMAParams, mean0: np.ndarray | None = None, sigma0: float | None = None) -> cma.CMAEvolutionStrategy:
     """Mean 0 (or ``mean0``), sigma0, popsize 4 + floor(3 ln L'); pycma's tolerances under
     the "converged" rule (they change no number, only what ``stop()`` says)."""
@@ -57,7 +63,8 @@ def make_strategy(n_synergies: int, rng: np.random.Generator, params: CMAParams,
     if params.stop == "converged":
         opts |= params.tolerances().options()
     x0 = np.zeros(dim) if mean0 is None else np.asarray(mean0, dtype=float)
-    return cma.CMAEvolutionStrategy(x0, params.sigma0 if sigma0 is None else sigma0, opts)
+    with _STRATEGY_BUILD:
+        return cma.CMAEvolutionStrategy(x0, params.sigma0 if sigma0 is None else sigma0, opts)
 
 
 class PycmaSearches:
