@@ -146,6 +146,59 @@ def test_checkpoints_then_resume_restore_everything_and_match_an_uninterrupted_r
     assert all(np.array_equal(opt_r["state"][i]["exp_avg_sq"], opt_f["state"][i]["exp_avg_sq"]) for i in opt_f["state"])
 
 
+def test_a_log_std_schedule_sets_sigma_before_each_rollout_and_resumes_exactly(tmp_path):
+    hp = resolve(tiny(4)) | {"log_std_final": -3.0}
+    full = train_policy(tiny(4), hyperparams=hp)
+    # The last rollout starts at 3 of 4 updates' steps, and training leaves sigma alone.
+    want = hp.log_std_init + (-3.0 - hp.log_std_init) * 3 / 4
+    log_std = model_of(full).policy.log_std.detach().numpy()
+    assert np.allclose(log_std, want, atol=1e-6) and log_std.shape == (constants.N_JOINTS,)
+    # SB3 logs each update's std in the next row: the schedule's values at 1/4 and 2/4.
+    logged = [row["action_std"] for row in full.learning_curve if "action_std" in row]
+    assert logged[-2:] == pytest.approx([np.exp(hp.log_std_init + (-3.0 - hp.log_std_init) * k / 4) for k in (1, 2)], rel=1e-5)
+    assert full.config["hyperparams"]["log_std_final"] == -3.0
+    learned = train_policy(tiny(4))
+    assert not np.allclose(model_of(learned).policy.log_std.detach().numpy(), want, atol=1e-3)
+
+    rows: list[float] = []
+    with pytest.raises(Cancelled):
+        train_policy(tiny(4, checkpoint_every=1), Reporter(lambda f, m, x=None: rows.append(f), should_cancel=lambda: len(rows) >= 3), checkpoint_dir=tmp_path, hyperparams=hp)
+    resumed = train_policy(tiny(4), resume_from=tmp_path)  # the checkpoint's own recipe
+    wr, wf = weights(model_of(resumed)), weights(model_of(full))
+    assert all(np.array_equal(wr[k], wf[k]) for k in wf)
+
+
+def test_a_clip_schedule_decays_epsilon_to_its_final_fraction():
+    hp = resolve(tiny(2)) | {"clip_final_fraction": 0.1}
+    clip = model_of(train_policy(tiny(2), hyperparams=hp)).clip_range
+    assert clip(1.0) == pytest.approx(0.2) and clip(0.0) == pytest.approx(0.02)
+    assert model_of(train_policy(tiny(1))).clip_range(0.0) == 0.2  # constant by default
+
+
+def test_tail_averaging_returns_the_mean_of_the_last_updates_weights_and_resumes_exactly(tmp_path):
+    plain = train_policy(tiny(4, checkpoint_every=1), checkpoint_dir=tmp_path / "plain")
+    after_3 = th.load(tmp_path / "plain" / f"step-{3 * UPDATE:012d}" / "model.pt", weights_only=True)["policy"]
+    after_4 = model_of(plain).policy.state_dict()
+    averaged = train_policy(tiny(4), hyperparams=resolve(tiny(4)) | {"average_tail": 0.5})  # updates 3 and 4
+    got = model_of(averaged).policy.state_dict()
+    for name, value in got.items():
+        assert th.equal(value, ((after_3[name].double() + after_4[name].double()) / 2).to(value.dtype)), name
+    assert not th.equal(got["action_net.weight"], after_4["action_net.weight"])
+    # The training itself is untouched: the curves are the same row for row.
+    assert [r["mean_return"] for r in averaged.learning_curve] == [r["mean_return"] for r in plain.learning_curve]
+
+    hp = resolve(tiny(6)) | {"average_tail": 0.75}  # updates 2 to 6
+    full = train_policy(tiny(6), hyperparams=hp)
+    rows: list[float] = []
+    with pytest.raises(Cancelled):
+        train_policy(tiny(6, checkpoint_every=1), Reporter(lambda f, m, x=None: rows.append(f), should_cancel=lambda: len(rows) >= 4), checkpoint_dir=tmp_path / "cut", hyperparams=hp)
+    saved = load_checkpoint(tmp_path / "cut")
+    assert saved.steps == 3 * UPDATE and saved.state["tail_average"]["count"] == 1  # update 2 so far
+    resumed = train_policy(tiny(6), resume_from=tmp_path / "cut")
+    wr, wf = weights(model_of(resumed)), weights(model_of(full))
+    assert all(np.array_equal(wr[k], wf[k]) for k in wf)
+
+
 def test_resume_of_a_finished_run_changes_nothing(tmp_path):
     first = train_policy(tiny(1), checkpoint_dir=tmp_path)
     again = train_policy(tiny(1), resume_from=tmp_path)

@@ -42,6 +42,7 @@ def own_error(tag: str, recipe_search: Path) -> str:
 RECIPES = {
     "the kept recipe": ("h_raw_4m_ls13", "s_raw_4m_ls13"),
     "the kept recipe at width 128": ("h_raw_ls13_w128_6m4", "s_raw_ls13_w128_6m4"),
+    "width 128, log-std schedule, tail average": ("h_raw_ls13_w128_6m4_lsf46_avg25", "s_raw_ls13_w128_6m4_lsf46_avg25"),
 }
 
 # What each horizontal repertory's policy is: recipe, steps, seed, the hand it was trained on
@@ -61,13 +62,21 @@ HORIZONTAL = {
     "h_raw_ls13_w128_6m4": ("kept at 128 × 128, 6.4 M, seed 0", "authors'", "authors'", "h_raw_ls13_w128_6m4"),
     "h_raw_ls13_w128_6m4_seed10": ("kept at 128 × 128, 6.4 M, seed 10", "authors'", "authors'", "h_raw_ls13_w128_6m4_seed10"),
     "h_raw_ls13_w128_6m4_seed20": ("kept at 128 × 128, 6.4 M, seed 20", "authors'", "authors'", "h_raw_ls13_w128_6m4_seed20"),
+    "h_raw_ls13_w128_6m4_lsf46_avg25": ("128 × 128, σ schedule, tail average, 6.4 M, seed 0", "authors'", "authors'", "h_raw_ls13_w128_6m4_lsf46_avg25"),
+    "h_raw_ls13_w128_6m4_lsf46_avg25_seed10": ("128 × 128, σ schedule, tail average, 6.4 M, seed 10", "authors'", "authors'", "h_raw_ls13_w128_6m4_lsf46_avg25_seed10"),
+    "h_raw_ls13_w128_6m4_lsf46_avg25_seed20": ("128 × 128, σ schedule, tail average, 6.4 M, seed 20", "authors'", "authors'", "h_raw_ls13_w128_6m4_lsf46_avg25_seed20"),
 }
 
 
 def recipe_of(pair: Path) -> str | None:
     """The recipe whose two seeds the pair is, or None for a crossed pair."""
     h, s = pair.name.split("__")
-    return next((name for name, (hp, sp) in RECIPES.items() if h.startswith(hp) and s.startswith(sp)), None)
+    return next((name for name, (hp, sp) in RECIPES.items() if seed_of(h, hp) and seed_of(s, sp)), None)
+
+
+def seed_of(tag: str, recipe_tag: str) -> bool:
+    """Whether ``tag`` is the recipe's run or one of its further seeds (``<tag>_seedN``)."""
+    return tag == recipe_tag or tag.startswith(recipe_tag + "_seed")
 
 
 def pair_order(pair: Path) -> tuple[int, str]:

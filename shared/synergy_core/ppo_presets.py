@@ -46,7 +46,8 @@ class PPOHyperparams(BaseModel):
     target_kl: Annotated[float, Field(gt=0.0)] | None = Field(description="KL(old || new) that ends an update early; None: never.")
     gamma: Annotated[float, Field(ge=0.0, le=1.0)] = Field(description="Discount factor.")
     gae_lambda: Annotated[float, Field(ge=0.0, le=1.0)] = Field(description="GAE lambda.")
-    clip_range: Annotated[float, Field(gt=0.0)] = Field(description="PPO's ratio clip epsilon (constant).")
+    clip_range: Annotated[float, Field(gt=0.0)] = Field(description="PPO's ratio clip epsilon at the start.")
+    clip_final_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = Field(default=1.0, description="The clip epsilon decays linearly to this fraction of itself by the last update (1: constant).")
     learning_rate: Annotated[float, Field(gt=0.0)] = Field(description="Adam's rate for the actor at the start.")
     lr_final_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(description="The rate decays linearly to this fraction of itself by the last update (1: constant).")
     vf_lr_scale: Annotated[float, Field(gt=0.0)] = Field(description="The critic's learning rate over the actor's.")
@@ -55,10 +56,18 @@ class PPOHyperparams(BaseModel):
     max_grad_norm: Annotated[float, Field(gt=0.0)] = Field(description="Gradient norm clip.")
     normalize_advantage: bool = Field(description="Advantages normalised over each minibatch.")
     log_std_init: float = Field(description="Initial log standard deviation of the Gaussian policy (of full torque).")
+    log_std_final: float | None = Field(
+        default=None,
+        description="None: the log standard deviation is learned from log_std_init. A number: it is not learned but set before each rollout, going linearly from log_std_init to this by the last one.",
+    )
     ortho_init: bool = Field(description="SB3's orthogonal initialisation (False: PyTorch's default).")
     normalize_obs: bool = Field(description="Fixed input scaling inside the network (policy.ObsScaler).")
     reward_scale: Annotated[float, Field(gt=0.0)] = Field(description="Rewards are multiplied by this before PPO sees them.")
     effort_on: Literal["clipped", "raw"] = Field(default="clipped", description="The effort term on the clipped control or on the raw sampled action (the authors').")
+    average_tail: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
+        default=0.0,
+        description="The policy a run returns is the mean of its weights after every update in this last fraction of the steps (tail averaging; 0: the last update's weights).",
+    )
     eval_every: Annotated[int, Field(ge=0)] = Field(description="Deterministic errors in the learning curve every N updates (0: never).")
     activation: Literal["tanh", "relu"] = Field(default=constants.DEFAULT_ACTIVATION, description="Hidden units' activation.")
     net_arch: NetArch = Field(default_factory=NetArch, description="Hidden layer widths.")

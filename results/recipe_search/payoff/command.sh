@@ -1,7 +1,8 @@
 #!/bin/sh
 # Table 3's two paper cells, frontal (5, 4) and upper (5, 5), from pairs of policies of the
 # recipe kept by the search (the raw-action penalty with log-std -1.3, 4 M steps, on the
-# authors' arm) and of the same recipe with 128 x 128 hidden units (6.4 M steps): every
+# authors' arm), of the same recipe with 128 x 128 hidden units (6.4 M steps) and of that one
+# with a log-std schedule and tail averaging: every
 # horizontal seed on disk with every sagittal one of its recipe. As
 # results/exact_arm/table3_cells: synergies extracted on each policy's own plane, every
 # search 500 generations from 0, 3 repeats x 8 targets, seed 0, our hand reading. A policy
@@ -36,8 +37,11 @@ FAST_8M="h_fast_8m_seed10 h_fast_8m_seed20"   # the shipped recipe (fast, 8 M st
 # The kept recipe with 128 x 128 hidden units, 6.4 M steps (what fits in 15 min on 2 cores).
 W128_HORIZONTAL="h_raw_ls13_w128_6m4 h_raw_ls13_w128_6m4_seed10 h_raw_ls13_w128_6m4_seed20"
 W128_SAGITTAL="s_raw_ls13_w128_6m4 s_raw_ls13_w128_6m4_seed11 s_raw_ls13_w128_6m4_seed21"
+# The same with the log-std schedule (down to -4.6) and the last quarter's weights averaged.
+AVG25_HORIZONTAL="h_raw_ls13_w128_6m4_lsf46_avg25 h_raw_ls13_w128_6m4_lsf46_avg25_seed10 h_raw_ls13_w128_6m4_lsf46_avg25_seed20"
+AVG25_SAGITTAL="s_raw_ls13_w128_6m4_lsf46_avg25 s_raw_ls13_w128_6m4_lsf46_avg25_seed11 s_raw_ls13_w128_6m4_lsf46_avg25_seed21"
 mkdir -p $D/synergies
-for tag in $HORIZONTAL $SAGITTAL $FAST_8M $W128_HORIZONTAL $W128_SAGITTAL; do
+for tag in $HORIZONTAL $SAGITTAL $FAST_8M $W128_HORIZONTAL $W128_SAGITTAL $AVG25_HORIZONTAL $AVG25_SAGITTAL; do
   out=$D/synergies/$tag.npz
   if [ ! -f $out ] && [ -f $R/$tag/policy.zip ]; then $S extract $R/$tag/policy.zip --out $out; fi
 done
@@ -62,6 +66,7 @@ done
 pairs=""
 for h in $HORIZONTAL; do for s in $SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for h in $W128_HORIZONTAL; do for s in $W128_SAGITTAL; do pairs="$pairs $h:$s"; done; done
+for h in $AVG25_HORIZONTAL; do for s in $AVG25_SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for s in shipped_sagittal $SAGITTAL; do pairs="$pairs previous_horizontal:$s"; done
 pairs="$pairs previous_horizontal_authors_arm:s_raw_4m_ls13"
 # Every horizontal repertory beside the same sagittal one, the shipped, to tell what sets the cells.

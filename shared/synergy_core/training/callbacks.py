@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import base64
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from ..progress import Reporter
@@ -113,3 +115,79 @@ class TrainingCallback(BaseCallback):
         self._last_saved = len(self.curve)
         state = {**self.state_fn(), "learning_curve": self.curve, "wall_s": self.wall_s()}
         return save_checkpoint(self.checkpoint_dir, self.model, state)
+
+
+class LogStdSchedule(BaseCallback):
+    """The policy's log sigma as a schedule instead of a learned parameter: before each
+    rollout it is set to log_std_init + (log_std_final - log_std_init) t / T, t the steps
+    taken and T ``total_steps``. A function of the step count alone, so a resumed run sets
+    the same values."""
+
+    def __init__(self, start: float, final: float, total_steps: int):
+        super().__init__()
+        self.start, self.final, self.total_steps = start, final, total_steps
+
+    def _log_std(self) -> th.Tensor:
+        return cast("th.Tensor", self.model.policy.log_std)
+
+    def _init_callback(self) -> None:
+        self._log_std().requires_grad_(False)  # Adam skips a parameter with no gradient
+
+    def _on_rollout_start(self) -> None:
+        progress = min(1.0, self.num_timesteps / self.total_steps)
+        with th.no_grad():
+            self._log_std().fill_(self.start + (self.final - self.start) * progress)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class TailAverage(BaseCallback):
+    """The mean of the policy's weights after every update past ``start_step``, which
+    becomes the policy at the end of training (tail averaging: the updates' weights wander
+    about a better centre than any one of them).
+
+    The post-update weights are seen at the next rollout's start and at the end. A
+    checkpoint is written at a rollout's start before this callback adds that update (it
+    comes after the ``TrainingCallback`` in the list), so ``state`` there excludes it and a
+    resumed run adds it once, as the uninterrupted run did.
+    """
+
+    def __init__(self, start_step: int):
+        super().__init__()
+        self.start_step = start_step
+        self.total: dict[str, th.Tensor] = {}
+        self.count = 0
+
+    def _add(self) -> None:
+        if self.num_timesteps <= self.start_step:
+            return
+        for name, value in self.model.policy.state_dict().items():
+            self.total[name] = self.total.get(name, th.zeros(value.shape, dtype=th.float64)) + value.double()
+        self.count += 1
+
+    def _on_rollout_start(self) -> None:
+        self._add()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        self._add()
+        if self.count:
+            policy = self.model.policy
+            current = policy.state_dict()
+            policy.load_state_dict({name: (self.total[name] / self.count).to(value.dtype) for name, value in current.items()})
+
+    def state(self) -> dict[str, Any]:
+        """JSON-able: the window's start, the count and the sums (float64 bytes, base64)."""
+        sums = {name: base64.b64encode(t.numpy().tobytes()).decode() for name, t in self.total.items()}
+        return {"start_step": self.start_step, "count": self.count, "sums": sums}
+
+    def restore(self, state: dict[str, Any] | None, like: dict[str, th.Tensor]) -> None:
+        """Take a checkpoint's sums if they are of the same window (a run extended past its
+        end averages afresh over its new tail)."""
+        if state is None or state["start_step"] != self.start_step:
+            return
+        self.count = int(state["count"])
+        self.total = {name: th.from_numpy(np.frombuffer(base64.b64decode(data), dtype=np.float64).copy()).reshape(like[name].shape) for name, data in state["sums"].items()}

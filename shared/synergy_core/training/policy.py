@@ -142,7 +142,7 @@ def sb3_custom_objects(hp: PPOHyperparams | None = None) -> dict[str, Any]:
     if hp is None:  # inference only: no learning
         return {"learning_rate": 0.0, "lr_schedule": LinearSchedule(0.0), "clip_range": LinearSchedule(0.0)}
     lr = LinearSchedule(hp.learning_rate, hp.lr_final_fraction)
-    return {"learning_rate": lr, "lr_schedule": lr, "clip_range": LinearSchedule(hp.clip_range)}
+    return {"learning_rate": lr, "lr_schedule": lr, "clip_range": LinearSchedule(hp.clip_range, hp.clip_final_fraction)}
 
 
 @dataclass
@@ -222,6 +222,7 @@ def sb3_zip(weights: bytes, config: dict[str, Any]) -> bytes:
 
     obs_space, act_space, kwargs = _network(config)
     hp = PPOHyperparams.from_record(config["hyperparams"])
+    schedules = sb3_custom_objects(hp)
     env = DummyVecEnv([lambda: _Spaces(obs_space, act_space)])
     model = PPO(
         ReachPolicy,
@@ -229,8 +230,8 @@ def sb3_zip(weights: bytes, config: dict[str, Any]) -> bytes:
         policy_kwargs=kwargs,
         n_steps=hp.n_steps,
         batch_size=min(hp.batch_size, hp.n_steps),
-        learning_rate=LinearSchedule(hp.learning_rate, hp.lr_final_fraction),
-        clip_range=LinearSchedule(hp.clip_range),
+        learning_rate=schedules["learning_rate"],
+        clip_range=schedules["clip_range"],
         device="cpu",
         verbose=0,
     )

@@ -19,6 +19,7 @@ import numpy as np
 import stable_baselines3
 import torch as th
 from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from ..arm import ArmSpec
@@ -28,9 +29,9 @@ from ..ppo_presets import PPOHyperparams, resolve
 from ..progress import Reporter
 from ..results import TrainResult
 from ..vecenv import ReachVecEnv
-from .callbacks import TrainingCallback
+from .callbacks import LogStdSchedule, TailAverage, TrainingCallback
 from .checkpoint import Checkpoint, load_checkpoint, restore_model
-from .policy import LinearSchedule, ReachPolicy, policy_kwargs, sb3_custom_objects
+from .policy import ReachPolicy, policy_kwargs, sb3_custom_objects
 from .spinning_up import SpinningUpPPO
 
 if TYPE_CHECKING:
@@ -77,7 +78,7 @@ def build_ppo(params: TrainParams, hp: PPOHyperparams, env: VecEnv) -> PPO:
         ReachPolicy,
         env,
         learning_rate=schedules["learning_rate"],
-        clip_range=LinearSchedule(hp.clip_range),
+        clip_range=schedules["clip_range"],
         policy_kwargs=policy_kwargs(hp, ArmSpec.from_params(params.arm)),
         seed=params.seed,
         device="cpu",
@@ -196,11 +197,14 @@ def train_policy(
     wall_offset = 0.0
     try:
         model = build_ppo(params, hp, env)
+        average = TailAverage(int(hp.total_steps * (1.0 - hp.average_tail))) if hp.average_tail > 0 else None
         if ckpt is not None:
             restore_model(model, ckpt)
             curve = list(ckpt.state["learning_curve"])
             wall_offset = float(ckpt.state["wall_s"])
             _restore_rng(base, model, ckpt.state["rng"])
+            if average is not None:
+                average.restore(ckpt.state.get("tail_average"), model.policy.state_dict())
         callback = TrainingCallback(
             hp.total_steps,
             reporter,
@@ -208,14 +212,18 @@ def train_policy(
             wall_offset_s=wall_offset,
             checkpoint_dir=Path(checkpoint_dir) if checkpoint_dir is not None else None,
             checkpoint_every=params.checkpoint_every,
-            state_fn=lambda: {"config": config, "rng": _rng_state(base)},
+            state_fn=lambda: {"config": config, "rng": _rng_state(base)} | ({"tail_average": average.state()} if average is not None else {}),
             eval_fn=_eval_fn(model, params) if hp.eval_every else None,
             eval_every=hp.eval_every or 1,
         )
+        # The TrainingCallback first: it checkpoints at a rollout's start, before the others act.
+        extra: list[BaseCallback] = [] if hp.log_std_final is None else [LogStdSchedule(hp.log_std_init, hp.log_std_final, hp.total_steps)]
+        extra += [] if average is None else [average]
+        callbacks = CallbackList([callback, *extra]) if extra else callback
         t0 = time.monotonic()
         remaining = max(0, hp.total_steps - model.num_timesteps)
         if remaining > 0:
-            model.learn(remaining, callback=callback, reset_num_timesteps=False)
+            model.learn(remaining, callback=callbacks, reset_num_timesteps=False)
             if checkpoint_dir is not None:
                 callback.save()
         # else: resumed from a finished run's checkpoint; it is the result as it stands.
