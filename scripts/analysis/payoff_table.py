@@ -62,9 +62,6 @@ HORIZONTAL = {
     "h_raw_ls13_w128_6m4": ("kept at 128 × 128, 6.4 M, seed 0", "authors'", "authors'", "h_raw_ls13_w128_6m4"),
     "h_raw_ls13_w128_6m4_seed10": ("kept at 128 × 128, 6.4 M, seed 10", "authors'", "authors'", "h_raw_ls13_w128_6m4_seed10"),
     "h_raw_ls13_w128_6m4_seed20": ("kept at 128 × 128, 6.4 M, seed 20", "authors'", "authors'", "h_raw_ls13_w128_6m4_seed20"),
-    "h_raw_ls13_w128_6m4_lsf46_avg25": ("128 × 128, σ schedule, tail average, 6.4 M, seed 0", "authors'", "authors'", "h_raw_ls13_w128_6m4_lsf46_avg25"),
-    "h_raw_ls13_w128_6m4_lsf46_avg25_seed10": ("128 × 128, σ schedule, tail average, 6.4 M, seed 10", "authors'", "authors'", "h_raw_ls13_w128_6m4_lsf46_avg25_seed10"),
-    "h_raw_ls13_w128_6m4_lsf46_avg25_seed20": ("128 × 128, σ schedule, tail average, 6.4 M, seed 20", "authors'", "authors'", "h_raw_ls13_w128_6m4_lsf46_avg25_seed20"),
 }
 
 
