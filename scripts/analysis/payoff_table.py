@@ -37,8 +37,8 @@ def own_error(tag: str, recipe_search: Path) -> str:
     return f" {s['target_error_cm']['mean']:.3f} / {s['initial_error_cm']['mean']:.3f}"
 
 
-# The recipes whose every horizontal seed was searched beside every sagittal one: the tags of
-# a recipe's seeds start with its horizontal and its sagittal prefix.
+# The recipes whose every horizontal seed was searched beside every sagittal one, by their
+# seed-0 (horizontal) and seed-1 (sagittal) tags; further seeds add `_seedN` (seed_of).
 RECIPES = {
     "the kept recipe": ("h_raw_4m_ls13", "s_raw_4m_ls13"),
     "the kept recipe at width 128": ("h_raw_ls13_w128_6m4", "s_raw_ls13_w128_6m4"),
