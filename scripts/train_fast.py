@@ -39,13 +39,17 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--activation", default=None)
     ap.add_argument("--params", default="{}", help="TrainParams fields as JSON, e.g. arm and task")
+    ap.add_argument("--arm", default=None, help="the arm's name (paper table 4: original, shorter, longer), merged into --params' arm")
     ap.add_argument("--set", action="append", default=[], help="hyperparameter override key=json")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--checkpoint-dir", type=Path, default=None, help="save checkpoints here; resume from the latest one there")
     args = ap.parse_args()
 
     extra = {"activation": args.activation} if args.activation else {}
-    params = TrainParams.model_validate({"preset": args.preset, "seed": args.seed, "total_steps": args.steps, "torch_threads": args.threads, **extra, **json.loads(args.params)})
+    fields = json.loads(args.params)
+    if args.arm:
+        fields["arm"] = fields.get("arm", {}) | {"name": args.arm}
+    params = TrainParams.model_validate({"preset": args.preset, "seed": args.seed, "total_steps": args.steps, "torch_threads": args.threads, **extra, **fields})
     hp = resolve(params)
     for item in args.set:
         key, value = item.split("=", 1)

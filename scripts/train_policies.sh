@@ -4,10 +4,11 @@
 # continues an interrupted one; the finished policy is shipped (its weights, .pt, + sidecar with
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
 # are the experiment plan's (2 * arm index + target-set index), so with the same step budget
-# `synergy experiment run --preset fast` trains the same policies. The shipped six are
-# 8 M-step schedules from scratch on the authors' arm, made by results/exact_arm/command.sh
-# (two lanes of this script, the original arm's two through the recipe search; each sidecar
-# records its command).
+# `synergy experiment run --preset fast` trains the same policies. The shipped six are not
+# this preset's: results/exact_arm/command.sh trains them with the recipe search's best
+# recipe. The six this script made before (8 M-step schedules from scratch on the authors'
+# arm, from which results/paper was computed) are kept in results/exact_arm/fast_8m/policies,
+# each sidecar with its command.
 # A name may carry a step budget, name:steps, to extend a run past the preset's 2 M steps
 # (the resumed run keeps its recipe; the learning rate follows the longer schedule). With no
 # checkpoint under runs/policies/<name>/ the budget is a schedule from scratch, and its
@@ -18,8 +19,8 @@
 # run at ~0.7x one run's speed each.
 # RUNS (default runs/policies) holds the runs and their checkpoints, SHIP (default
 # assets/policies) receives the shipped weights, PARAMS adds TrainParams fields as JSON; the
-# six on the authors' arm, for instance (results/exact_arm/command.sh):
-#   RUNS=results/exact_arm/runs SHIP=assets/policies \
+# previous six on the authors' arm, for instance:
+#   RUNS=results/exact_arm/runs SHIP=results/exact_arm/fast_8m/policies \
 #     PARAMS='{"arm": {"geometry": "authors"}, "torch_threads": 1}' sh scripts/train_policies.sh shorter_sagittal:8000000
 set -e
 export OPENBLAS_NUM_THREADS=1

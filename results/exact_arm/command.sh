@@ -1,31 +1,44 @@
 #!/bin/sh
-# The six policies on the authors' arm (ArmParams geometry "authors", spec §9a), from the
-# repository root: the `fast` preset at 8 M steps, the experiment plan's seeds (2 * arm
-# index + target-set index), one torch thread each so two lanes run side by side on 2 cores.
-# Every run checkpoints under results/exact_arm/runs/<name>/checkpoints (committed while a
-# run was unfinished), so the same command goes on exactly where a stretch stopped; a policy
-# already shipped to assets/policies is skipped.
-#   The original arm's two are the recipe search's h_fast_8m and s_fast_8m (the same
-#   params), shipped from results/recipe_search; the other four are scripts/train_policies.sh's.
+# The six shipped policies on the authors' arm (ArmParams geometry "authors", spec §9a), from
+# the repository root: the recipe search's best recipe (results/recipe_search/candidates.txt,
+# the *_raw_ls13_w128_6m4_lsf46_avg25 lines: raw-action effort, 128 x 128 tanh, log sigma
+# scheduled from -1.3 to -4.6, the mean of the weights over the last quarter of 6.4 M steps),
+# at the experiment plan's seeds (2 * arm index + target-set index), one torch thread each so
+# two lanes run side by side on 2 cores. Each policy is the line <plane>_<arm>_<recipe>
+# (--arm names the arm); every run checkpoints under results/recipe_search/<tag>/checkpoints,
+# so the same command goes on exactly where a stretch stopped. A policy whose shipped sidecar
+# already records its run's command is skipped. A run whose record is committed but whose
+# policy.zip is not here (a fresh clone: policies are not in git) is trained again: on the
+# same CPU model that reproduces its committed files bit for bit; on another one it is another
+# draw of the same recipe (torch picks its floating-point kernels by CPU: the seed-0 line,
+# run on an AMD EPYC, parted from its rerun on an Intel Xeon within 70 k steps).
 #   sh results/exact_arm/command.sh
+# The six shipped before (the fast preset at 8 M steps, from which the previous reproduction
+# was computed) are kept, each sidecar with its command, in results/exact_arm/fast_8m.
 set -e
 export OPENBLAS_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}
-DIR=results/exact_arm
-export RUNS=$DIR/runs SHIP=assets/policies PARAMS='{"arm": {"geometry": "authors"}, "torch_threads": 1}'
+SEARCH=results/recipe_search
+SHIP=${SHIP:-assets/policies}
+RECIPE=raw_ls13_w128_6m4_lsf46_avg25
 
 ship_search_run() {  # name tag
-  [ -f $SHIP/$1.json ] && return 0
-  THREADS=1 sh results/recipe_search/command.sh $2
-  $PY -m synergy_core.training.shipped results/recipe_search/$2 $1 "THREADS=1 sh results/recipe_search/command.sh $2" $SHIP
+  cmd="THREADS=1 sh $SEARCH/command.sh $2"
+  grep -qF "\"command\": \"$cmd\"" $SHIP/$1.json 2>/dev/null && return 0
+  [ -f $SEARCH/$2/policy.zip ] || rm -f $SEARCH/$2/summary.json
+  THREADS=1 sh $SEARCH/command.sh $2
+  $PY -m synergy_core.training.shipped $SEARCH/$2 $1 "$cmd" $SHIP
 }
 
-lane() {  # names trained one after another
-  for name in "$@"; do
-    [ -f $SHIP/$name.json ] || sh scripts/train_policies.sh $name:8000000
+lane() {  # plane (h or s), then its arm names
+  plane=$1; shift
+  for arm in "$@"; do
+    case $plane in h) set_=horizontal;; s) set_=sagittal;; esac
+    tag=${plane}_${arm}_$RECIPE
+    ship_search_run ${arm}_$set_ $tag
   done
 }
 
-{ ship_search_run original_horizontal h_fast_8m; lane shorter_horizontal longer_horizontal; } > $DIR/lane_horizontal.log 2>&1 &
-{ ship_search_run original_sagittal s_fast_8m; lane shorter_sagittal longer_sagittal; } > $DIR/lane_sagittal.log 2>&1
+lane h shorter longer original > results/exact_arm/lane_horizontal.log 2>&1 &
+lane s shorter longer original > results/exact_arm/lane_sagittal.log 2>&1
 wait

@@ -4,8 +4,9 @@ a recipe's policies, every horizontal seed with every sagittal one
 every search (repeats x targets), beside each policy's own error on its learned plane (its
 recipe-search summary.json); then the crossed pairs (``shipped_*``, ``previous_*``, and
 ``simplified_*``: a kept-recipe policy trained on the simplified hand, its own error on
-that hand), the shipped pair's and the previous pair's cells from
-results/exact_arm/table3_cells, either horizontal repertory alone, and the spread of each
+that hand), the fast preset's pair's (shipped before the six were retrained:
+``shipped_*``) and the previous pair's cells from results/exact_arm/fast_8m/table3_cells,
+either horizontal repertory alone, and the spread of each
 cell over each recipe's pairs (``RECIPES``). Last, every horizontal repertory beside the
 same sagittal one (``<horizontal>__shipped_sagittal``), with what its policy is, the
 policy's own error and the repertory's alone on the horizontal targets (``own_plane/``);
@@ -26,7 +27,8 @@ from table3_cells import cell
 
 CELLS = ("frontal__Lh5_Ls4", "upper__Lh5_Ls5")
 GOAL_CM = {"frontal__Lh5_Ls4": 0.62, "upper__Lh5_Ls5": 0.75}  # the paper's own cells
-TABLE3_CELLS = Path(__file__).resolve().parents[2] / "results" / "exact_arm" / "table3_cells"
+RESULTS = Path(__file__).resolve().parents[2] / "results"
+TABLE3_CELLS = RESULTS / "exact_arm" / "fast_8m" / "table3_cells"  # the shipped_* pair's
 
 
 def own_error(tag: str, recipe_search: Path) -> str:
@@ -49,7 +51,7 @@ RECIPES = {
 # and the arm its 8 trials (the synergies' torques) were rolled out on; its own error on the
 # horizontal targets comes from its recipe-search summary.json or an evaluation in own_plane/.
 HORIZONTAL = {
-    "shipped_horizontal": ("`fast`, 8 M, seed 0 (assets/policies)", "authors'", "authors'", "h_fast_8m"),
+    "shipped_horizontal": ("`fast`, 8 M, seed 0 (results/exact_arm/fast_8m/policies)", "authors'", "authors'", "h_fast_8m"),
     "h_fast_8m_seed10": ("`fast`, 8 M, seed 10", "authors'", "authors'", "h_fast_8m_seed10"),
     "h_fast_8m_seed20": ("`fast`, 8 M, seed 20", "authors'", "authors'", "h_fast_8m_seed20"),
     "previous_horizontal": ("`fast`, 8 M, seed 0 (results/simplified_arm)", "simplified", "simplified", "previous_horizontal_authors_arm"),
@@ -160,7 +162,7 @@ def synergies_path(name: str, directory: Path) -> Path:
     if name.startswith("shipped_"):
         return TABLE3_CELLS / f"{name.removeprefix('shipped_')}_synergies.npz"
     if name.startswith("previous_") and not name.endswith("_authors_arm"):
-        return TABLE3_CELLS.parents[1] / "simplified_arm" / "paper" / "synergies" / f"{name.removeprefix('previous_')}.npz"
+        return RESULTS / "simplified_arm" / "paper" / "synergies" / f"{name.removeprefix('previous_')}.npz"
     return directory / "synergies" / f"{name}.npz"
 
 
@@ -172,7 +174,7 @@ def main(directory: Path) -> None:
         h, s = pair.name.split("__")
         own = f"{h}{own_error(h, directory.parent)} | {s}{own_error(s, directory.parent)}"
         lines.append(f"| {own} | " + " | ".join(cell(pair / f"{c}.npz") for c in CELLS) + " |")
-    for label, folder in (("the shipped pair (assets/policies)", "after_step"), ("the previous pair (simplified hand)", "previous_policies")):
+    for label, folder in (("the fast preset's pair (results/exact_arm/fast_8m)", "after_step"), ("the previous pair (simplified hand)", "previous_policies")):
         lines.append(f"| {label} | | " + " | ".join(cell(TABLE3_CELLS / folder / f"{c}.npz") for c in CELLS) + " |")
     alone = sorted(p for p in directory.iterdir() if p.is_dir() and p.name.endswith("_horizontal"))
     if alone:

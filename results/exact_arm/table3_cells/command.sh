@@ -1,17 +1,19 @@
 #!/bin/sh
-# Table 3 at the paper's cells, on the authors' arm, from the original arm's two policies of
-# assets/policies, under both hand readings (TaskParams.hand_reading): ours
-# ("after_step", the default) and the authors' ("authors": the pose one step late, as their
-# mujoco-py loop read it). The policies are the same under both; only the evaluation and the
-# CMA-ES objective read the hand differently. Every search: 500 generations from 0, 3 repeats
-# x 8 targets, seed 0 (the paper's rule). A row whose .npz is there is skipped, so the
-# command resumes. From the repository root:
+# Table 3 at the paper's cells, on the authors' arm, from the original arm's two shipped
+# policies (POLICIES, default assets/policies), under both hand readings
+# (TaskParams.hand_reading): ours ("after_step", the default) and the authors' ("authors":
+# the pose one step late, as their mujoco-py loop read it). The policies are the same under
+# both; only the evaluation and the CMA-ES objective read the hand differently. Every
+# search: 500 generations from 0, 3 repeats x 8 targets, seed 0 (the paper's rule). A row
+# whose .npz is there is skipped, so the command resumes. From the repository root:
 #   sh results/exact_arm/table3_cells/command.sh      # then table.md, from the saved .npz
+# The same for the fast preset's six shipped before (results/exact_arm/fast_8m/README.md):
+#   POLICIES=results/exact_arm/fast_8m/policies OUT=results/exact_arm/fast_8m/table3_cells sh results/exact_arm/table3_cells/command.sh
 set -e
 export OPENBLAS_NUM_THREADS=1
 S=${SYNERGY:-.venv/bin/synergy}
-D=results/exact_arm/table3_cells
-P=assets/policies
+D=${OUT:-results/exact_arm/table3_cells}
+P=${POLICIES:-assets/policies}
 for set_ in horizontal sagittal; do
   [ -f $D/${set_}_synergies.npz ] || $S extract $P/original_$set_.pt --out $D/${set_}_synergies.npz
 done

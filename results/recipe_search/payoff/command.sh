@@ -28,7 +28,7 @@ params='{"arm": {"geometry": "authors"}}'
 synergies() {
   case $1 in
     *_authors_arm) echo $D/synergies/$1.npz ;;
-    shipped_*) echo results/exact_arm/table3_cells/${1#shipped_}_synergies.npz ;;
+    shipped_*) echo results/exact_arm/fast_8m/table3_cells/${1#shipped_}_synergies.npz ;;
     previous_*) echo results/simplified_arm/paper/synergies/${1#previous_}.npz ;;
     *) echo $D/synergies/$1.npz ;;
   esac
