@@ -2,8 +2,9 @@
 # The reproduction, from the repository root, in stretches that resume.
 #
 # 1. The policies: results/exact_arm/command.sh trains the six shipped policies on the
-#    authors' arm with the `fast` preset at 8 M steps (assets/policies/*.json record each
-#    one's exact command, seed, curve and wall time).
+#    authors' arm with the recipe search's best recipe at 6.4 M steps (assets/policies/*.json
+#    record each one's exact command, seed, curve and wall time). The reproduction from the
+#    six shipped before (the fast preset at 8 M steps) is kept in results/exact_arm/fast_8m.
 #
 # 2. The experiment from the shipped policies, every search under the paper's rule (500
 #    generations from 0: "map_rule": "paper"; the fast preset alone would stop converged
