@@ -35,7 +35,7 @@ def test_every_shipped_policy_has_its_record():
 
 def test_shipping_writes_the_weights_and_keeps_the_actions(tmp_path):
     fat = ROOT / "results" / "fast_preset" / "policy.zip"  # the training run's own zip, Adam state and all
-    config = load_shipped_policy(shipped_policy_path(ORIGINAL_HORIZONTAL)).config
+    config = json.loads((ROOT / "results" / "fast_preset" / "config.json").read_text())  # the run's own network
     shipped = ship_policy(fat, {"config": config, "learning_curve": [{}], "steps": 1, "wall_time_s": 1.0}, "x_y", "cmd", tmp_path / "out")
     assert shipped.suffix == ".pt" and shipped.read_bytes() == weights_of(fat.read_bytes())
     a = evaluate_policy(load_policy(fat.read_bytes(), config)).actions
