@@ -113,7 +113,7 @@ def figure(runs, path: Path) -> None:
         optimum = HERE / f"reward_optimum_{target_set}.json"
         if optimum.exists():
             floor = json.loads(optimum.read_text())["target_error_cm_mean"]
-            ax.axhline(floor, color="k", ls=":", lw=1, label=f"the reward's optimum {floor:.3f} cm")
+            ax.axhline(floor, color="k", ls=":", lw=1, label=f"the reward's optimum, original arm {floor:.3f} cm")
         ax.set(yscale="log", xlabel="environment steps (M)", ylabel="deterministic error at the target (cm)", title=target_set)
         ax.set_ylim(0.5, 30)
         ax.grid(True, which="both", alpha=0.3)
