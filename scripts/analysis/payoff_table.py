@@ -45,6 +45,7 @@ RECIPES = {
     "the kept recipe": ("h_raw_4m_ls13", "s_raw_4m_ls13"),
     "the kept recipe at width 128": ("h_raw_ls13_w128_6m4", "s_raw_ls13_w128_6m4"),
     "width 128, log-std schedule, tail average": ("h_raw_ls13_w128_6m4_lsf46_avg25", "s_raw_ls13_w128_6m4_lsf46_avg25"),
+    "width 128, log-std schedule, tail average, discount 1": ("h_raw_ls13_w128_6m4_lsf46_avg25_g1", "s_raw_ls13_w128_6m4_lsf46_avg25_g1"),
 }
 
 # What each horizontal repertory's policy is: recipe, steps, seed, the hand it was trained on

@@ -10,6 +10,12 @@ Gradients by forward differences in one batched rollout.
     OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py frontal > results/paper/reward_optimum_frontal.json
     OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py sagittal [original|shorter|longer] > results/paper/reward_optimum_sagittal[_shorter|_longer].json
     OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py sagittal original authors > results/recipe_search/reward_optimum_sagittal.json
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/analysis/reward_optimum.py sagittal original authors 0.99 > results/recipe_search/reward_optimum_sagittal_gamma099.json
+
+A fourth argument, a discount gamma < 1, maximises the discounted return sum_k gamma^(k-1) r_k
+instead of G: the objective PPO with that discount pursues (its fixed point), in which the
+effort before the target costs up to gamma^-49 = 1.6 times as much against the target's
+term as in G, and the home term counts gamma^50 = 0.6 of the target's.
 """
 
 from __future__ import annotations
@@ -22,20 +28,36 @@ from scipy.optimize import minimize
 from synergy_core.arm import ArmSpec, build_model
 from synergy_core.kinematics import HandKinematics
 from synergy_core.params import ArmParams, TaskParams
-from synergy_core.simulate import BatchSimulator, open_loop_returns
-from synergy_core.task import ReachingTask
+from synergy_core.simulate import BatchSimulator, open_loop_returns, reading_index
+from synergy_core.task import ReachingTask, effort_cost, hand_and_velocity
 
 EPS = 1e-5  # forward-difference step in control units
 
 
-def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int = 7) -> dict:
+def discounted_returns(sim, kin, controls: np.ndarray, targets: np.ndarray, task, gamma: float) -> np.ndarray:
+    """sum_k gamma^(k-1) r_k of each torque sequence (B,T,7): the reward of step k, the state
+    after a(k-1), discounted from the first step."""
+    controls = np.clip(controls, -1.0, 1.0)
+    states = sim.run_scratch(sim.home_states(controls.shape[0]), controls)
+    g = -(effort_cost(controls, task) * gamma ** np.arange(controls.shape[1])).sum(axis=1)
+    for step, goal in ((task.t_target, targets), (task.t_finish, task.home)):
+        s = states[:, reading_index(step, task) - 1]
+        hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
+        g -= gamma ** (step - 1) * (np.sum((goal - hand) ** 2, axis=-1) + task.k1 * np.sum(vel**2, axis=-1))
+    return g
+
+
+def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int = 7, gamma: float = 1.0) -> dict:
     n = steps * joints
     targets = np.repeat(target[None], n + 1, axis=0)
 
     def cost_and_grad(x: np.ndarray):
         batch = np.repeat(x[None], n + 1, axis=0)
         batch[1:] += EPS * np.eye(n)
-        g, _, _ = open_loop_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task)
+        if gamma < 1.0:
+            g = discounted_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task, gamma)
+        else:
+            g, _, _ = open_loop_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task)
         return -g[0], -(g[1:] - g[0]) / EPS
 
     res = minimize(cost_and_grad, np.zeros(n), jac=True, method="L-BFGS-B", bounds=[(-1, 1)] * n, options={"maxiter": 3000, "ftol": 1e-15, "gtol": 1e-12})
@@ -49,15 +71,29 @@ def main() -> None:
     target_set = sys.argv[1] if len(sys.argv) > 1 else "horizontal"
     arm = sys.argv[2] if len(sys.argv) > 2 else "original"
     geometry = sys.argv[3] if len(sys.argv) > 3 else ArmParams().geometry
+    gamma = float(sys.argv[4]) if len(sys.argv) > 4 else 1.0
     spec = ArmSpec.from_params(ArmParams(name=arm, geometry=geometry))
     model = build_model(spec)
     kin = HandKinematics.from_model(model)
     task = ReachingTask.from_params(TaskParams(target_set=target_set), spec)
     with BatchSimulator(model, 2) as sim:
-        rows = [optimise(sim, kin, task, t) for t in task.targets]
+        rows = [optimise(sim, kin, task, t, gamma=gamma) for t in task.targets]
     te = np.array([r["target_error_cm"] for r in rows])
     he = np.array([r["home_error_cm"] for r in rows])
-    print(json.dumps({"target_set": target_set, "arm": arm, "geometry": geometry, "per_target": rows, "target_error_cm_mean": te.mean(), "home_error_cm_mean": he.mean()}, indent=1))
+    print(
+        json.dumps(
+            {
+                "target_set": target_set,
+                "arm": arm,
+                "geometry": geometry,
+                **({"gamma": gamma} if gamma < 1.0 else {}),
+                "per_target": rows,
+                "target_error_cm_mean": te.mean(),
+                "home_error_cm_mean": he.mean(),
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 # Table 3's two paper cells, frontal (5, 4) and upper (5, 5), from pairs of policies of the
 # recipe kept by the search (the raw-action penalty with log-std -1.3, 4 M steps, on the
 # authors' arm), of the same recipe with 128 x 128 hidden units (6.4 M steps) and of that one
-# with a log-std schedule and tail averaging: every
+# with a log-std schedule and tail averaging, and of that one with a discount of 1: every
 # horizontal seed on disk with every sagittal one of its recipe. As
 # results/exact_arm/table3_cells: synergies extracted on each policy's own plane, every
 # search 500 generations from 0, 3 repeats x 8 targets, seed 0, our hand reading. A policy
@@ -40,8 +40,11 @@ W128_SAGITTAL="s_raw_ls13_w128_6m4 s_raw_ls13_w128_6m4_seed11 s_raw_ls13_w128_6m
 # The same with the log-std schedule (down to -4.6) and the last quarter's weights averaged.
 AVG25_HORIZONTAL="h_raw_ls13_w128_6m4_lsf46_avg25 h_raw_ls13_w128_6m4_lsf46_avg25_seed10 h_raw_ls13_w128_6m4_lsf46_avg25_seed20"
 AVG25_SAGITTAL="s_raw_ls13_w128_6m4_lsf46_avg25 s_raw_ls13_w128_6m4_lsf46_avg25_seed11 s_raw_ls13_w128_6m4_lsf46_avg25_seed21"
+# The same with a discount of 1 (gamma=1.0).
+G1_HORIZONTAL="h_raw_ls13_w128_6m4_lsf46_avg25_g1 h_raw_ls13_w128_6m4_lsf46_avg25_g1_seed10 h_raw_ls13_w128_6m4_lsf46_avg25_g1_seed20"
+G1_SAGITTAL="s_raw_ls13_w128_6m4_lsf46_avg25_g1 s_raw_ls13_w128_6m4_lsf46_avg25_g1_seed11 s_raw_ls13_w128_6m4_lsf46_avg25_g1_seed21"
 mkdir -p $D/synergies
-for tag in $HORIZONTAL $SAGITTAL $FAST_8M $W128_HORIZONTAL $W128_SAGITTAL $AVG25_HORIZONTAL $AVG25_SAGITTAL; do
+for tag in $HORIZONTAL $SAGITTAL $FAST_8M $W128_HORIZONTAL $W128_SAGITTAL $AVG25_HORIZONTAL $AVG25_SAGITTAL $G1_HORIZONTAL $G1_SAGITTAL; do
   out=$D/synergies/$tag.npz
   if [ ! -f $out ] && [ -f $R/$tag/policy.zip ]; then $S extract $R/$tag/policy.zip --out $out; fi
 done
@@ -67,6 +70,7 @@ pairs=""
 for h in $HORIZONTAL; do for s in $SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for h in $W128_HORIZONTAL; do for s in $W128_SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for h in $AVG25_HORIZONTAL; do for s in $AVG25_SAGITTAL; do pairs="$pairs $h:$s"; done; done
+for h in $G1_HORIZONTAL; do for s in $G1_SAGITTAL; do pairs="$pairs $h:$s"; done; done
 for s in shipped_sagittal $SAGITTAL; do pairs="$pairs previous_horizontal:$s"; done
 pairs="$pairs previous_horizontal_authors_arm:s_raw_4m_ls13"
 # Every horizontal repertory beside the same sagittal one, the shipped, to tell what sets the cells.
