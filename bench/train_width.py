@@ -1,4 +1,4 @@
-"""PPO training throughput of the `fast` recipe by hidden-layer width, as ratios in one run.
+"""PPO training throughput of the `quick` recipe by hidden-layer width, as ratios in one run.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/train_width.py [--steps 192000] [--rounds 2] [--threads 2]
 
@@ -28,7 +28,7 @@ OUT = Path(__file__).parent / "results" / "train_width.json"
 
 def steps_per_second(width: int, steps: int, threads: int) -> float:
     """Environment steps a second of one short run, timed from the end of its first update."""
-    params = TrainParams.model_validate({"preset": "fast", "seed": 1, "total_steps": steps, "torch_threads": threads, "arm": {"geometry": "authors"}, "task": {"target_set": "sagittal"}})
+    params = TrainParams.model_validate({"preset": "quick", "seed": 1, "total_steps": steps, "torch_threads": threads, "arm": {"geometry": "authors"}, "task": {"target_set": "sagittal"}})
     hp = resolve(params) | {"effort_on": "raw", "log_std_init": -1.3, "eval_every": 0, "net_arch": {"pi": [width, width], "vf": [width, width]}}
     curve = train_policy(params, hyperparams=hp).learning_curve
     first, last = curve[0], curve[-1]

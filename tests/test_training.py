@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import pickle
+from pathlib import Path
 
 import cloudpickle
 import numpy as np
@@ -57,7 +58,16 @@ def test_resolve_applies_overrides_and_keeps_minibatch_count():
     fast = PRESETS["fast"]
     assert hp["n_envs"] == 64 and hp["total_steps"] == 5000 and hp["activation"] == "relu"
     assert 64 * hp["n_steps"] // hp["batch_size"] == fast["n_envs"] * fast["n_steps"] // fast["batch_size"]
-    assert hp["net_arch"] == {"pi": [256, 256], "vf": [256, 256]}
+    assert hp["net_arch"] == fast["net_arch"] == {"pi": [128, 128], "vf": [128, 128]}
+
+
+@pytest.mark.parametrize("tag", ["h_raw_ls13_w128_8m_lsf46_avg10_g1", "s_raw_ls13_w128_8m_lsf46_avg10_g1"])
+def test_fast_is_the_recipe_its_headline_runs_recorded(tag: str) -> None:
+    """fast is quick with the recipe search's winning overrides: field for field the recipe
+    those runs (quick + their candidates.txt flags) recorded."""
+    recorded = json.loads((Path(__file__).parents[1] / "results" / "recipe_search" / tag / "config.json").read_text())["hyperparams"]
+    assert resolve(TrainParams(preset="fast")).record() == recorded
+    assert PRESETS["quick"] | {k: recorded[k] for k in ("total_steps", "effort_on", "log_std_init", "net_arch", "log_std_final", "average_tail", "gamma")} == PRESETS["fast"]
 
 
 def test_result_is_a_plain_sb3_zip_with_separate_2x256_nets():

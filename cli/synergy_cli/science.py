@@ -12,9 +12,10 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 from pydantic import BaseModel
+from synergy_core.budgets import TrainPresetName
 
 
 def _progress_bar(desc: str):
@@ -218,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("train", cmd_train, "Train a PPO reaching policy; writes OUT/policy.zip, OUT/policy.json and checkpoints.")
     p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
-    p.add_argument("--preset", choices=["fast", "paper", "smoke"], default=None)
+    p.add_argument("--preset", choices=get_args(TrainPresetName), default=None, help="the PPO recipe (TrainParams.preset; default fast)")
     p.add_argument("--arm", choices=["original", "shorter", "longer"], default=None)
     p.add_argument("--steps", type=int, default=None, help="environment steps (default: the preset's)")
     p.add_argument("--seed", type=int, default=None)

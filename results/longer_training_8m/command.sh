@@ -11,4 +11,4 @@
 set -e
 export OPENBLAS_NUM_THREADS=1
 .venv/bin/synergy experiment run --preset fast --seed 0 --out runs/long8m \
-  --params '{"arm_geometry": "simplified", "shipped_policies": false, "train_steps": 8000000, "arm_transfer": false, "sweep_sets": ["frontal", "upper"]}'
+  --params '{"arm_geometry": "simplified", "train_preset": "quick", "shipped_policies": false, "train_steps": 8000000, "arm_transfer": false, "sweep_sets": ["frontal", "upper"]}'

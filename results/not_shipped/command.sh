@@ -33,7 +33,7 @@ done
 # - ReLU in place of tanh, the authors' command's activation: 1169 s on 2 cores,
 #   1.699 cm and a lower G (compare.json's original_sagittal_relu).
 variant() {  # TAG 'EXTRA ARGS': the command is run as written and recorded as run
-  cmd="synergy train --preset fast --arm original --target-set sagittal --steps 8000000 --resume --out runs/$1/original_sagittal $2"
+  cmd="synergy train --preset quick --arm original --target-set sagittal --steps 8000000 --resume --out runs/$1/original_sagittal $2"
   eval ".venv/bin/$cmd"
   .venv/bin/python -m synergy_core.training.shipped "runs/$1/original_sagittal" "original_sagittal_$1" \
     "OPENBLAS_NUM_THREADS=1 $cmd" results/not_shipped/policies

@@ -18,6 +18,6 @@ grep -v '^#' $DIR/candidates.txt | grep . | while IFS='|' read -r tag set_ seed 
   [ -f $DIR/$tag/summary.json ] && continue
   mkdir -p $DIR/$tag
   params="{\"arm\": {\"geometry\": \"authors\"}, \"task\": {\"target_set\": \"$set_\"}}"
-  echo "$(date -u +%FT%TZ) $tag: scripts/train_fast.py --preset fast --seed $seed --steps $steps --threads $THREADS $flags --params '$params'"
-  eval "$PY scripts/train_fast.py --preset fast --seed $seed --steps $steps --threads $THREADS $flags --params '$params' --out $DIR/$tag --checkpoint-dir $DIR/$tag/checkpoints" >> $DIR/$tag/log.txt 2>&1
+  echo "$(date -u +%FT%TZ) $tag: scripts/train_fast.py --preset quick --seed $seed --steps $steps --threads $THREADS $flags --params '$params'"
+  eval "$PY scripts/train_fast.py --preset quick --seed $seed --steps $steps --threads $THREADS $flags --params '$params' --out $DIR/$tag --checkpoint-dir $DIR/$tag/checkpoints" >> $DIR/$tag/log.txt 2>&1
 done

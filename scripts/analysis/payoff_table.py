@@ -4,7 +4,7 @@ a recipe's policies, every horizontal seed with every sagittal one
 every search (repeats x targets), beside each policy's own error on its learned plane (its
 recipe-search summary.json); then the crossed pairs (``shipped_*``, ``previous_*``, and
 ``simplified_*``: a kept-recipe policy trained on the simplified hand, its own error on
-that hand), the fast preset's pair's (shipped before the six were retrained:
+that hand), the quick preset's pair's (shipped before the six were retrained:
 ``shipped_*``) and the previous pair's cells from results/exact_arm/fast_8m/table3_cells,
 either horizontal repertory alone, and the spread of each
 cell over each recipe's pairs (``RECIPES``). Last, every horizontal repertory beside the
@@ -52,12 +52,12 @@ RECIPES = {
 # and the arm its 8 trials (the synergies' torques) were rolled out on; its own error on the
 # horizontal targets comes from its recipe-search summary.json or an evaluation in own_plane/.
 HORIZONTAL = {
-    "shipped_horizontal": ("`fast`, 8 M, seed 0 (results/exact_arm/fast_8m/policies)", "authors'", "authors'", "h_fast_8m"),
-    "h_fast_8m_seed10": ("`fast`, 8 M, seed 10", "authors'", "authors'", "h_fast_8m_seed10"),
-    "h_fast_8m_seed20": ("`fast`, 8 M, seed 20", "authors'", "authors'", "h_fast_8m_seed20"),
-    "previous_horizontal": ("`fast`, 8 M, seed 0 (results/simplified_arm)", "simplified", "simplified", "previous_horizontal_authors_arm"),
+    "shipped_horizontal": ("`quick`, 8 M, seed 0 (results/exact_arm/fast_8m/policies)", "authors'", "authors'", "h_fast_8m"),
+    "h_fast_8m_seed10": ("`quick`, 8 M, seed 10", "authors'", "authors'", "h_fast_8m_seed10"),
+    "h_fast_8m_seed20": ("`quick`, 8 M, seed 20", "authors'", "authors'", "h_fast_8m_seed20"),
+    "previous_horizontal": ("`quick`, 8 M, seed 0 (results/simplified_arm)", "simplified", "simplified", "previous_horizontal_authors_arm"),
     "previous_horizontal_authors_arm": ("the same policy", "simplified", "authors'", "previous_horizontal_authors_arm"),
-    "longer_training_horizontal_authors_arm": ("`fast`, 4 M, seed 0 (results/longer_training)", "simplified", "authors'", "longer_training_horizontal_authors_arm"),
+    "longer_training_horizontal_authors_arm": ("`quick`, 4 M, seed 0 (results/longer_training)", "simplified", "authors'", "longer_training_horizontal_authors_arm"),
     "h_raw_4m_ls13": ("kept, 4 M, seed 0", "authors'", "authors'", "h_raw_4m_ls13"),
     "h_raw_4m_ls13_seed10": ("kept, 4 M, seed 10", "authors'", "authors'", "h_raw_4m_ls13_seed10"),
     "h_raw_4m_ls13_seed20": ("kept, 4 M, seed 20", "authors'", "authors'", "h_raw_4m_ls13_seed20"),
@@ -175,7 +175,7 @@ def main(directory: Path) -> None:
         h, s = pair.name.split("__")
         own = f"{h}{own_error(h, directory.parent)} | {s}{own_error(s, directory.parent)}"
         lines.append(f"| {own} | " + " | ".join(cell(pair / f"{c}.npz") for c in CELLS) + " |")
-    for label, folder in (("the fast preset's pair (results/exact_arm/fast_8m)", "after_step"), ("the previous pair (simplified hand)", "previous_policies")):
+    for label, folder in (("the quick preset's pair (results/exact_arm/fast_8m)", "after_step"), ("the previous pair (simplified hand)", "previous_policies")):
         lines.append(f"| {label} | | " + " | ".join(cell(TABLE3_CELLS / folder / f"{c}.npz") for c in CELLS) + " |")
     alone = sorted(p for p in directory.iterdir() if p.is_dir() and p.name.endswith("_horizontal"))
     if alone:

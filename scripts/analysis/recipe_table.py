@@ -3,7 +3,7 @@
     .venv/bin/python scripts/analysis/recipe_table.py   # writes table.md and learning_curves.png here
 
 One row per line of candidates.txt that has finished (summary.json present): the change
-from the fast preset, seed, steps, wall time, and the deterministic policy's mean error
+from the quick preset, seed, steps, wall time, and the deterministic policy's mean error
 at the target and back home over the 8 targets (evaluation.json); then, for each recipe run
 with several seeds, the median and range over them.
 """
@@ -46,7 +46,7 @@ def finished(rows: list[dict[str, str]]) -> list[tuple[dict[str, str], dict, lis
 
 def markdown(runs) -> str:
     lines = [
-        "| run | plane | seed | steps | change from `fast` | wall (s) | at the target (cm) | back home (cm) |",
+        "| run | plane | seed | steps | change from `quick` | wall (s) | at the target (cm) | back home (cm) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for row, s, _ in runs:
@@ -73,7 +73,7 @@ def seeds_markdown(runs) -> str:
     """One row per recipe run with more than one seed: the median and the range over its
     seeds, the figure a kept candidate is judged by."""
     lines = [
-        "| plane | steps | change from `fast` | seeds | at the target: median (range) (cm) | back home: median (range) (cm) |",
+        "| plane | steps | change from `quick` | seeds | at the target: median (range) (cm) | back home: median (range) (cm) |",
         "|---|---|---|---|---|---|",
     ]
     for (target_set, steps, flags), group in by_recipe(runs).items():

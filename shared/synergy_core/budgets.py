@@ -18,13 +18,16 @@ TRAINED_SETS: tuple[TargetSetName, ...] = ("horizontal", "sagittal")
 ALL_SETS: tuple[TargetSetName, ...] = ("horizontal", "sagittal", "frontal", "upper")
 NEW_SETS: tuple[TargetSetName, ...] = ("frontal", "upper")
 
+# The PPO recipes by name (ppo_presets.PPO_PRESETS holds them).
+TrainPresetName = Literal["fast", "quick", "paper", "smoke"]
+
 
 class ExperimentPreset(BaseModel):
     """What one experiment preset spends and sweeps."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    train_preset: Literal["fast", "paper", "smoke"] = Field(description="The PPO recipe its policies train with (ppo_presets).")
+    train_preset: TrainPresetName = Field(description="The PPO recipe its policies train with (ppo_presets).")
     generations: int = Field(default=500, description="CMA-ES generations per search (the most, under the converged rule).")
     repeats: int = Field(default=3, description="CMA-ES runs per target.")
     grid_max: int = Field(default=8, description="The maps sweep L_h, L_s over 0..grid_max.")

@@ -119,10 +119,11 @@ def experiment_cost(p: ExperimentParams) -> Cost:
     """An upper bound: a policy asked for as shipped counts as trained (it is trained when
     none is shipped), and so does the arm transfer of ``demo``."""
     preset = budgets.EXPERIMENT_PRESETS[p.preset]
+    train_preset = p.train_preset or preset.train_preset
     transfer = bool(preset.arm_transfer) if p.arm_transfer is None else p.arm_transfer
     arms = 1 + (len(budgets.TRANSFER_ARMS) if transfer else 0)
     given = (p.horizontal_policy is not None) + (p.sagittal_policy is not None)
-    per_policy = p.train_steps or TRAIN_PRESET_STEPS[preset.train_preset]
+    per_policy = p.train_steps or TRAIN_PRESET_STEPS[train_preset]
     train = (arms * len(budgets.TRAINED_SETS) - given) * per_policy
     analyze = (
         len(budgets.TRAINED_SETS) * (len(budgets.ALL_SETS) * 8 * constants.EPISODE_STEPS + EVALUATE_DIRECTIONS * constants.EPISODE_STEPS)
@@ -140,5 +141,5 @@ def experiment_cost(p: ExperimentParams) -> Cost:
         searches += len(budgets.TRANSFER_ARMS) * search_steps(sum(min(n, grid_max) for n in budgets.TRANSFER_CELL), frontal, cma)
     first = budgets.PAPER_CELLS["frontal"][0]
     searches += search_steps(sum(min(n, grid_max) for n in first), frontal, cma.model_copy(update={"repeats": 1}))
-    peak = max(train_peak_bytes(preset.train_preset, None), search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
-    return Cost(train + analyze + searches, ("preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"), peak, ("preset", "repeats"))
+    peak = max(train_peak_bytes(train_preset, None), search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
+    return Cost(train + analyze + searches, ("preset", "train_preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"), peak, ("preset", "train_preset", "repeats"))

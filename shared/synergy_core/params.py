@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from . import constants
+from .budgets import TrainPresetName
 
 if TYPE_CHECKING:
     from .cma_batch import Tolerances
@@ -71,7 +72,10 @@ class TaskParams(StrictModel):
 class TrainParams(StrictModel):
     """PPO training of one policy (paper §2.3)."""
 
-    preset: Literal["fast", "paper", "smoke"] = "fast"
+    preset: TrainPresetName = Field(
+        default="fast",
+        description="fast: the recipe search's best, better than the paper's policies in about 17 min on 2 cores; quick: about 1 cm in minutes; paper: the authors' recipe (hours); smoke: tests.",
+    )
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams()
     total_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(default=None, description="Environment steps; default: the preset's.")
@@ -83,7 +87,7 @@ class TrainParams(StrictModel):
     shipped: bool = Field(
         default=False,
         description="Return the policy shipped in assets/policies for this arm and target set "
-        "(trained by scripts/train_policies.sh with the fast preset) instead of training; "
+        "(its sidecar records the command that trained it) instead of training; "
         "trains as asked when none is shipped.",
     )
 
@@ -244,6 +248,7 @@ class ExperimentParams(StrictModel):
     )
     horizontal_policy: Reference | None = Field(default=None, description="Load instead of training.")
     sagittal_policy: Reference | None = Field(default=None, description="Load instead of training.")
+    train_preset: TrainPresetName | None = Field(default=None, description="The PPO recipe the policies it trains use (TrainParams.preset); default: the preset's.")
     train_steps: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = None
     generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] | None = None
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] | None = None

@@ -1,7 +1,7 @@
 """PPO hyperparameters per preset (paper §2.3, table 2; the authors' published trainer).
 
 ``PPOHyperparams`` is the whole recipe of one training run, typed and documented field by
-field; ``PPO_PRESETS`` names the three recipes and ``resolve`` applies the few
+field; ``PPO_PRESETS`` names the four recipes and ``resolve`` applies the few
 ``TrainParams`` overrides (total steps, envs, activation). SB3 names are kept where they
 exist (``n_steps``, ``batch_size`` ...). A recipe is recorded in ``TrainResult.config`` as
 ``model_dump(mode="json")``, in field order; ``PPOHyperparams.from_record`` reads such a
@@ -143,12 +143,12 @@ PPO_PRESETS: dict[str, PPOHyperparams] = {
         effort_on="raw",
         eval_every=10,  # ours: deterministic errors in the learning curve every N updates
     ),
-    # Our tuned recipe: sub-cm at the 8 horizontal targets in the least wall time on 2 cores.
-    # Measured on 2M-step runs (results/fast_preset/NOTES.md): gradient passes per sample
-    # won most (5 -> 10 -> 20 epochs: 2.7 -> 1.0 -> 0.89 cm), smaller updates next (256 ->
-    # 64 envs); lambda 0.9, gamma 1, log-std -1.6, 32 envs or rewards x 100 did worse, ReLU
-    # the same as tanh. 3M steps at 10 epochs plateaued at 1.1 cm.
-    "fast": PPOHyperparams(
+    # About 1 cm at the 8 horizontal targets in minutes on 2 cores (the base the recipe
+    # search's overrides start from). Measured on 2M-step runs (results/fast_preset/NOTES.md):
+    # gradient passes per sample won most (5 -> 10 -> 20 epochs: 2.7 -> 1.0 -> 0.89 cm),
+    # smaller updates next (256 -> 64 envs); lambda 0.9, gamma 1, log-std -1.6, 32 envs or
+    # rewards x 100 did worse, ReLU the same as tanh. 3M steps at 10 epochs plateaued at 1.1 cm.
+    "quick": PPOHyperparams(
         total_steps=2_000_000,
         n_envs=64,  # 6400 steps per update: more, smaller updates than the paper's 10 000
         n_steps=100,  # one whole episode per env per update
@@ -177,15 +177,31 @@ PPO_PRESETS: dict[str, PPOHyperparams] = {
         eval_every=10,
     ),
 }
-# A tiny budget for tests and demos (~30 s on 2 cores): the fast recipe at half the epochs,
+# Better than the paper's own policies in about 17 min on 2 cores: quick with the recipe
+# search's winning overrides (docs/training.md), each a line of its table. Under the
+# authors' penalty on the raw sampled action a narrower net takes twice the steps in the
+# same time; sigma is scheduled rather than learned, from 0.27 to 0.01 of full torque; the
+# returned weights average the last tenth of the updates, whose evaluations still wander;
+# and with gamma 1 PPO pursues G itself (eq. 2.15), whose optimum lies 0.05-0.06 cm below
+# that of the discounted sum.
+PPO_PRESETS["fast"] = PPO_PRESETS["quick"] | {
+    "total_steps": 8_000_000,
+    "effort_on": "raw",
+    "log_std_init": -1.3,
+    "net_arch": {"pi": [128, 128], "vf": [128, 128]},
+    "log_std_final": -4.6,
+    "average_tail": 0.1,
+    "gamma": 1.0,
+}
+# A tiny budget for tests and demos (~30 s on 2 cores): the quick recipe at half the epochs,
 # cut short. No accuracy expected (about 5 cm).
-PPO_PRESETS["smoke"] = PPO_PRESETS["fast"] | {"total_steps": 320_000, "n_epochs": 10}
+PPO_PRESETS["smoke"] = PPO_PRESETS["quick"] | {"total_steps": 320_000, "n_epochs": 10}
 
 
 def resolve(params: TrainParams) -> PPOHyperparams:
     """The preset's recipe with ``params`` overrides applied."""
     preset = PPO_PRESETS[params.preset]
-    changes: dict[str, Any] = {"activation": params.activation, "net_arch": NetArch().model_dump()}
+    changes: dict[str, Any] = {"activation": params.activation}
     if params.n_envs is not None:
         # Keep the preset's number of minibatches per update when the batch size changes.
         minibatches = max(1, preset.n_envs * preset.n_steps // preset.batch_size)

@@ -77,7 +77,7 @@ def test_memory_estimates_bound_the_measured_peaks_and_the_paper_preset_fits_the
     mib = 2**20
     measured = {  # peak RSS (MiB) with /usr/bin/time, docs/service.md
         "smoke": (cost.train_peak_bytes("smoke", None), 504_000 / 1024), "paper": (cost.train_peak_bytes("paper", None), 609_216 / 1024),
-        "fast_256": (cost.train_peak_bytes("fast", 256), 591_044 / 1024), "sweep": (cost.search_peak_bytes(256), 497_820 / 1024),
+        "quick_256": (cost.train_peak_bytes("quick", 256), 591_044 / 1024), "sweep": (cost.search_peak_bytes(256), 497_820 / 1024),
     }
     for name, (estimate, peak) in measured.items():
         assert peak * mib <= estimate <= 1.3 * peak * mib, name

@@ -51,7 +51,7 @@ done
 SIMPLIFIED=simplified_h_raw_4m_ls13
 if [ ! -f $D/synergies/$SIMPLIFIED.npz ]; then
   kept=$(grep '^h_raw_4m_ls13 |' $R/candidates.txt | cut -d'|' -f5)   # the kept recipe's flags, as candidates.txt has them
-  [ -f $R/$SIMPLIFIED/policy.zip ] || eval "${PY:-.venv/bin/python} scripts/train_fast.py --preset fast --seed 0 --steps 4000000 --threads 2 $kept \
+  [ -f $R/$SIMPLIFIED/policy.zip ] || eval "${PY:-.venv/bin/python} scripts/train_fast.py --preset quick --seed 0 --steps 4000000 --threads 2 $kept \
     --params '{\"arm\": {\"geometry\": \"simplified\"}, \"task\": {\"target_set\": \"horizontal\"}}' \
     --out $R/$SIMPLIFIED --checkpoint-dir $R/$SIMPLIFIED/checkpoints"
   $S extract $R/$SIMPLIFIED/policy.zip --out $D/synergies/$SIMPLIFIED.npz

@@ -110,7 +110,7 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     for a, arm in enumerate(arms):
         for s, target_set in enumerate(TRAINED_SETS):
             train[policy_key(arm, target_set)] = TrainParams(
-                preset=preset.train_preset,
+                preset=params.train_preset or preset.train_preset,
                 arm=experiment_arm(params, arm),
                 task=TaskParams(target_set=target_set),
                 total_steps=params.train_steps,
