@@ -91,6 +91,18 @@ def test_open_loop_returns_match_env_returns():
     np.testing.assert_allclose(home, h2)
 
 
+def test_discounted_open_loop_returns_match_discounted_env_rewards():
+    rng = np.random.default_rng(6)
+    controls = rng.uniform(-0.5, 0.5, (2, 100, 7))
+    env = task.ReachEnv(targets="sagittal")
+    with simulate.BatchSimulator(env.model, 2) as sim:
+        g, _, _ = simulate.open_loop_returns(sim, env.kin, controls, env.task.targets[:2], env.task, gamma=0.99)
+    for b in range(2):
+        env.reset(options={"target_index": b})
+        ret = sum(0.99**k * env.step(u)[1] for k, u in enumerate(controls[b]))
+        assert g[b] == pytest.approx(ret, rel=1e-9)
+
+
 def test_a_blow_up_fails_loudly_instead_of_returning_a_reset_arm(model, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to ./MUJOCO_LOG.TXT
     with simulate.BatchSimulator(model, 2) as sim:

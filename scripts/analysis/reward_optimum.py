@@ -28,23 +28,10 @@ from scipy.optimize import minimize
 from synergy_core.arm import ArmSpec, build_model
 from synergy_core.kinematics import HandKinematics
 from synergy_core.params import ArmParams, TaskParams
-from synergy_core.simulate import BatchSimulator, open_loop_returns, reading_index
-from synergy_core.task import ReachingTask, effort_cost, hand_and_velocity
+from synergy_core.simulate import BatchSimulator, open_loop_returns
+from synergy_core.task import ReachingTask
 
 EPS = 1e-5  # forward-difference step in control units
-
-
-def discounted_returns(sim, kin, controls: np.ndarray, targets: np.ndarray, task, gamma: float) -> np.ndarray:
-    """sum_k gamma^(k-1) r_k of each torque sequence (B,T,7): the reward of step k, the state
-    after a(k-1), discounted from the first step."""
-    controls = np.clip(controls, -1.0, 1.0)
-    states = sim.run_scratch(sim.home_states(controls.shape[0]), controls)
-    g = -(effort_cost(controls, task) * gamma ** np.arange(controls.shape[1])).sum(axis=1)
-    for step, goal in ((task.t_target, targets), (task.t_finish, task.home)):
-        s = states[:, reading_index(step, task) - 1]
-        hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
-        g -= gamma ** (step - 1) * (np.sum((goal - hand) ** 2, axis=-1) + task.k1 * np.sum(vel**2, axis=-1))
-    return g
 
 
 def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int = 7, gamma: float = 1.0) -> dict:
@@ -54,10 +41,7 @@ def optimise(sim, kin, task, target: np.ndarray, steps: int = 100, joints: int =
     def cost_and_grad(x: np.ndarray):
         batch = np.repeat(x[None], n + 1, axis=0)
         batch[1:] += EPS * np.eye(n)
-        if gamma < 1.0:
-            g = discounted_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task, gamma)
-        else:
-            g, _, _ = open_loop_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task)
+        g, _, _ = open_loop_returns(sim, kin, batch.reshape(n + 1, steps, joints), targets, task, gamma)
         return -g[0], -(g[1:] - g[0]) / EPS
 
     res = minimize(cost_and_grad, np.zeros(n), jac=True, method="L-BFGS-B", bounds=[(-1, 1)] * n, options={"maxiter": 3000, "ftol": 1e-15, "gtol": 1e-12})

@@ -160,26 +160,35 @@ def reach_errors_cm(hand: np.ndarray, targets: np.ndarray, task: ReachingTask) -
     )
 
 
-def open_loop_returns(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, targets: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return G (eq. 2.15) of each torque sequence for its target, and both errors (cm)."""
+def open_loop_returns(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, targets: np.ndarray, task: ReachingTask, gamma: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return G (eq. 2.15) of each torque sequence for its target, and both errors (cm);
+    with ``gamma`` < 1 the discounted return instead (``score_open_loop``)."""
     controls = np.clip(controls, -1.0, 1.0)
     states = sim.run_scratch(sim.home_states(controls.shape[0]), controls)
-    return score_open_loop(sim, kin, controls, states, targets, task)
+    return score_open_loop(sim, kin, controls, states, targets, task, gamma)
 
 
-def score_open_loop(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, states: np.ndarray, targets: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def score_open_loop(
+    sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, states: np.ndarray, targets: np.ndarray, task: ReachingTask, gamma: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """G and both errors (cm) of clipped controls (B,T,7) whose rollout gave states (B,T,nstate).
 
     Only the two scored steps need the hand, so the kinematics run on 2B rows, not B(T+1).
+    With ``gamma`` < 1 the first value is instead sum_k gamma^(k-1) r_k, the return PPO with
+    that discount pursues (scripts/analysis/reward_optimum.py); reward k charges a(k-1)'s
+    effort and scores the hand read at step k.
     """
     b = controls.shape[0]
     start = sim.home_states(1)[0]
-    g = -effort_cost(controls, task).sum(axis=1)
+    effort = effort_cost(controls, task)
+    g = -(effort.sum(axis=1) if gamma == 1.0 else (effort * gamma ** np.arange(controls.shape[1])).sum(axis=1))
     # Both scored steps through the kinematics in one call (row-wise, so the same numbers).
-    scored = [states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate)) for i in (reading_index(task.t_target, task), reading_index(task.t_finish, task))]
+    steps = (task.t_target, task.t_finish)
+    scored = [states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate)) for i in (reading_index(step, task) for step in steps)]
     s = np.concatenate(scored)
     hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
     hands = (hand[:b], hand[b:])
-    for k, goal in enumerate((targets, task.home)):
-        g -= np.sum((goal - hands[k]) ** 2, axis=-1) + task.k1 * np.sum(vel[k * b : (k + 1) * b] ** 2, axis=-1)
+    for k, (step, goal) in enumerate(zip(steps, (targets, task.home), strict=True)):
+        term = np.sum((goal - hands[k]) ** 2, axis=-1) + task.k1 * np.sum(vel[k * b : (k + 1) * b] ** 2, axis=-1)
+        g -= term if gamma == 1.0 else gamma ** (step - 1) * term
     return g, 100 * np.linalg.norm(targets - hands[0], axis=-1), 100 * np.linalg.norm(task.home - hands[1], axis=-1)
