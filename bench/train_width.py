@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from synergy_core.experiment.files import environment_record
 from synergy_core.params import TrainParams
@@ -26,10 +28,16 @@ WIDTHS = (256, 128, 64)
 OUT = Path(__file__).parent / "results" / "train_width.json"
 
 
-def steps_per_second(width: int, steps: int, threads: int) -> float:
-    """Environment steps a second of one short run, timed from the end of its first update."""
-    params = TrainParams.model_validate({"preset": "quick", "seed": 1, "total_steps": steps, "torch_threads": threads, "arm": {"geometry": "authors"}, "task": {"target_set": "sagittal"}})
-    hp = resolve(params) | {"effort_on": "raw", "log_std_init": -1.3, "eval_every": 0, "net_arch": {"pi": [width, width], "vf": [width, width]}}
+KEPT_FLAGS = {"effort_on": "raw", "log_std_init": -1.3}  # the recipe search's kept flags over `quick`
+
+
+def steps_per_second(steps: int, threads: int, preset: str = "quick", activation: str = "tanh", overrides: Mapping[str, Any] | None = None) -> float:
+    """Environment steps a second of one short run (sagittal targets, seed 1, the periodic
+    evaluation off), timed from the end of its first update."""
+    params = TrainParams.model_validate(
+        {"preset": preset, "seed": 1, "total_steps": steps, "torch_threads": threads, "activation": activation, "arm": {"geometry": "authors"}, "task": {"target_set": "sagittal"}}
+    )
+    hp = resolve(params) | dict(overrides or {}) | {"eval_every": 0}
     curve = train_policy(params, hyperparams=hp).learning_curve
     first, last = curve[0], curve[-1]
     return (last["steps"] - first["steps"]) / (last["wall_s"] - first["wall_s"])
@@ -44,7 +52,8 @@ def main() -> None:
     rates: dict[int, list[float]] = {w: [] for w in WIDTHS}
     for _ in range(args.rounds):
         for width in WIDTHS:
-            rates[width].append(steps_per_second(width, args.steps, args.threads))
+            widths = {"net_arch": {"pi": [width, width], "vf": [width, width]}}
+            rates[width].append(steps_per_second(args.steps, args.threads, overrides=KEPT_FLAGS | widths))
             print(f"width {width}: {rates[width][-1]:.0f} steps/s", flush=True)
     median = {w: statistics.median(r) for w, r in rates.items()}
     record = {

@@ -13,6 +13,11 @@
 # draw of the same recipe (torch picks its floating-point kernels by CPU: the seed-0 line,
 # run on an AMD EPYC, parted from its rerun on an Intel Xeon within 70 k steps).
 #   sh results/exact_arm/command.sh
+# RECIPE names another recipe of the search and SHIP another folder for its six; the original
+# arm's lines of a recipe may leave the arm's name out of their tags (the search ran on that arm
+# first). The `fast` preset's recipe, the search's winner (8 M steps, the last tenth averaged,
+# a discount of 1), at the same seeds, shipped beside the others in results/exact_arm/fast_winner:
+#   RECIPE=raw_ls13_w128_8m_lsf46_avg10_g1 SHIP=results/exact_arm/fast_winner/policies sh results/exact_arm/command.sh
 # The six shipped before (the fast preset at 8 M steps, from which the previous reproduction
 # was computed) are kept, each sidecar with its command, in results/exact_arm/fast_8m.
 set -e
@@ -20,7 +25,7 @@ export OPENBLAS_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}
 SEARCH=results/recipe_search
 SHIP=${SHIP:-assets/policies}
-RECIPE=raw_ls13_w128_6m4_lsf46_avg25
+RECIPE=${RECIPE:-raw_ls13_w128_6m4_lsf46_avg25}
 
 ship_search_run() {  # name tag
   cmd="THREADS=1 sh $SEARCH/command.sh $2"
@@ -35,10 +40,12 @@ lane() {  # plane (h or s), then its arm names
   for arm in "$@"; do
     case $plane in h) set_=horizontal;; s) set_=sagittal;; esac
     tag=${plane}_${arm}_$RECIPE
+    grep -q "^$tag |" $SEARCH/candidates.txt || tag=${plane}_$RECIPE
     ship_search_run ${arm}_$set_ $tag
   done
 }
 
-lane h shorter longer original > results/exact_arm/lane_horizontal.log 2>&1 &
-lane s shorter longer original > results/exact_arm/lane_sagittal.log 2>&1
+mkdir -p $SHIP
+lane h original shorter longer > results/exact_arm/lane_horizontal.log 2>&1 &
+lane s original shorter longer > results/exact_arm/lane_sagittal.log 2>&1
 wait
