@@ -13,30 +13,19 @@ median over rounds (bench/train_width.py). Writes bench/results/train_activation
 
 from __future__ import annotations
 
-import argparse
 import json
-import statistics
 from pathlib import Path
 
 from synergy_core.experiment.files import environment_record
-from train_width import steps_per_second
+from train_width import alternating_rates, bench_args, steps_per_second
 
 ACTIVATIONS = ("tanh", "relu")
 OUT = Path(__file__).parent / "results" / "train_activation.json"
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--steps", type=int, default=192_000)
-    ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--threads", type=int, default=2)
-    args = ap.parse_args()
-    rates: dict[str, list[float]] = {a: [] for a in ACTIVATIONS}
-    for _ in range(args.rounds):
-        for activation in ACTIVATIONS:
-            rates[activation].append(steps_per_second(args.steps, args.threads, preset="fast", activation=activation))
-            print(f"{activation}: {rates[activation][-1]:.0f} steps/s", flush=True)
-    median = {a: statistics.median(r) for a, r in rates.items()}
+    args = bench_args(__doc__)
+    rates, median = alternating_rates(ACTIVATIONS, args.rounds, lambda a: steps_per_second(args.steps, args.threads, preset="fast", activation=a))
     record = {
         "command": f"bench/train_activation.py --steps {args.steps} --rounds {args.rounds} --threads {args.threads}",
         "environment": environment_record(),

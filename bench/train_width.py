@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-from collections.abc import Mapping
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from synergy_core.experiment.files import environment_record
 from synergy_core.params import TrainParams
@@ -43,19 +43,37 @@ def steps_per_second(steps: int, threads: int, preset: str = "quick", activation
     return (last["steps"] - first["steps"]) / (last["wall_s"] - first["wall_s"])
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+Variant = TypeVar("Variant", bound=Hashable)
+
+
+def bench_args(doc: str | None) -> argparse.Namespace:
+    """--steps, --rounds and --threads, as every training-throughput bench takes them."""
+    ap = argparse.ArgumentParser(description=doc)
     ap.add_argument("--steps", type=int, default=192_000)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--threads", type=int, default=2)
-    args = ap.parse_args()
-    rates: dict[int, list[float]] = {w: [] for w in WIDTHS}
-    for _ in range(args.rounds):
-        for width in WIDTHS:
-            widths = {"net_arch": {"pi": [width, width], "vf": [width, width]}}
-            rates[width].append(steps_per_second(args.steps, args.threads, overrides=KEPT_FLAGS | widths))
-            print(f"width {width}: {rates[width][-1]:.0f} steps/s", flush=True)
-    median = {w: statistics.median(r) for w, r in rates.items()}
+    return ap.parse_args()
+
+
+def alternating_rates(variants: Sequence[Variant], rounds: int, measure: Callable[[Variant], float], label: str = "") -> tuple[dict[Variant, list[float]], dict[Variant, float]]:
+    """Each variant's steps a second, the variants taking turns round after round (so the
+    machine's drift falls on all of them alike), and the median of each over the rounds."""
+    rates: dict[Variant, list[float]] = {v: [] for v in variants}
+    for _ in range(rounds):
+        for variant in variants:
+            rates[variant].append(measure(variant))
+            print(f"{label}{variant}: {rates[variant][-1]:.0f} steps/s", flush=True)
+    return rates, {v: statistics.median(r) for v, r in rates.items()}
+
+
+def main() -> None:
+    args = bench_args(__doc__)
+
+    def measure(width: int) -> float:
+        widths = {"net_arch": {"pi": [width, width], "vf": [width, width]}}
+        return steps_per_second(args.steps, args.threads, overrides=KEPT_FLAGS | widths)
+
+    rates, median = alternating_rates(WIDTHS, args.rounds, measure, label="width ")
     record = {
         "command": f"bench/train_width.py --steps {args.steps} --rounds {args.rounds} --threads {args.threads}",
         "environment": environment_record(),

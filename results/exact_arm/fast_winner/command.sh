@@ -23,6 +23,10 @@ for p in $D/policies/*.pt; do
   name=$(basename $p .pt)
   [ -f $D/synergies/$name.npz ] || $S extract $p --out $D/synergies/$name.npz
 done
+mkdir -p $D/table3_cells   # the original pair's synergies, extracted once (the same bytes)
+for set_ in horizontal sagittal; do
+  [ -f $D/table3_cells/${set_}_synergies.npz ] || cp $D/synergies/original_$set_.npz $D/table3_cells/${set_}_synergies.npz
+done
 POLICIES=$D/policies OUT=$D/table3_cells sh results/exact_arm/table3_cells/command.sh
 params='{"arm": {"geometry": "authors"}}'
 NEW=$D/table3_cells; SHIPPED=results/exact_arm/table3_cells
