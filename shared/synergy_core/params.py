@@ -74,7 +74,7 @@ class TrainParams(StrictModel):
 
     preset: TrainPresetName = Field(
         default="fast",
-        description="fast: the recipe search's best, better than the paper's policies in about 17 min on 2 cores; quick: about 1 cm in minutes; paper: the authors' recipe (hours); smoke: tests.",
+        description="fast: the recipe search's best, better than the paper's policies in 9-13 min alone on 2 cores (17 on a slower day); quick: about 1 cm in minutes; paper: the authors' recipe (hours); smoke: tests.",
     )
     arm: ArmParams = ArmParams()
     task: TaskParams = TaskParams()

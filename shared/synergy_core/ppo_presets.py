@@ -177,13 +177,13 @@ PPO_PRESETS: dict[str, PPOHyperparams] = {
         eval_every=10,
     ),
 }
-# Better than the paper's own policies in about 17 min on 2 cores: quick with the recipe
-# search's winning overrides (docs/training.md), each a line of its table. Under the
-# authors' penalty on the raw sampled action a narrower net takes twice the steps in the
-# same time; sigma is scheduled rather than learned, from 0.27 to 0.01 of full torque; the
-# returned weights average the last tenth of the updates, whose evaluations still wander;
-# and with gamma 1 PPO pursues G itself (eq. 2.15), whose optimum lies 0.05-0.06 cm below
-# that of the discounted sum.
+# Better than the paper's own policies in 9-13 min alone on 2 cores, 17 on a slower day
+# (results/fast_headline): quick with the recipe search's winning overrides
+# (docs/training.md), each a line of its table. Under the authors' penalty on the raw
+# sampled action a narrower net takes twice the steps in the same time; sigma is scheduled
+# rather than learned, from 0.27 to 0.01 of full torque; the returned weights average the
+# last tenth of the updates, whose evaluations still wander; and with gamma 1 PPO pursues G
+# itself (eq. 2.15), whose optimum lies 0.05-0.06 cm below that of the discounted sum.
 PPO_PRESETS["fast"] = PPO_PRESETS["quick"] | {
     "total_steps": 8_000_000,
     "effort_on": "raw",
