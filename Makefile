@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test test-core test-service bench clean
+.PHONY: venv demo test test-core test-service bench docs docs-gen clean
 
 # torch first and pinned: left to the resolver it would pull a multi-GB CUDA build. Then
 # everything else exactly as requirements.lock pins it, each file checked against its
@@ -29,10 +29,19 @@ test: $(STAMP)
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
 	$(PY) -m mypy
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet
 	$(PY) -m pytest -q
 
 test-core: $(STAMP)
 	$(PY) -m pytest -q tests --ignore=tests/service --ignore=tests/integration
+
+# The docs site (mkdocs.yml): served with live reload; docs/reference/ is written from the
+# code by scripts/gen_docs.py (tests/test_docs.py fails when it is out of date).
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs serve
+
+docs-gen: $(STAMP)
+	$(PY) scripts/gen_docs.py
 
 bench: $(STAMP)
 	$(PY) bench/run_bench.py

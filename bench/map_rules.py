@@ -44,7 +44,7 @@ PAPER = ROOT / "results" / "simplified_arm" / "paper"
 OUT = Path(__file__).resolve().parent / "results" / "map_rules"
 SETS = ("frontal", "upper", "horizontal", "sagittal")
 FAST = CMAParams(repeats=constants.CMA_REPEATS, stop="converged", init="neighbour")
-# Those maps: searched on two machines (docs/reproduction_simplified_arm.md, "A full map ..."):
+# Those maps: searched on two machines (the simplified-hand write-up, "A full map ...", in git history: results/README.md):
 # frontal + upper 2772 s together, horizontal ~26 min, sagittal 9 min for 40 cells + ~15 min
 # for the other 40 with the arm transfer and report; the same-run cell timing below is the
 # measured comparison.

@@ -4,19 +4,22 @@ Starts `synergy serve` (API + worker, SQLite store, SQLite-backed broker) on a f
 port, submits an experiment over HTTP, follows its progress, prints the table-3 rows read
 back from the API and saves the figures it serves, all through the Python client
 (``synergy_client``), and prints the dashboard's URL (the experiment's page: table 3 and the
-error maps fill in as it runs). Stops the server at the end (`--keep-serving` leaves it and
-the dashboard up). The default
+error maps fill in as it runs). At the end, run from a terminal, it keeps the server and the
+dashboard up until Ctrl-C and says so; otherwise (or with `--no-keep-serving`) it stops the
+server and prints the one command that serves the same store on the same port again, so the
+printed links answer either way. The default
 preset, demo, starts from the policies shipped in assets/policies and searches the paper's
 cells of the two new planes (500 CMA-ES generations, one repeat); smoke trains tiny
 policies from scratch instead.
 
-    python scripts/demo.py [--preset demo] [--data-dir runs/demo] [--keep-serving]
+    python scripts/demo.py [--preset demo] [--data-dir runs/demo] [--keep-serving | --no-keep-serving]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import signal
 import socket
 import subprocess
@@ -45,6 +48,24 @@ def start_server(port: int, data_dir: Path, log) -> subprocess.Popen:
         env.pop(key, None)
     cmd = [sys.executable, "-m", "synergy_cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def serve_again_command(data_dir: Path, port: int) -> str:
+    """The one command that serves ``data_dir``'s store on ``port`` again (run from the
+    repository root), so the demo's printed links answer after it stopped."""
+    path = data_dir.resolve()
+    try:
+        path = path.relative_to(Path.cwd())
+    except ValueError:
+        pass
+    synergy = Path(sys.executable).with_name("synergy")
+    exe = synergy if synergy.is_file() else Path(sys.executable)
+    try:
+        exe = exe.relative_to(Path.cwd())
+    except ValueError:
+        pass
+    cmd = f"{exe} serve" if exe.name == "synergy" else f"{exe} -m synergy_cli serve"
+    return f"SYNERGY_DATA_DIR={shlex.quote(str(path))} {cmd} --host 127.0.0.1 --port {port}"
 
 
 def wait_ready(client: Client, server: subprocess.Popen, timeout: float = 120) -> None:
@@ -79,8 +100,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", default="demo", choices=["demo", "smoke", "fast", "paper"])
     parser.add_argument("--data-dir", type=Path, default=ROOT / "runs" / "demo")
-    parser.add_argument("--keep-serving", action="store_true", help="leave the server running at the end")
+    parser.add_argument(
+        "--keep-serving",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="keep the server up at the end until Ctrl-C (default: when run from a terminal)",
+    )
     args = parser.parse_args()
+    keep_serving = args.keep_serving if args.keep_serving is not None else sys.stdin.isatty() and sys.stdout.isatty()
     args.data_dir.mkdir(parents=True, exist_ok=True)
     port = free_port()
     log_path = args.data_dir / "serve.log"
@@ -108,10 +135,17 @@ def main() -> int:
             for fig in result.figures:
                 client.figure(fig.url, figures_dir / f"{fig.name}.png")
             print(f"\nfigures: {figures_dir} ({len(result.figures)} PNG), also at {base}{exp.url}/figures")
-            print(f"API docs: {base}/docs; dashboard: {base}/ui/jobs/{job.id}")
-        if args.keep_serving:
-            print("serving until Ctrl-C")
-            server.wait()
+            print(f"API docs: {base}/docs")
+            print(f"dashboard: {base}/ui/jobs/{job.id}")
+        again = serve_again_command(args.data_dir, port)
+        if keep_serving:
+            print(f"serving {base} until Ctrl-C (later, the same store again: {again})", flush=True)
+            try:
+                server.wait()
+            except KeyboardInterrupt:
+                print(f"\nstopped; to serve the same store again: {again}")
+            return 0
+        print(f"server stopped; to open the links above again, serve the same store: {again}")
         return 0
     finally:
         if server.poll() is None:

@@ -7,7 +7,9 @@ Writes to --out: learning_curve.json, evaluation.json (per-target errors of the
 deterministic policy on the training targets), policy.zip with its sidecar policy.json (as
 `synergy train` writes them, so the policy can be shipped), config.json, summary.json.
 With --checkpoint-dir it saves a checkpoint every 10 updates there and, run again, resumes
-from the latest one exactly as the uninterrupted run would have gone on.
+from the latest one exactly as the uninterrupted run would have gone on. With
+--snapshot-every N it keeps the policy's weights every N steps under --snapshot-dir
+(default OUT/snapshots).
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], help="hyperparameter override key=json")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--checkpoint-dir", type=Path, default=None, help="save checkpoints here; resume from the latest one there")
+    ap.add_argument("--snapshot-every", type=int, default=None, help="keep the policy's weights every N steps (candidates along the run)")
+    ap.add_argument("--snapshot-dir", type=Path, default=None, help="where --snapshot-every keeps them (default OUT/snapshots)")
     args = ap.parse_args()
 
     extra = {"activation": args.activation} if args.activation else {}
@@ -68,7 +72,8 @@ def main() -> None:
 
     ckpt = args.checkpoint_dir
     resume = latest_checkpoint(ckpt) if ckpt is not None and ckpt.is_dir() else None
-    result = train_policy(params, Reporter(progress), hyperparams=hp, checkpoint_dir=ckpt, resume_from=resume)
+    snapshots = (args.snapshot_dir or args.out / "snapshots") if args.snapshot_every else None
+    result = train_policy(params, Reporter(progress), hyperparams=hp, checkpoint_dir=ckpt, resume_from=resume, snapshot_dir=snapshots, snapshot_every=args.snapshot_every)
     evaluation = evaluate_policy(load_policy(result.policy_zip, result.config), params.task, params.arm)
 
     save_policy(args.out, "policy", result)

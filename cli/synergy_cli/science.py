@@ -16,6 +16,9 @@ from typing import Any, get_args
 
 from pydantic import BaseModel
 from synergy_core.budgets import TrainPresetName
+from synergy_core.params import TargetSetName
+
+TARGET_SETS = list(get_args(TargetSetName))
 
 
 def _progress_bar(desc: str):
@@ -204,6 +207,8 @@ def cmd_arm(a: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .select import add_select_command
+
     parser = argparse.ArgumentParser(
         prog="synergy",
         description="Motor-synergy generalisation (Kutsuzawa & Hayashibe 2022): train reaching policies, "
@@ -218,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     p = add("train", cmd_train, "Train a PPO reaching policy; writes OUT/policy.zip, OUT/policy.json and checkpoints.")
-    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--target-set", choices=TARGET_SETS, default=None)
     p.add_argument("--preset", choices=get_args(TrainPresetName), default=None, help="the PPO recipe (TrainParams.preset; default fast)")
     p.add_argument("--arm", choices=["original", "shorter", "longer"], default=None)
     p.add_argument("--steps", type=int, default=None, help="environment steps (default: the preset's)")
@@ -229,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("evaluate", cmd_evaluate, "Run a policy deterministically on a target set and print the errors (cm).")
     p.add_argument("policy", help="a policy .zip written by 'synergy train' or 'synergy experiment', or a shipped .pt (assets/policies)")
-    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--target-set", choices=TARGET_SETS, default=None)
     p.add_argument("--n-directions", type=int, choices=[8, 32], default=None)
     p.add_argument("--out", help="save actions, hand trajectories and errors as .npz")
     p.add_argument("--params", help=params_help)
@@ -242,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("generalize", cmd_generalize, "Combine synergy repertories and tune their activations with CMA-ES per target.")
     p.add_argument("--repertory", action="append", default=[], metavar="FILE.npz:N", help="an extraction and how many of its synergies to use; repeat to combine (W' = [W_1 W_2])")
-    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--target-set", choices=TARGET_SETS, default=None)
     p.add_argument("--generations", type=int, default=None)
     p.add_argument("--repeats", type=int, default=None)
     p.add_argument("--seed", type=int, default=None)
@@ -251,12 +256,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("sweep", cmd_sweep, "Error map over (L_h, L_s): CMA-ES per cell, mean over repeats x targets.")
     p.add_argument("sources", nargs=2, metavar="EXTRACTION.npz", help="gives L_h, then L_s")
-    p.add_argument("--target-set", choices=["horizontal", "sagittal", "frontal", "upper"], default=None)
+    p.add_argument("--target-set", choices=TARGET_SETS, default=None)
     p.add_argument("--grid-max", type=int, default=None, help="sweep L_h, L_s over 0..GRID_MAX (default 8)")
     p.add_argument("--generations", type=int, default=None)
     p.add_argument("--repeats", type=int, default=None)
     p.add_argument("--out", help="save the maps as JSON")
     p.add_argument("--params", help=params_help)
+
+    add_select_command(add, params_help)
 
     p = add("experiment", cmd_experiment, "The paper end to end: policies, synergies, error maps, table 3, figures.")
     esub = p.add_subparsers(dest="action", required=True, metavar="ACTION")

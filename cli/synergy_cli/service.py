@@ -11,12 +11,13 @@ import argparse
 import gc
 import os
 import signal
-import subprocess
 import sys
 from collections.abc import Sequence
 
 from synergy_store.kinds import QUEUES
 from synergy_store.settings import Settings, get_settings, redact
+
+from .supervise import EmbeddedWorker
 
 
 def _settings(args: argparse.Namespace) -> Settings:
@@ -36,10 +37,26 @@ def cmd_db(args: argparse.Namespace) -> int:
     settings.ensure_dirs()
     if args.action == "upgrade":
         migrate.upgrade(settings.database_url, args.revision)
+        if not settings.embedded_broker:  # the embedded broker is set up by `synergy serve`
+            _declare_queues(settings, "synergy db upgrade")
     elif args.action == "downgrade":
         migrate.downgrade(settings.database_url, args.revision)
     print(f"{_describe(settings)}\nrevision: {migrate.current(settings.database_url) or '(empty)'}", flush=True)
     return 0
+
+
+def _declare_queues(settings: Settings, who: str) -> bool:
+    """Every queue declared before this process (or the one it starts) publishes or
+    consumes (see synergy_store.broker.declare_queues). A server broker that is not up yet
+    is not fatal: the first worker declares them again."""
+    from synergy_store.broker import declare_queues, make_celery
+
+    try:
+        declare_queues(make_celery(settings))
+    except Exception as e:
+        print(f"{who}: could not declare the queues {','.join(QUEUES)} on {redact(settings.broker_url)}: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
+        return False
+    return True
 
 
 def cmd_worker(args: argparse.Namespace) -> int:
@@ -54,6 +71,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
         os.nice(settings.worker_nice)
     queues = args.queues or ",".join(QUEUES)
     concurrency = args.concurrency or settings.worker_concurrency
+    _declare_queues(settings, "synergy worker")
     print(f"synergy worker: queues {queues}, concurrency {concurrency}\n{_describe(settings)}", flush=True)
     argv = ["worker", "-Q", queues, "--concurrency", str(concurrency), "--loglevel", args.loglevel, "-n", f"synergy-{os.getpid()}@%h"]
     if args.pool:
@@ -81,19 +99,27 @@ def cmd_serve(args: argparse.Namespace) -> int:
     elif migrate.current(settings.database_url) is None:
         print("synergy serve: the database has no schema; run `synergy db upgrade` first", file=sys.stderr)
         return 2
-    child = None
+    # Before the worker starts and before the API can publish: two first declarations of a
+    # queue at once is the race that kills a worker on the SQLite broker.
+    if not _declare_queues(settings, "synergy serve") and settings.embedded_broker:
+        return 2
+    embedded = None
     if settings.runs_embedded_worker and not args.no_worker:
+        # Readiness then needs a live worker on every queue: this one, or its successor.
+        settings = settings.model_copy(update={"require_workers": True})
+        os.environ["SYNERGY_REQUIRE_WORKERS"] = "true"  # for the API processes of --workers N
         cmd = [sys.executable, "-m", "synergy_cli", "worker", "--concurrency", str(settings.worker_concurrency)]
-        child = subprocess.Popen(cmd, preexec_fn=_die_with_parent)
+        embedded = EmbeddedWorker(cmd, settings, on_give_up=lambda _why: os.kill(os.getpid(), signal.SIGTERM), preexec=_die_with_parent)
+        embedded.start()
 
     def stop(signum: int, _frame: object) -> None:
         # uvicorn re-raises the signal once it has shut down; end here so `finally` runs.
-        raise SystemExit(128 + signum)
+        raise SystemExit(1 if embedded is not None and embedded.gave_up else 128 + signum)
 
     signal.signal(signal.SIGTERM, stop)
     where = f"http://{settings.host}:{settings.port}"
     print(f"synergy API listening on {where} (OpenAPI at {where}/docs)\n{_describe(settings)}", flush=True)
-    print(f"worker: {'embedded, pid ' + str(child.pid) if child else 'external (start one with `synergy worker`)'}", flush=True)
+    print(f"worker: {'embedded, pid ' + str(embedded.pid) if embedded else 'external (start one with `synergy worker`)'}", flush=True)
     print(settings.auth_description(), flush=True)
     workers = args.workers or settings.api_workers
     try:
@@ -109,12 +135,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
             gc.freeze()  # see main.serve_app
             uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.loglevel.lower())
     finally:
-        if child is not None and child.poll() is None:
-            child.send_signal(signal.SIGTERM)  # warm shutdown: a running task is re-queued (acks_late)
-            try:
-                child.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                child.kill()
+        if embedded is not None:
+            embedded.stop()  # warm shutdown: a running task is re-queued (acks_late)
+            if embedded.gave_up:
+                print(f"synergy serve: stopped: {embedded.gave_up}", file=sys.stderr, flush=True)
     return 0
 
 

@@ -19,7 +19,7 @@
 # a discount of 1), at the same seeds, shipped beside the others in results/exact_arm/fast_winner:
 #   RECIPE=raw_ls13_w128_8m_lsf46_avg10_g1 SHIP=results/exact_arm/fast_winner/policies sh results/exact_arm/command.sh
 # The six shipped before (the fast preset at 8 M steps, from which the previous reproduction
-# was computed) are kept, each sidecar with its command, in results/exact_arm/fast_8m.
+# was computed) are kept, each sidecar with its command, in results/exact_arm/fast_8m (in git history: results/README.md).
 set -e
 export OPENBLAS_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}

@@ -4,7 +4,7 @@
 # medians are the headline (docs/training.md, "The presets"). A run gives its line's learning
 # curve and evaluation again bit for bit; what it adds is its wall time with nothing beside
 # it. A run whose summary.json is there is skipped, so the same command resumes. Then
-# scripts/analysis/fast_headline.py compares each run with its line and writes table.md.
+# results/fast_headline/fast_headline.py compares each run with its line and writes table.md.
 #   sh results/fast_headline/command.sh
 set -e
 export OPENBLAS_NUM_THREADS=1
@@ -19,4 +19,4 @@ grep -v '^#' $DIR/runs.txt | grep . | while IFS='|' read -r tag set_ seed thread
   echo "$(date -u +%FT%TZ) $tag: scripts/train_fast.py --preset fast --seed $seed --threads $threads --params '$params'"
   $PY scripts/train_fast.py --preset fast --seed $seed --threads $threads --params "$params" --out $DIR/$tag > $DIR/$tag/log.txt 2>&1
 done
-$PY scripts/analysis/fast_headline.py
+$PY results/fast_headline/fast_headline.py

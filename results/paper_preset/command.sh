@@ -7,9 +7,9 @@
 # stretch's own newest is copied back there when it ends. The recipe's learning rate and
 # clip range are constant, so where a stretch stops does not change the run.
 #   sh results/paper_preset/command.sh [STEPS]   # train up to STEPS (default the full 30 M)
-# Then the figure of its learning curve beside the fast preset's (and scripts/analysis/probe_scaling.py: the
+# Then the figure of its learning curve beside the fast preset's (and results/paper_preset/probe_scaling.py: the
 # same recipe for 2 M steps with scaled inputs and rewards):
-#   .venv/bin/python scripts/analysis/paper_preset_curves.py
+#   .venv/bin/python results/paper_preset/paper_preset_curves.py
 set -e
 export OPENBLAS_NUM_THREADS=1
 HERE=results/paper_preset

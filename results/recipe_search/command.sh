@@ -5,7 +5,7 @@
 # there is skipped, so the same command resumes the search. Each run writes
 # results/recipe_search/<tag>/ (learning_curve.json, evaluation.json, config.json,
 # summary.json, log.txt; policy.zip and its sidecar policy.json are left out of git) and its checkpoints: a run cut short
-# resumes from its latest one, exactly. scripts/analysis/recipe_table.py builds the table and the figure.
+# resumes from its latest one, exactly. results/recipe_search/recipe_table.py builds the table and the figure.
 #   sh results/recipe_search/command.sh [tag ...]
 set -e
 export OPENBLAS_NUM_THREADS=1

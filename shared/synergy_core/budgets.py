@@ -17,6 +17,8 @@ if TYPE_CHECKING:
 TRAINED_SETS: tuple[TargetSetName, ...] = ("horizontal", "sagittal")
 ALL_SETS: tuple[TargetSetName, ...] = ("horizontal", "sagittal", "frontal", "upper")
 NEW_SETS: tuple[TargetSetName, ...] = ("frontal", "upper")
+# The validation sets: the only ones a selection among candidates may score on.
+VALIDATION_SETS: tuple[TargetSetName, ...] = ("lower", "tilted")
 
 # The PPO recipes by name (ppo_presets.PPO_PRESETS holds them).
 TrainPresetName = Literal["fast", "quick", "paper", "smoke"]

@@ -7,6 +7,8 @@ its workers for a year, and say which fields to lower.
 - ``evaluate``, ``extract``: one episode per target (the rollout; NMF simulates nothing).
 - ``generalize``: repeats x targets searches, each ``popsize`` episodes a generation.
 - ``sweep``: a ``generalize`` per cell with L' = L_h + L_s > 0.
+- ``select``: one rollout per candidate, and the validation searches of every pair its
+  rounds may score.
 - ``experiment``: the trainings, evaluations, extractions, sweeps, transfer and progress
   searches its plan creates.
 
@@ -24,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import budgets, constants
-from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, SweepParams, TaskParams, TrainParams
+from .params import CMAParams, EvaluateParams, ExperimentParams, ExtractParams, GeneralizeParams, SelectParams, SweepParams, TaskParams, TrainParams
 from .ppo_presets import PPO_PRESETS
 
 # The PPO presets' step budgets, environments and minibatch sizes.
@@ -97,6 +99,22 @@ CMA_FIELDS = ("cma.generations", "cma.repeats", "cma.popsize", "task.targets")
 def generalize_cost(p: GeneralizeParams) -> Cost:
     searches = p.cma.repeats * n_targets(p.task)  # all at once
     return Cost(search_steps(sum(r.n_synergies for r in p.repertories), p.task, p.cma), CMA_FIELDS, search_peak_bytes(searches), ("cma.repeats", "task.targets"))
+
+
+def select_pairs_at_most(n_horizontal: int, n_sagittal: int, top: int) -> int:
+    """The pairs a selection may score: each plane's round, then the top x top in full."""
+    return n_horizontal + n_sagittal + min(top, n_horizontal) * min(top, n_sagittal)
+
+
+def select_cost(p: SelectParams) -> Cost:
+    """Each candidate's rollout on its own targets (for its errors and its repertory), then
+    every pair the rounds may score, on every validation set."""
+    pairs = select_pairs_at_most(len(p.horizontal), len(p.sagittal), p.top)
+    rollouts = (len(p.horizontal) + len(p.sagittal)) * rollout_cost(None)
+    searches = pairs * sum(search_steps(sum(p.cell), TaskParams(target_set=ts), p.cma) for ts in p.validation_sets)
+    at_once = max(len(p.horizontal), len(p.sagittal)) * p.cma.repeats * n_targets(TaskParams())
+    fields = ("horizontal", "sagittal", "top", "validation_sets", "cma.generations", "cma.repeats")
+    return Cost(rollouts + searches, fields, search_peak_bytes(at_once), ("horizontal", "sagittal", "cma.repeats"))
 
 
 def sweep_cells(lh_values: list[int], ls_values: list[int]) -> list[tuple[int, int]]:

@@ -18,7 +18,11 @@ from .budgets import TrainPresetName
 if TYPE_CHECKING:
     from .cma_batch import Tolerances
 
-TargetSetName = Literal["horizontal", "sagittal", "frontal", "upper"]
+# horizontal, sagittal: the training sets; frontal, upper: the paper's test sets (new
+# targets); lower, tilted: ours, for validation, so that choosing among candidates never
+# looks at a test set (spec §3).
+TargetSetName = Literal["horizontal", "sagittal", "frontal", "upper", "lower", "tilted"]
+ValidationSetName = Literal["lower", "tilted"]
 ArmName = Literal["original", "shorter", "longer"]
 ArmGeometry = Literal["authors", "simplified"]
 Reference = Annotated[str, Field(min_length=1, max_length=512)]
@@ -59,7 +63,10 @@ class ArmParams(StrictModel):
 class TaskParams(StrictModel):
     """Which targets to reach and which variant of the paper's reward to use."""
 
-    target_set: TargetSetName = "horizontal"
+    target_set: TargetSetName = Field(
+        default="horizontal",
+        description="horizontal, sagittal: the paper's training planes; frontal, upper (5 cm above the horizontal circle): its test planes; lower (the horizontal circle 5 cm down) and tilted (the plane through x and (y+z)/sqrt 2, the authors' target mode 3): validation planes for choosing among candidates. 8 (or 32) targets at 15 cm around q_initial.",
+    )
     n_directions: Literal[8, 32] = 8
     targets: Annotated[list[tuple[Coordinate, Coordinate, Coordinate]], Field(min_length=1, max_length=MAX_TARGETS)] | None = Field(
         default=None, description="User-given targets (m, world frame); overrides target_set."
@@ -232,6 +239,43 @@ class SweepParams(StrictModel):
         return v
 
 
+MAX_CANDIDATES = 64
+
+
+class SelectParams(StrictModel):
+    """Choose a pair of repertories among candidates by their validation score: the mean
+    target error of the combined repertories at ``cell`` on the validation planes (never on
+    frontal or upper). The rule is ``synergy_core.selection``'s."""
+
+    horizontal: Annotated[list[Reference], Field(min_length=1, max_length=MAX_CANDIDATES, json_schema_extra={"uniqueItems": True})] = Field(
+        description="Candidate horizontal policies (files, policy ids, or the train jobs that made them)."
+    )
+    sagittal: Annotated[list[Reference], Field(min_length=1, max_length=MAX_CANDIDATES, json_schema_extra={"uniqueItems": True})] = Field(
+        description="Candidate sagittal policies (files, policy ids, or the train jobs that made them)."
+    )
+    arm: ArmParams = Field(default=ArmParams(), description="The arm the validation searches run on (each repertory is extracted on its policy's own arm).")
+    validation_sets: Annotated[list[ValidationSetName], Field(min_length=1, max_length=2, json_schema_extra={"uniqueItems": True})] = Field(
+        default=["lower", "tilted"],
+        description="The planes the pairs are scored on: validation sets only (lower, tilted); the test sets frontal and upper are refused.",
+    )
+    cell: tuple[Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)], Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)]] = Field(
+        default=(5, 5), description="(L_h, L_s): the validation cell, fixed before any test cell is seen."
+    )
+    qualify_cm: Annotated[float, Field(ge=0.1, le=20.0)] = Field(default=1.0, description="A candidate qualifies if its policy reaches its own targets within this (mean, cm).")
+    qualify_slack_cm: Annotated[float, Field(ge=0.0, le=5.0)] = Field(
+        default=0.1, description="Where no candidate of a plane qualifies, the bound becomes that plane's best own-plane error plus this."
+    )
+    top: Annotated[int, Field(ge=1, le=8)] = Field(default=3, description="The best of each plane's round scored against each other in full (top x top pairs).")
+    cma: CMAParams = Field(default=CMAParams(repeats=2), description="The validation searches (repeats per target, generations, stopping rule).")
+
+    @field_validator("validation_sets", "horizontal", "sagittal")
+    @classmethod
+    def _distinct(cls, v: list[str]) -> list[str]:
+        if len(set(v)) != len(v):
+            raise ValueError(f"values must be unique (got {v})")
+        return v
+
+
 class ExperimentParams(StrictModel):
     """The paper end to end: two policies, synergies, sweeps, table 3, figures."""
 
@@ -268,7 +312,7 @@ class ExperimentParams(StrictModel):
         "converged (CMAParams.stop) and map cells start from their neighbours (CMAParams.init). "
         "Default: the preset's (converged for fast, paper for the others).",
     )
-    sweep_sets: Annotated[list[TargetSetName], Field(min_length=1, max_length=4)] | None = Field(
+    sweep_sets: Annotated[list[TargetSetName], Field(min_length=1, max_length=6)] | None = Field(
         default=None,
         description="The target sets whose error maps to sweep; default: the preset's (all four, the new planes first; demo: frontal and upper).",
     )

@@ -175,7 +175,7 @@ def score_open_loop(
 
     Only the two scored steps need the hand, so the kinematics run on 2B rows, not B(T+1).
     With ``gamma`` < 1 the first value is instead sum_k gamma^(k-1) r_k, the return PPO with
-    that discount pursues (scripts/analysis/reward_optimum.py); reward k charges a(k-1)'s
+    that discount pursues (results/recipe_search/reward_optimum.py); reward k charges a(k-1)'s
     effort and scores the hand read at step k.
     """
     b = controls.shape[0]

@@ -7,7 +7,9 @@ without importing the worker, whose tasks pull in the science core.
 from __future__ import annotations
 
 import logging
+import time
 import uuid
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from .kinds import COMPUTE_QUEUE, QUEUES
@@ -54,6 +56,35 @@ def send_run(app: "Celery", job_id: uuid.UUID, queue: str) -> None:
 
 def send_advance(app: "Celery", job_id: uuid.UUID) -> None:
     app.send_task(ADVANCE_JOB, args=[str(job_id)], queue=COMPUTE_QUEUE, routing_key=COMPUTE_QUEUE)
+
+
+DECLARE_TRIES = 8
+
+
+def declare_queues(app: "Celery", queues: Sequence[str] = QUEUES, tries: int = DECLARE_TRIES) -> None:
+    """Declare every queue (its exchange, the queue, the binding) as Celery would, before
+    anything publishes or consumes. kombu's SQL transport makes a queue's row by "select,
+    then insert", guarded within a process but not across processes: the loser of two
+    first declarations gets a unique-key error, which in a worker's consumer is fatal.
+    Declared once up front, the rows exist and later declarations only read them; a
+    declaration that still loses such a race (or finds the broker not up yet) is tried
+    again on a fresh connection, whose session the failure has not spoiled."""
+    for attempt in range(1, tries + 1):
+        try:
+            with app.connection_for_write() as conn:
+                conn.ensure_connection(max_retries=1, timeout=5)
+                channel = conn.channel()
+                try:
+                    for name in queues:
+                        app.amqp.queues[name](channel).declare()
+                finally:
+                    channel.close()
+            return
+        except Exception as e:  # a lost race (IntegrityError), a locked file, a broker not up yet
+            if attempt == tries:
+                raise
+            log.info("declaring queues %s: %s; trying again", ",".join(queues), type(e).__name__)
+            time.sleep(min(0.05 * 2**attempt, 2.0))
 
 
 def broker_reachable(app: "Celery", timeout: float = 2.0) -> tuple[bool, str]:

@@ -25,6 +25,7 @@ from synergy_core.params import (
     ExperimentParams,
     ExtractParams,
     GeneralizeParams,
+    SelectParams,
     StrictModel,
     SweepParams,
     TrainParams,
@@ -63,6 +64,7 @@ OUTPUTS: dict[str, Output] = {
         Output("generalization", "generalizations", "generalization"),
         Output("sweep", "sweeps", "sweep"),
         Output("experiment", "experiments", "experiment"),
+        Output("selection", "selections", "selection"),
     )
 }
 BY_SEGMENT: dict[str, Output] = {o.segment: o for o in OUTPUTS.values()}
@@ -120,6 +122,16 @@ KINDS: dict[str, Kind] = {
             (Reference(("sources", 0), "synergy_set", ("lh_values",)), Reference(("sources", 1), "synergy_set", ("ls_values",))),
             price=cost.sweep_cost,
             summary="An error map over (L_h, L_s), one generalisation per cell.",
+        ),
+        Kind(
+            "select",
+            SelectParams,
+            COMPUTE_QUEUE,
+            "step",
+            "selection",
+            (Reference(("horizontal", "*"), "policy"), Reference(("sagittal", "*"), "policy")),
+            price=cost.select_cost,
+            summary="Choose a pair of repertories among candidate policies by their scores on the validation planes.",
         ),
         Kind(
             "experiment",

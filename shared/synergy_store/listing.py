@@ -91,6 +91,7 @@ _JOB_AND_KEY = select(
     _J.finished_at,
     _J.parent_id,
     _J.role,
+    _J.queue,
     _J.attempts,
     _J.lease_owner,
     _J.cancel_requested,

@@ -178,6 +178,16 @@ class Experiment(_Output, Base):
     meta: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
 
 
+class Selection(_Output, Base):
+    """A choice among candidate repertories on the validation planes: the chosen pair (by
+    policy id), every candidate's own-plane errors and every pair's validation scores."""
+
+    __tablename__ = "selections"
+
+    chosen: Mapped[dict[str, Any]] = mapped_column(JSON)
+    record: Mapped[dict[str, Any]] = mapped_column(JSON)
+
+
 class ArrayBlob(Base):
     """One named numpy array of one output, as ``np.save`` bytes."""
 
@@ -235,6 +245,24 @@ class ApiKey(Base):
     revoked_at: Mapped[datetime | None] = mapped_column(nullable=True)
 
 
+class WorkerRow(Base):
+    """A worker process as it last reported itself. It rewrites its row every
+    ``worker_heartbeat_seconds``; readers count it alive only while ``last_beat`` is recent,
+    so a worker killed without a goodbye drops out on its own."""
+
+    __tablename__ = "workers"
+
+    name: Mapped[str] = mapped_column(String(255), primary_key=True)  # Celery's node name
+    host: Mapped[str] = mapped_column(String(255))
+    pid: Mapped[int] = mapped_column(Integer)
+    queues: Mapped[list[Any]] = mapped_column(JSON)
+    concurrency: Mapped[int] = mapped_column(Integer)
+    current_job: Mapped[uuid.UUID | None] = mapped_column(Uuid, nullable=True)
+    running_jobs: Mapped[list[Any]] = mapped_column(JSON)
+    started_at: Mapped[datetime] = mapped_column(default=utcnow)
+    last_beat: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+
+
 OUTPUT_TABLES: dict[str, type[_Output]] = {
     "policy": Policy,
     "evaluation": Evaluation,
@@ -242,4 +270,5 @@ OUTPUT_TABLES: dict[str, type[_Output]] = {
     "generalization": Generalization,
     "sweep": Sweep,
     "experiment": Experiment,
+    "selection": Selection,
 }

@@ -24,7 +24,7 @@ from synergy_core.results import (
 )
 
 from .blobs import get_arrays, put_arrays
-from .models import Evaluation, Experiment, Figure, Generalization, Job, Policy, Sweep, SynergySetRow
+from .models import Evaluation, Experiment, Figure, Generalization, Job, Policy, Selection, Sweep, SynergySetRow
 
 
 def _jsonable(value: Any) -> Any:
@@ -159,6 +159,14 @@ def load_sweep(s: Session, row: Sweep) -> SweepResult:
 
 def save_experiment(s: Session, job_id: uuid.UUID, rows: list[dict[str, Any]], meta: dict[str, Any]) -> Experiment:
     row = Experiment(id=uuid.uuid4(), job_id=job_id, rows=_jsonable(rows), meta=_jsonable(meta))
+    s.add(row)
+    s.flush()
+    return row
+
+
+def save_selection(s: Session, job_id: uuid.UUID, record: dict[str, Any]) -> Selection:
+    """``record``: ``synergy_core.selection.SelectionResult.record()``."""
+    row = Selection(id=uuid.uuid4(), job_id=job_id, chosen=_jsonable(record["chosen"]), record=_jsonable(record))
     s.add(row)
     s.flush()
     return row

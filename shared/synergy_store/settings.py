@@ -45,6 +45,16 @@ class Settings(BaseSettings):
     api_workers: int = Field(default=1, ge=1, le=64, description="API processes `synergy serve` starts (uvicorn workers).")
     lease_seconds: float = Field(default=60.0, gt=1.0, description="A worker's claim on a job lapses after this without a heartbeat.")
     heartbeat_seconds: float = Field(default=1.0, gt=0.0, description="Progress writes, lease renewals and cancel checks.")
+    worker_heartbeat_seconds: float = Field(
+        default=5.0,
+        gt=0.0,
+        le=3600.0,
+        description="Each worker rewrites its row in `workers` this often; one silent for two intervals counts as gone.",
+    )
+    require_workers: bool = Field(
+        default=False,
+        description="/readyz is 503 unless a live worker serves every queue the API sends to (`synergy serve` sets it for its embedded worker).",
+    )
     max_attempts: int = Field(
         default=3,
         ge=1,
@@ -150,6 +160,11 @@ class Settings(BaseSettings):
     @property
     def runs_embedded_worker(self) -> bool:
         return self.embedded_broker if self.embedded_worker is None else self.embedded_worker
+
+    @property
+    def worker_live_seconds(self) -> float:
+        """A worker whose last beat is older than this is not counted as alive."""
+        return 2 * self.worker_heartbeat_seconds
 
     @property
     def checkpoint_dir(self) -> Path:

@@ -289,6 +289,35 @@ def test_a_401_shows_the_key_prompt_and_the_key_never_enters_a_url(page: Any, tm
         assert watch.foreign == []
 
 
+def snippet_texts(page: Any) -> list[str]:
+    page.wait_for_selector("#snippets .snippet pre")
+    return page.locator("#snippets .snippet pre").all_inner_texts()
+
+
+def test_snippets_send_the_key_only_where_the_server_asks_for_one(page: Any, site: tuple[str, Settings], tmp_path: Path) -> None:
+    """Open (the embedded default on localhost): the copyable curl and Python carry no
+    Authorization header and run as copied. With keys required: both send SYNERGY_API_KEY."""
+    base, settings = site
+    with session_scope(settings.database_url) as s:
+        job = jobs.create_job(s, "train", {})
+    page.goto(f"{base}/ui/jobs/{job.id}")
+    curl, py = snippet_texts(page)
+    assert "Authorization" not in curl + py and "SYNERGY_API_KEY" not in curl + py
+    assert curl == f"curl -s '{base}/jobs/{job.id}'"
+    assert py == f'import httpx\ndata = httpx.get("{base}/jobs/{job.id}").json()'
+    with service(tmp_path, auth="required") as (keyed_base, keyed_settings):
+        with session_scope(keyed_settings.database_url) as s:
+            _, key = keys.create_key(s, ["read"])
+            keyed_job = jobs.create_job(s, "train", {})
+        page.goto(f"{keyed_base}/ui/jobs/{keyed_job.id}")
+        page.wait_for_selector("#key-prompt[open]")
+        page.fill("#key-input", key)
+        page.click("#key-form button")
+        curl, py = snippet_texts(page)
+        assert curl == f"curl -s -H \"Authorization: Bearer $SYNERGY_API_KEY\" '{keyed_base}/jobs/{keyed_job.id}'"
+        assert "import os, httpx" in py and "Bearer {os.environ['SYNERGY_API_KEY']}" in py and key not in curl + py
+
+
 def test_cancel_of_a_job_that_just_finished_shows_the_409(page: Any, site: tuple[str, Settings]) -> None:
     base, settings = site
     with session_scope(settings.database_url) as s:

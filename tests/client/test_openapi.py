@@ -56,6 +56,7 @@ def call_every_method(api: Client, ids: dict[str, uuid.UUID], tmp: Path, has_ser
 
     run("health")
     run("ready")
+    run("workers")
     job = run("submit", "train", {"preset": "smoke"})
     run("job", job.id)
     run("jobs", kind="train")
@@ -78,6 +79,7 @@ def call_every_method(api: Client, ids: dict[str, uuid.UUID], tmp: Path, has_ser
         run("generalization", uuid.uuid4())
     paper = run("paper")
     assert paper.row("frontal", "synergies", "horizontal+sagittal", 5, 4).target_error_cm.mean == 0.621
+    run("selection", ids["selection"])
     exp = run("experiment", ids["experiment"])
     run("figure", exp.figures[0].url, tmp / "table3.png")
     for segment in RESULT_SEGMENTS:
@@ -94,7 +96,7 @@ def call_every_method(api: Client, ids: dict[str, uuid.UUID], tmp: Path, has_ser
 def test_every_operation_has_a_client_method(app: Any, api: Client, faults: Faults, stored: dict, tmp_path: Path) -> None:  # noqa: F811
     ops = operations(app)
     ids = {"policies": stored["policy"], "evaluations": stored["evaluation"], "synergies": stored["synergy"], "sweeps": stored["sweep"],
-           "experiments": stored["experiment"], **stored}
+           "experiments": stored["experiment"], "selections": stored["selection"], **stored}
     called = call_every_method(api, ids, tmp_path, has_series=("GET", "/jobs/{}/series") in ops)
     reached = {template_of(m, p, set(ops)) for m, p in faults.seen}
     assert set(ops) - reached == set(), "operations no client method reaches"

@@ -11,6 +11,7 @@ import pytest
 from service.fakes import ROWS, add_policy, add_synergy_set, evaluation, finished_job
 from synergy_client import Client, Experiment, Synergies
 from synergy_core.results import SweepResult
+from synergy_core.selection import PairScore, SelectionResult
 from synergy_store import outputs
 from synergy_store.db import session_scope
 from synergy_store.settings import Settings
@@ -20,6 +21,16 @@ ROW = {"target_set": "frontal", "method": "synergies", "source": "horizontal+sag
        "target_error_cm": {"mean": 0.76, "std": 0.25}, "initial_error_cm": {"mean": 0.4, "std": 0.1}}
 POLICY_ROW = {"target_set": "frontal", "method": "policy", "source": "horizontal", "L_h": None, "L_s": None,
               "target_error_cm": {"mean": 9.4, "std": 3.0}, "initial_error_cm": {"mean": 1.0, "std": 0.5}, "arm": "original"}
+
+SELECTION = SelectionResult(
+    candidates=[{"name": n, "plane": p, "own_error_cm": e, "own_home_cm": 0.4, "qualified": e <= 1.0} for n, p, e in (("h0", "horizontal", 0.8), ("h1", "horizontal", 1.2), ("s0", "sagittal", 0.9))],
+    pairs=[PairScore("h0", "s0", {"lower": 1.1, "tilted": 0.9}, {"lower": 0.5, "tilted": 0.4}, "horizontal")],
+    chosen=("h0", "s0"),
+    bounds_cm={"horizontal": 1.0, "sagittal": 1.0},
+    rule={"validation_sets": ["lower", "tilted"], "cell": [5, 5]},
+    searches=32,
+    search_wall_s=12.5,
+)
 
 
 @pytest.fixture
@@ -36,7 +47,8 @@ def stored(settings: Settings) -> dict[str, uuid.UUID]:
         ex = outputs.save_experiment(s, finished_job(s, "experiment"), [POLICY_ROW, ROW], {"preset": "demo"}).id
         outputs.save_figure(s, "experiment", ex, "table3", PNG)
         syn = add_synergy_set(s, seed=1, max_l=3)
-    return {"policy": pol, "synergy": syn, "evaluation": ev, "sweep": swid, "experiment": ex}
+        sel = outputs.save_selection(s, finished_job(s, "select"), SELECTION.record()).id
+    return {"policy": pol, "synergy": syn, "evaluation": ev, "sweep": swid, "experiment": ex, "selection": sel}
 
 
 def test_synergy_matrices_equal_the_json_values(api: Client, stored: dict, faults) -> None:
@@ -85,3 +97,10 @@ def test_policy_evaluation_and_download(api: Client, stored: dict, tmp_path: Pat
     ev = api.evaluation(stored["evaluation"])
     assert ev.actions.shape == (8, 100, 7) and ev.hand.shape == (8, 101, 3)
     assert ev.summary.target_error_cm.mean == pytest.approx(float(np.mean(ev.target_error_cm)))
+
+
+def test_a_selection_reads_back_typed(api: Client, stored: dict) -> None:
+    sel = api.selection(stored["selection"])
+    assert (sel.chosen.horizontal, sel.chosen.sagittal) == ("h0", "s0")
+    assert [c.qualified for c in sel.candidates] == [True, False, True]
+    assert sel.pairs[0].score_cm == pytest.approx(1.0) and sel.pairs[0].per_set_cm == {"lower": 1.1, "tilted": 0.9}

@@ -51,7 +51,7 @@ def job_body(status: str) -> dict[str, Any]:
     t = "2026-01-01T00:00:00Z"
     return {"id": "00000000-0000-0000-0000-000000000001", "url": "/jobs/00000000-0000-0000-0000-000000000001", "kind": "generalize",
             "status": status, "progress": 0.5, "message": "", "created_at": t, "started_at": t, "finished_at": None,
-            "parent_id": None, "params": {}, "role": None, "metrics": None, "error": None, "updated_at": t, "attempts": 1,
+            "parent_id": None, "params": {}, "role": None, "queue": "compute", "metrics": None, "error": None, "updated_at": t, "attempts": 1,
             "cancel_requested": False, "parent": None, "children": [], "outputs": []}
 
 

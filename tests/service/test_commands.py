@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .test_migrations import HEAD
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -18,7 +20,7 @@ def synergy(*args: str, data: Path) -> subprocess.CompletedProcess[str]:
 def test_db_upgrade_prints_store_broker_and_revision(tmp_path: Path) -> None:
     r = synergy("db", "upgrade", data=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert f"store: sqlite:///{tmp_path}/synergy.sqlite" in r.stdout and "broker: sqla+sqlite:///" in r.stdout and "revision: 0005" in r.stdout
+    assert f"store: sqlite:///{tmp_path}/synergy.sqlite" in r.stdout and "broker: sqla+sqlite:///" in r.stdout and f"revision: {HEAD}" in r.stdout
     r = synergy("db", "downgrade", "base", data=tmp_path)
     assert r.returncode == 0 and "revision: (empty)" in r.stdout
     assert synergy("db", "downgrade", data=tmp_path).returncode == 2

@@ -13,8 +13,8 @@ from synergy_store import migrate
 from synergy_store.db import dispose_all, get_engine
 from synergy_store.models import Base
 
-TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series"}
-HEAD = "0005"
+TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series", "workers", "selections"}
+HEAD = "0007"
 
 
 def _tables(url: str) -> set[str]:
@@ -31,10 +31,11 @@ def check_round_trip(url: str) -> None:
     assert migrate.current(url) == HEAD
     assert TABLES <= _tables(url)
     _no_diff(url)
-    # Back to 0001: the key and series tables go, the rest stays; and forward again.
+    # Back to 0001: the key, series, worker and selection tables go, the rest stays; and forward again.
+    later = {"api_keys", "job_series", "workers", "selections"}
     migrate.downgrade(url, "0001")
     assert migrate.current(url) == "0001"
-    assert not {"api_keys", "job_series"} & _tables(url) and TABLES - {"api_keys", "job_series"} <= _tables(url)
+    assert not later & _tables(url) and TABLES - later <= _tables(url)
     migrate.upgrade(url)
     assert migrate.current(url) == HEAD and "api_keys" in _tables(url)
     _no_diff(url)

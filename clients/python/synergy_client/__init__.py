@@ -20,12 +20,13 @@ from .errors import (  # noqa: E402
     JobError,
     JobFailed,
     NotFound,
+    NoWorkerWarning,
     ServerError,
     SynergyError,
     Unauthorized,
     WaitTimeout,
 )
-from .models import ChildJob, Job, JobPage, JobSummary, Link, OutputLink, SeriesItem, SeriesPage  # noqa: E402
+from .models import ChildJob, Job, JobPage, JobSummary, Link, OutputLink, SeriesItem, SeriesPage, Worker, WorkerList  # noqa: E402
 from .results import (  # noqa: E402
     Evaluation,
     Experiment,
@@ -35,6 +36,7 @@ from .results import (  # noqa: E402
     Paper,
     PaperRow,
     Policy,
+    Selection,
     Sweep,
     SweepCell,
     Synergies,
@@ -51,6 +53,7 @@ __all__ = [
     "Conflict",
     "Evaluation",
     "Experiment",
+    "Selection",
     "Figure",
     "Forbidden",
     "Generalization",
@@ -63,6 +66,7 @@ __all__ = [
     "JobSummary",
     "Link",
     "MeanStd",
+    "NoWorkerWarning",
     "NotFound",
     "OutputLink",
     "Paper",
@@ -80,4 +84,6 @@ __all__ = [
     "Table3Row",
     "Unauthorized",
     "WaitTimeout",
+    "Worker",
+    "WorkerList",
 ]

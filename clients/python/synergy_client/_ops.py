@@ -8,6 +8,7 @@ import io
 import json
 import time
 import uuid
+import warnings
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -17,9 +18,9 @@ import httpx
 import numpy as np
 from pydantic import TypeAdapter
 
-from .errors import Conflict, JobCancelled, JobFailed, WaitTimeout
-from .models import FINISHED, Health, Job, JobPage, OutputLink, Readiness, SeriesItem, SeriesPage
-from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Sweep, Synergies, SynergySet
+from .errors import Conflict, Forbidden, JobCancelled, JobFailed, NotFound, NoWorkerWarning, WaitTimeout
+from .models import FINISHED, Health, Job, JobPage, OutputLink, Readiness, SeriesItem, SeriesPage, Worker, WorkerList
+from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Selection, Sweep, Synergies, SynergySet
 
 T = TypeVar("T")
 LONG_POLL_S = 25.0  # under the service's default bound on ?wait= (30 s)
@@ -33,6 +34,7 @@ RESULT_SEGMENTS = {
     "generalizations": Generalization,
     "sweeps": Sweep,
     "experiments": Experiment,
+    "selections": Selection,
 }
 ROUTES: dict[tuple[str, str], TypeAdapter[Any] | None] = {
     ("GET", "/healthz"): TypeAdapter(Health),
@@ -42,13 +44,22 @@ ROUTES: dict[tuple[str, str], TypeAdapter[Any] | None] = {
     ("GET", "/jobs/{}"): TypeAdapter(Job),
     ("POST", "/jobs/{}/cancel"): TypeAdapter(Job),
     ("GET", "/jobs/{}/series"): TypeAdapter(SeriesPage),
+    ("GET", "/workers"): TypeAdapter(WorkerList),
     ("GET", "/policies/{}/download"): None,
     ("GET", "/paper"): TypeAdapter(Paper),
     **{("GET", f"/{seg}/{{}}"): TypeAdapter(model) for seg, model in RESULT_SEGMENTS.items()},
     **{("GET", f"/{seg}/{{}}/figures"): TypeAdapter(list[Figure]) for seg in RESULT_SEGMENTS},
     **{("GET", f"/{seg}/{{}}/figures/{{}}"): None for seg in RESULT_SEGMENTS},
 }
-_OUTPUT_TYPES = {"policies": "policy", "evaluations": "evaluation", "synergies": "synergy_set", "generalizations": "generalization", "sweeps": "sweep", "experiments": "experiment"}
+_OUTPUT_TYPES = {
+    "policies": "policy",
+    "evaluations": "evaluation",
+    "synergies": "synergy_set",
+    "generalizations": "generalization",
+    "sweeps": "sweep",
+    "experiments": "experiment",
+    "selections": "selection",
+}
 
 
 @dataclass(frozen=True)
@@ -161,9 +172,23 @@ def poll_job(job_id: Any, wait: float, etag: str | None) -> Op[tuple[Job | None,
     return parse(call, response), response.headers.get("etag")
 
 
+def workers() -> Op[list[Worker]]:
+    listed: WorkerList = yield from get("/workers")
+    return list(listed.items)
+
+
+def unserved(job: Job) -> Op[bool]:
+    """Whether no live worker consumes the job's queue (False where the service cannot say)."""
+    try:
+        live = yield from workers()
+    except (NotFound, Forbidden):  # a service without the list, or a key that may not read it
+        return False
+    return not any(job.queue in w.queues for w in live)
+
+
 def wait(job_id: Any, timeout: float, on_change: Callable[[Job], None] | None) -> Op[Job]:
     deadline = time.monotonic() + timeout
-    etag, last = None, None
+    etag, last, warned = None, None, False
     while True:
         # The first read answers at once, so on_change sees the state as it is now.
         left = max(0.0, deadline - time.monotonic()) if etag else 0.0
@@ -178,8 +203,16 @@ def wait(job_id: Any, timeout: float, on_change: Callable[[Job], None] | None) -
                 raise JobFailed(seen)
             if seen.status == "cancelled":
                 raise JobCancelled(seen)
+            # A wait nobody can end should say so, once, instead of long-polling in silence.
+            if not warned and seen.status == "queued" and (yield from unserved(seen)):
+                warnings.warn(NoWorkerWarning(no_worker_message(seen)), stacklevel=2)
+                warned = True
         if time.monotonic() >= deadline:
             raise WaitTimeout(str(job_id), timeout, last)
+
+
+def no_worker_message(job: Job) -> str:
+    return f"no live worker serves queue {job.queue}: job {job.id} stays queued until one starts (`synergy worker --queues {job.queue}`)"
 
 
 def series(job_id: Any, poll: float) -> Op[None]:
@@ -254,6 +287,10 @@ def sweep(ref: Any) -> Op[Sweep]:
 
 def experiment(ref: Any) -> Op[Experiment]:
     return (yield from get("/experiments/{}", output_id(ref, "experiments")))
+
+
+def selection(ref: Any) -> Op[Selection]:
+    return (yield from get("/selections/{}", output_id(ref, "selections")))
 
 
 def paper() -> Op[Paper]:

@@ -16,8 +16,8 @@ from ._driver import DEFAULT_TIMEOUT, default_headers, not_a_stream, outcome, re
 from ._ops import Call, Emit
 from .client import _write
 from .errors import ApiError
-from .models import Health, Job, JobSummary, Readiness, SeriesItem
-from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Sweep, Synergies, SynergySet
+from .models import Health, Job, JobSummary, Readiness, SeriesItem, Worker
+from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Selection, Sweep, Synergies, SynergySet
 from .retry import Retry
 
 T = TypeVar("T")
@@ -52,6 +52,9 @@ class AsyncClient:
 
     async def ready(self) -> Readiness:
         return await self._run(_ops.ready())
+
+    async def workers(self) -> list[Worker]:
+        return await self._run(_ops.workers())
 
     async def submit(self, kind: str, params: dict[str, Any] | None = None, idempotency_key: str | None = None) -> Job:
         return await self._run(_ops.submit(kind, params, idempotency_key))
@@ -98,6 +101,10 @@ class AsyncClient:
 
     async def experiment(self, ref: Any) -> Experiment:
         return await self._run(_ops.experiment(ref))
+
+    async def selection(self, ref: Any) -> Selection:
+        """A ``select`` job's result: the chosen pair, every candidate and every scored pair."""
+        return await self._run(_ops.selection(ref))
 
     async def paper(self) -> Paper:
         """The paper's own figures (table 3 and §3.3), to set ours beside."""

@@ -8,7 +8,9 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -16,7 +18,7 @@ import httpx
 import numpy as np
 
 from .client import Client
-from .errors import ApiError, InvalidRequest, JobError, WaitTimeout
+from .errors import ApiError, InvalidRequest, JobError, NoWorkerWarning, WaitTimeout
 from .models import Job, JobSummary
 
 STATUSES = ["queued", "running", "succeeded", "failed", "cancelled"]
@@ -75,13 +77,29 @@ def cmd_cancel(c: Client, a: argparse.Namespace) -> int:
 def cmd_wait(c: Client, a: argparse.Namespace) -> int:
     bar = ProgressBar(sys.stderr)
     try:
-        job = c.wait(a.id, timeout=a.timeout, on_change=bar)
+        with _warnings_as_lines(sys.stderr):
+            job = c.wait(a.id, timeout=a.timeout, on_change=bar)
     finally:
         bar.close()
     print(f"{job.id} {job.status}")
     for o in job.outputs:
         print(f"  {o.type}: {c.base_url}{o.url}")
     return 0
+
+
+@contextmanager
+def _warnings_as_lines(out: TextIO) -> Iterator[None]:
+    """A ``NoWorkerWarning`` as one plain line where the progress bar is, not Python's
+    file-and-line-number form."""
+
+    def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        out.write(f"\nwarning: {message}\n" if getattr(out, "isatty", lambda: False)() else f"warning: {message}\n")
+        out.flush()
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", NoWorkerWarning)
+        warnings.showwarning = show
+        yield
 
 
 def cmd_download(c: Client, a: argparse.Namespace) -> int:

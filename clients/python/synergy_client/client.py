@@ -14,8 +14,8 @@ from . import _ops
 from ._driver import DEFAULT_TIMEOUT, default_headers, not_a_stream, outcome, request_kwargs, retry_after, step
 from ._ops import Call, Emit
 from .errors import ApiError
-from .models import Health, Job, JobSummary, Readiness, SeriesItem
-from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Sweep, Synergies, SynergySet
+from .models import Health, Job, JobSummary, Readiness, SeriesItem, Worker
+from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Selection, Sweep, Synergies, SynergySet
 from .retry import Retry
 
 T = TypeVar("T")
@@ -55,6 +55,10 @@ class Client:
         """``status`` is ``"ready"`` or ``"not ready"`` (the service answered 503), with each check."""
         return self._run(_ops.ready())
 
+    def workers(self) -> list[Worker]:
+        """The live workers (``GET /workers``): each one's queues, concurrency and the job it runs."""
+        return self._run(_ops.workers())
+
     # --- jobs -----------------------------------------------------------------------------
 
     def submit(self, kind: str, params: dict[str, Any] | None = None, idempotency_key: str | None = None) -> Job:
@@ -76,7 +80,8 @@ class Client:
     def wait(self, job_id: Any, timeout: float = 3600.0, on_change: Callable[[Job], None] | None = None) -> Job:
         """Follow the job by long-poll (``?wait=`` with its ETag) until it finishes; returns it
         when it succeeded, raises ``JobFailed`` or ``JobCancelled`` (with ``.job``) otherwise,
-        ``WaitTimeout`` after ``timeout`` s. ``on_change(job)`` sees every new state."""
+        ``WaitTimeout`` after ``timeout`` s. ``on_change(job)`` sees every new state. While the
+        job is queued where no live worker serves its queue, it warns once (``NoWorkerWarning``)."""
         return self._run(_ops.wait(job_id, timeout, on_change))
 
     def series(self, job_id: Any, poll: float = 5.0) -> Iterator[SeriesItem]:
@@ -118,6 +123,10 @@ class Client:
 
     def experiment(self, ref: Any) -> Experiment:
         return self._run(_ops.experiment(ref))
+
+    def selection(self, ref: Any) -> Selection:
+        """A ``select`` job's result: the chosen pair, every candidate and every scored pair."""
+        return self._run(_ops.selection(ref))
 
     def paper(self) -> Paper:
         """The paper's own figures (table 3 and §3.3), to set ours beside."""

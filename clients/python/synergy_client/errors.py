@@ -76,6 +76,11 @@ class WaitTimeout(SynergyError, TimeoutError):
         self.job = job
 
 
+class NoWorkerWarning(UserWarning):
+    """``wait`` found the job queued where no live worker consumes its queue: it waits
+    until one starts (``synergy worker --queues <queue>``), maybe for ever."""
+
+
 _BY_STATUS: dict[int, type[ApiError]] = {
     400: InvalidRequest,
     401: Unauthorized,

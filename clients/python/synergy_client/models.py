@@ -53,6 +53,7 @@ class JobSummary(Model):
 class Job(JobSummary):
     params: dict[str, Any]
     role: str | None
+    queue: str
     metrics: dict[str, Any] | None
     error: str | None
     updated_at: datetime
@@ -95,3 +96,22 @@ class Health(Model):
 class Readiness(Model):
     status: Literal["ready", "not ready"]
     checks: dict[str, str]
+
+
+class Worker(Model):
+    """A live worker, as its latest heartbeat in the store has it."""
+
+    name: str
+    host: str
+    pid: int
+    queues: list[str]
+    concurrency: int
+    current_job: uuid.UUID | None
+    running_jobs: list[uuid.UUID]
+    started_at: datetime
+    last_beat: datetime
+
+
+class WorkerList(Model):
+    items: list[Worker]
+    heartbeat_seconds: float

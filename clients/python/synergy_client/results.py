@@ -213,3 +213,43 @@ def _blank(v: int | None) -> str:
 
 def _pm(v: MeanStd) -> str:
     return "–" if v.mean is None else f"{v.mean:.3f} ± {v.std:.3f}"
+
+
+class ChosenPair(Model):
+    horizontal: str
+    sagittal: str
+
+
+class SelectionCandidate(Model):
+    """A candidate policy: its own-plane errors (cm) and whether it qualified."""
+
+    name: str
+    plane: str
+    own_error_cm: float
+    own_home_cm: float
+    qualified: bool
+    policy_id: uuid.UUID | None = None
+    steps: int | None = None
+
+
+class ScoredPair(Model):
+    """A pair's validation score (cm): the mean over the validation sets of its mean target error."""
+
+    horizontal: str
+    sagittal: str
+    score_cm: float
+    per_set_cm: dict[str, float]
+    per_set_std_cm: dict[str, float]
+    round: str
+
+
+class Selection(Resource):
+    """A ``select`` job's result: the chosen pair and every score behind the choice."""
+
+    chosen: ChosenPair
+    candidates: list[SelectionCandidate]
+    pairs: list[ScoredPair]
+    bounds_cm: dict[str, float]
+    rule: dict[str, Any]
+    searches: int
+    search_wall_s: float

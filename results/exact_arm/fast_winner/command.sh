@@ -62,4 +62,4 @@ if [ -f results/recipe_search/$S11/policy.zip ]; then
     done
   done
 fi
-${PY:-.venv/bin/python} scripts/analysis/fast_winner_table.py $D
+${PY:-.venv/bin/python} results/exact_arm/fast_winner/fast_winner_table.py $D

@@ -7,7 +7,7 @@
 # search: 500 generations from 0, 3 repeats x 8 targets, seed 0 (the paper's rule). A row
 # whose .npz is there is skipped, so the command resumes. From the repository root:
 #   sh results/exact_arm/table3_cells/command.sh      # then table.md, from the saved .npz
-# The same for the fast preset's six shipped before (results/exact_arm/fast_8m/README.md):
+# The same for the fast preset's six shipped before (results/exact_arm/fast_8m/README.md, in git history: results/README.md):
 #   POLICIES=results/exact_arm/fast_8m/policies OUT=results/exact_arm/fast_8m/table3_cells sh results/exact_arm/table3_cells/command.sh
 set -e
 export OPENBLAS_NUM_THREADS=1
@@ -45,4 +45,4 @@ for cell in frontal:5:4 upper:5:5; do
   [ -f $out ] || $S generalize --repertory results/simplified_arm/paper/synergies/horizontal.npz:$lh --repertory results/simplified_arm/paper/synergies/sagittal.npz:$ls \
     --target-set $target --repeats 3 --seed 0 --params "$params" --out $out
 done
-.venv/bin/python scripts/analysis/table3_cells.py $D
+.venv/bin/python results/exact_arm/table3_cells/table3_cells.py $D

@@ -104,12 +104,12 @@ for h in $EVERY_HORIZONTAL; do
   [ -f $(synergies $h) ] && [ ! -f $out ] || continue
   $S generalize --repertory $(synergies $h):5 --target-set horizontal --repeats 3 --seed 0 --params "$params" --out $out
 done
-# The same torques factorised again from other NMF starts (scripts/analysis/nmf_starts.py;
+# The same torques factorised again from other NMF starts (results/recipe_search/payoff/nmf_starts.py;
 # the extraction's own start is nndsvd): four horizontal X (the previous, the shipped, two of
 # the seeds above) at L = 5 beside the shipped sagittal repertory, the shipped sagittal X at
 # L = 4 and 5 beside the shipped horizontal one.
 N=$D/nmf_starts
-refit() { [ -f $N/$2__$4.npz ] || ${PY:-.venv/bin/python} scripts/analysis/nmf_starts.py $1 $N/$2 $3 $4; }
+refit() { [ -f $N/$2__$4.npz ] || ${PY:-.venv/bin/python} results/recipe_search/payoff/nmf_starts.py $1 $N/$2 $3 $4; }
 for start in nndsvda random0 random1 random2; do refit $(synergies previous_horizontal) previous_horizontal 5 $start; done
 for start in nndsvda random0 random1 random2 random3 random4 random5 random6 random7; do refit $(synergies shipped_horizontal) shipped_horizontal 5 $start; done
 for start in random0 random2; do refit $(synergies shipped_sagittal) shipped_sagittal 4,5 $start; done
@@ -121,4 +121,4 @@ for f in $N/*__*.npz; do
     *) cells $f $(synergies shipped_sagittal) ${f%.npz} ;;
   esac
 done
-.venv/bin/python scripts/analysis/payoff_table.py $D
+.venv/bin/python results/recipe_search/payoff/payoff_table.py $D

@@ -22,6 +22,7 @@ from .jobs.reads import FastJobRead
 from .middleware import OpenOnLoopbackOnly, RequestGate
 from .results.endpoints import router as results_router
 from .ui import endpoints as ui
+from .workers.endpoints import router as workers_router
 
 DESCRIPTION = """Submit, run, watch and query the motor-synergy pipeline of Kutsuzawa & Hayashibe
 (2022): train PPO policies, extract NMF synergies, generalise to new targets by CMA-ES over
@@ -63,6 +64,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     refusals = error_responses(401, 403) if settings.auth_required else {}
     app.include_router(jobs_router, dependencies=guard, responses=refusals)
     app.include_router(results_router, dependencies=guard, responses=refusals)
+    app.include_router(workers_router, dependencies=guard, responses=refusals)
     ui.install(app)  # the dashboard's pages hold no data: they need no key
     return app
 

@@ -18,7 +18,7 @@ from celery import signals
 from synergy_store.broker import ADVANCE_JOB, RUN_JOB, make_celery
 from synergy_store.settings import Settings, get_settings
 
-from . import engine
+from . import engine, presence
 
 log = logging.getLogger("synergy.worker")
 
@@ -55,10 +55,13 @@ def advance_job(job_id: str) -> str:
 
 
 _reaper: dict[str, threading.Event] = {}
+_beat: dict[str, presence.WorkerBeat] = {}
 
 
 @signals.worker_ready.connect
 def _recover(sender: Any = None, **_: Any) -> None:
+    if sender is not None:
+        _start_beat(sender)
     try:
         n = engine.recover(settings(), app)
         if n:
@@ -79,11 +82,21 @@ def _reap_loop(stop: threading.Event) -> None:
             log.warning("lease reaper: %s", e)
 
 
+def _start_beat(consumer: Any) -> None:
+    """The worker's row, first written now: readiness and waiting jobs see it at once."""
+    beat = presence.WorkerBeat(settings(), presence.presence_of(consumer))
+    beat.start_beating()
+    _beat["current"] = beat
+
+
 @signals.worker_shutdown.connect
 def _stop_reaper(**_: Any) -> None:
     stop = _reaper.pop("stop", None)
     if stop is not None:
         stop.set()
+    beat = _beat.pop("current", None)
+    if beat is not None:
+        beat.stop()
 
 
 @signals.worker_process_init.connect

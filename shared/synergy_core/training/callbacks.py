@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import io
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -191,3 +192,49 @@ class TailAverage(BaseCallback):
             return
         self.count = int(state["count"])
         self.total = {name: th.from_numpy(np.frombuffer(base64.b64decode(data), dtype=np.float64).copy()).reshape(like[name].shape) for name, data in state["sums"].items()}
+
+
+class PolicySnapshots(BaseCallback):
+    """The policy's weights every ``every_steps`` environment steps, kept (checkpoints are
+    pruned and carry the optimizer): ``step-<N>.pt`` (a ``state_dict``, loaded with
+    ``weights_only``) with a ``step-<N>.json`` sidecar holding the config, as the shipped
+    policies are stored. Along-the-run candidates for selection come from these.
+
+    A snapshot is the raw weights after the update that crossed a multiple of
+    ``every_steps``; one crossed by the last update is the returned policy (tail-averaged,
+    if the recipe averages). It reads
+    the model and writes files, nothing else, so the run goes on bit for bit as without it.
+    A resumed run takes up the count where its checkpoint left it.
+    """
+
+    def __init__(self, directory: Path, every_steps: int, config: dict[str, Any]):
+        super().__init__()
+        self.directory, self.every_steps, self.config = Path(directory), every_steps, config
+        self._mark = 0
+
+    def _init_callback(self) -> None:
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self._mark = self.num_timesteps // self.every_steps
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps // self.every_steps > self._mark:
+            self._mark = self.num_timesteps // self.every_steps
+            self.save()
+
+    def _on_training_end(self) -> None:
+        # After a TailAverage earlier in the list: the last snapshot is the returned policy.
+        self._on_rollout_start()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def save(self) -> Path:
+        """Write the current weights as ``step-<num_timesteps>.pt`` and its sidecar."""
+        import json
+
+        path = self.directory / f"step-{int(self.num_timesteps):012d}.pt"
+        buffer = io.BytesIO()
+        th.save(self.model.policy.state_dict(), buffer)
+        path.write_bytes(buffer.getvalue())
+        path.with_suffix(".json").write_text(json.dumps({"config": self.config, "steps": int(self.num_timesteps)}))
+        return path

@@ -92,7 +92,7 @@ def submit_job(
     response.headers["Location"] = f"/jobs/{job.id}"
     if not created:
         response.headers["Idempotent-Replayed"] = "true"
-    return service.detail(session, job.id)
+    return service.detail(session, job.id, settings)
 
 
 @router.get(
@@ -106,6 +106,7 @@ def submit_job(
 )
 def list_jobs(
     session: ReadSession,
+    settings: SettingsDep,
     status: JobStatus | None = None,
     kind: JobKind | None = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
@@ -113,7 +114,7 @@ def list_jobs(
     parent: Annotated[uuid.UUID | Literal["none"] | None, Query(description="A job id: only its children; `none`: only jobs without a parent.")] = None,
     if_none_match: Annotated[str | None, Header(max_length=200)] = None,
 ) -> Response:
-    page = service.page(session, status, kind, limit, cursor, parent=parent if isinstance(parent, uuid.UUID) else None, top_level=parent == "none")
+    page = service.page(session, status, kind, limit, cursor, parent=parent if isinstance(parent, uuid.UUID) else None, top_level=parent == "none", settings=settings)
     body = page.model_dump_json().encode()
     return reads.respond("", body, f'"{hashlib.sha256(body).hexdigest()[:32]}"', if_none_match)
 
@@ -134,17 +135,17 @@ async def get_job(
     wait: Annotated[float, Query(ge=0.0, le=MAX_WAIT_S, description="Long-poll: answer as soon as the job changes, or after this many seconds (at most SYNERGY_MAX_WAIT_SECONDS).")] = 0.0,
     if_none_match: Annotated[str | None, Header(max_length=reads.MAX_HEADER, description="ETags from earlier answers, comma-separated; any text up to the bound.")] = None,
 ) -> Response:
-    engine = request.app.state.read_engine
-    bound = min(wait, request.app.state.settings.max_wait_seconds)
+    engine, settings = request.app.state.read_engine, request.app.state.settings
+    bound = min(wait, settings.max_wait_seconds)
     key = auth.presented(request)
-    status, body, tag = await to_thread.run_sync(reads.load, engine, job_id, key, key is not None, limiter=reads.limiter())
+    status, body, tag = await to_thread.run_sync(reads.load, engine, job_id, key, key is not None, settings, limiter=reads.limiter())
     # Wait for a change against what the client has (If-None-Match) or, without one,
     # against the state when it asked.
     seen = if_none_match or tag
     deadline = time.monotonic() + bound
     while tag == seen and status not in FINISHED and time.monotonic() < deadline:
         await asyncio.sleep(POLL_S)
-        status, body, tag = await to_thread.run_sync(reads.load, engine, job_id, None, False, limiter=reads.limiter())
+        status, body, tag = await to_thread.run_sync(reads.load, engine, job_id, None, False, settings, limiter=reads.limiter())
     return reads.respond(status, body, tag, if_none_match)
 
 
@@ -156,9 +157,9 @@ async def get_job(
         403, 404, 409, 413, 415, 422, descriptions={403: "A `submit` key cancels only its own jobs (`admin`: any), or a cross-origin POST", 404: "No such job", 409: "The job already finished"}
     ),
 )
-def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions, request: Request) -> JobOut:
+def cancel_job(job_id: uuid.UUID, session: ReadSession, writer: WriteSessions, settings: SettingsDep, request: Request) -> JobOut:
     service.cancel(writer, job_id, auth.caller(request))
-    return service.detail(session, job_id)
+    return service.detail(session, job_id, settings)
 
 
 router.include_router(series.router)

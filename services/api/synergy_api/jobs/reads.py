@@ -23,6 +23,8 @@ from sqlalchemy import Engine
 from sqlalchemy.exc import DBAPIError
 from starlette.responses import Response
 
+from synergy_store.settings import Settings
+
 from .. import auth
 from ..errors import ApiError, not_found
 from . import service
@@ -42,12 +44,12 @@ def limiter() -> CapacityLimiter:
     return _limiters[loop]
 
 
-def load(engine: Engine, job_id: uuid.UUID, key: str | None, check_key: bool) -> tuple[str, bytes, str]:
+def load(engine: Engine, job_id: uuid.UUID, key: str | None, check_key: bool, settings: Settings) -> tuple[str, bytes, str]:
     """(status, JSON body, ETag) of a job; 401/403 for ``key`` when ``check_key``, then 404."""
     for attempt in (1, 2):
         try:
             with engine.connect() as conn:
-                out, grant = service.read(conn, job_id, key if check_key else None)
+                out, grant = service.read(conn, job_id, key if check_key else None, settings)
             break
         except DBAPIError as e:
             # The connection is not pinged before use: one the server dropped (a restart,
@@ -75,7 +77,7 @@ MAX_HEADER = 200  # the route's own bound on If-None-Match; longer ones go to it
 class FastJobRead:
     """Plain ASGI: ``GET /jobs/<uuid>`` without a query string; anything else passes on."""
 
-    def __init__(self, app: Any, settings: Any, engine: Engine):
+    def __init__(self, app: Any, settings: Settings, engine: Engine):
         self.app, self.settings, self.engine = app, settings, engine
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
@@ -93,7 +95,7 @@ class FastJobRead:
                 scheme, _, key = headers.get(b"authorization", b"").decode("latin-1").partition(" ")
                 if scheme.lower() != "bearer" or not key:
                     raise ApiError(401, auth.MISSING, headers=auth.CHALLENGE)
-            answer = await to_thread.run_sync(load, self.engine, job_id, key, key is not None, limiter=limiter())
+            answer = await to_thread.run_sync(load, self.engine, job_id, key, key is not None, self.settings, limiter=limiter())
             response = respond(*answer, inm)
         except ApiError as e:
             response = JSONResponse({"detail": e.detail, "message": e.message}, status_code=e.status, headers=e.headers)

@@ -86,6 +86,7 @@ class JobSummary(BaseModel):
 class JobOut(JobSummary):
     params: dict[str, Any]
     role: str | None
+    queue: str = Field(description="The queue it waits in or ran from (`train`, `compute`); `GET /workers` says who serves it.")
     metrics: dict[str, Any] | None
     error: str | None
     updated_at: datetime

@@ -22,6 +22,7 @@ from synergy_store.settings import Settings
 
 from .. import auth
 from ..errors import ApiError, invalid, missing, not_found
+from ..workers.service import QueueWatch
 from . import admission
 from .schemas import ChildJob, JobOut, JobPage, JobSummary, Link, OutputLink
 
@@ -101,8 +102,18 @@ def _replay(old: Job, digest: str) -> Job:
     return old
 
 
-def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: uuid.UUID | None, parent: uuid.UUID | None = None, top_level: bool = False) -> JobPage:
-    """One page, newest first, after the job ``cursor`` names (the last of the page before)."""
+def page(
+    s: Session,
+    status: str | None,
+    kind: str | None,
+    limit: int,
+    cursor: uuid.UUID | None,
+    parent: uuid.UUID | None = None,
+    top_level: bool = False,
+    settings: Settings | None = None,
+) -> JobPage:
+    """One page, newest first, after the job ``cursor`` names (the last of the page before).
+    With ``settings``, a job queued where no live worker serves its queue says so."""
     after = None
     if cursor is not None:
         last = store.get_job(s, cursor)
@@ -110,10 +121,11 @@ def page(s: Session, status: str | None, kind: str | None, limit: int, cursor: u
             raise missing(["query", "cursor"], f"no job with id {cursor}")
         after = listing.encode_cursor(last)
     rows, more = listing.list_jobs(s, status=status, kind=kind, limit=limit, cursor=after, parent=parent, top_level=top_level)
-    return JobPage(items=[summary(j) for j in rows], next_cursor=rows[-1].id if more else None)
+    watch = QueueWatch(s, settings) if settings is not None else None
+    return JobPage(items=[summary(j, watch) for j in rows], next_cursor=rows[-1].id if more else None)
 
 
-def summary(job: Any) -> JobSummary:
+def summary(job: Any, watch: QueueWatch | None = None) -> JobSummary:
     """From a Job or a row with the same columns."""
     return JobSummary(
         id=job.id,
@@ -121,7 +133,7 @@ def summary(job: Any) -> JobSummary:
         kind=job.kind,
         status=job.status,  # type: ignore[arg-type]
         progress=min(max(job.progress, 0.0), 1.0),
-        message=job.message,
+        message=(watch.message_for(job) if watch is not None else None) or job.message,
         created_at=job.created_at,
         started_at=job.started_at,
         finished_at=job.finished_at,
@@ -129,16 +141,17 @@ def summary(job: Any) -> JobSummary:
     )
 
 
-def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[JobOut | None, keys.Grant | None]:
+def read(conn: Connection, job_id: uuid.UUID, key: str | None = None, settings: Settings | None = None) -> tuple[JobOut | None, keys.Grant | None]:
     """The job (None if there is none) and the grant of ``key`` (None if no key was given
-    or it is not a live key)."""
+    or it is not a live key). With ``settings``, a job queued where no live worker serves
+    its queue says so in its message."""
     job = listing.job_and_key(conn, job_id, keys.prefix_of(key) if key else None)
     grant = keys.judge_row(key, job.key_hash, job.key_scopes, job.key_revoked_at) if key else None
     if job.id is None:
         return None, grant
     rows = listing.children_and_outputs(conn, job_id)
     kids = [r for r in rows if r.output is None]
-    base = summary(job)
+    base = summary(job, QueueWatch(conn, settings) if settings is not None else None)
     span = (job.state or {}).get("span")
     if job.status == "running" and job.lease_owner is None and span and kids:
         # A job waiting on its children shows their mean progress within its stage's span.
@@ -151,6 +164,7 @@ def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[J
         **base.model_dump(),
         params=job.params,
         role=job.role,
+        queue=job.queue,
         metrics=job.metrics,
         error=job.error,
         updated_at=job.updated_at,
@@ -165,8 +179,8 @@ def read(conn: Connection, job_id: uuid.UUID, key: str | None = None) -> tuple[J
     ), grant
 
 
-def detail(s: Session | Connection, job_id: uuid.UUID) -> JobOut:
-    out, _ = read(s.connection() if isinstance(s, Session) else s, job_id)
+def detail(s: Session | Connection, job_id: uuid.UUID, settings: Settings | None = None) -> JobOut:
+    out, _ = read(s.connection() if isinstance(s, Session) else s, job_id, settings=settings)
     if out is None:
         raise not_found("job", job_id)
     return out

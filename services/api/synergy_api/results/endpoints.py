@@ -24,6 +24,7 @@ from .schemas import (
     GeneralizationOut,
     PaperOut,
     PolicyOut,
+    SelectionOut,
     SweepOut,
     SynergySetOut,
 )
@@ -110,6 +111,12 @@ def get_sweep(sweep_id: uuid.UUID, session: ReadSession) -> dict[str, Any]:
 def get_experiment(experiment_id: uuid.UUID, session: ReadSession) -> dict[str, Any]:
     """The table-3 rows, in the shape of the command line's summary.json."""
     return service.experiment(session, service.get_row(session, "experiments", experiment_id))
+
+
+@router.get("/selections/{selection_id}", response_model=SelectionOut, responses=_answer("selections", "The selection"))
+def get_selection(selection_id: uuid.UUID, session: ReadSession) -> dict[str, Any]:
+    """The chosen pair, every candidate's own-plane errors and every scored pair's validation errors."""
+    return service.selection(session, service.get_row(session, "selections", selection_id))
 
 
 @router.get("/paper", response_model=PaperOut, responses={200: {"description": "The paper's figures"}})

@@ -109,6 +109,40 @@ class ExperimentOut(ResultOut):
     meta: dict[str, Any] = Field(description="Ids of the policies, synergy sets and sweeps it used, and its budgets.")
 
 
+class ChosenPair(BaseModel):
+    horizontal: str = Field(description="The chosen horizontal candidate (over HTTP: its policy id).")
+    sagittal: str = Field(description="The chosen sagittal candidate (over HTTP: its policy id).")
+
+
+class SelectionCandidate(BaseModel):
+    name: str = Field(description="The candidate (over HTTP: its policy id).")
+    plane: str
+    own_error_cm: float = Field(description="Its policy's mean target error on its own plane.")
+    own_home_cm: float = Field(description="Its policy's mean error back home on its own plane.")
+    qualified: bool = Field(description="Within its plane's bound (bounds_cm): only qualified candidates are searched.")
+    policy_id: uuid.UUID | None = None
+    steps: int | None = Field(default=None, description="Environment steps its policy was trained for.")
+
+
+class ScoredPair(BaseModel):
+    horizontal: str
+    sagittal: str
+    score_cm: float = Field(description="The validation score: the mean over the validation sets of the mean target error at the cell.")
+    per_set_cm: dict[str, float] = Field(description="Mean target error on each validation set (cm).")
+    per_set_std_cm: dict[str, float] = Field(description="Its s.d. over repeats x targets (cm).")
+    round: str = Field(description="horizontal, sagittal or top: the round that scored it first.")
+
+
+class SelectionOut(ResultOut):
+    chosen: ChosenPair
+    candidates: list[SelectionCandidate]
+    pairs: list[ScoredPair] = Field(description="Every pair scored, each once.")
+    bounds_cm: dict[str, float] = Field(description="Each plane's qualification bound.")
+    rule: dict[str, Any] = Field(description="The validation sets, cell, repeats, generations, bounds, top and tie tolerance in force.")
+    searches: int = Field(ge=0, description="CMA-ES searches run.")
+    search_wall_s: float = Field(description="Their wall time (s).")
+
+
 class PaperMeanStd(BaseModel):
     mean: float | None = Field(description="cm; null where the paper reports none")
     std: float | None = Field(description="cm, over the targets")

@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from synergy_store.blobs import array_meta, get_arrays, to_npy
 from synergy_store.kinds import BY_SEGMENT
-from synergy_store.models import Evaluation, Experiment, Generalization, Policy, Sweep, SynergySetRow
+from synergy_store.models import Evaluation, Experiment, Generalization, Policy, Selection, Sweep, SynergySetRow
 from synergy_store.outputs import figure_names
 
 from ..errors import ApiError, not_found
@@ -134,3 +134,7 @@ def sweep(s: Session, row: Sweep) -> dict[str, Any]:
 
 def experiment(s: Session, row: Experiment) -> dict[str, Any]:
     return {**_common(s, "experiments", row), "rows": row.rows, "meta": row.meta}
+
+
+def selection(s: Session, row: Selection) -> dict[str, Any]:
+    return {**_common(s, "selections", row), **row.record}

@@ -32,12 +32,17 @@ def ui_without_slash() -> RedirectResponse:
 
 @router.get("/ui/", response_class=HTMLResponse)
 def jobs_page(request: Request) -> HTMLResponse:
-    return templates.TemplateResponse(request, "list.html", {"static": STATIC, "title": "jobs"})
+    return templates.TemplateResponse(request, "list.html", {"static": STATIC, "title": "jobs", "auth_required": _auth_required(request)})
 
 
 @router.get("/ui/jobs/{job_id}", response_class=HTMLResponse)
 def job_page(request: Request, job_id: uuid.UUID) -> HTMLResponse:
-    return templates.TemplateResponse(request, "job.html", {"static": STATIC, "title": f"job {str(job_id)[:8]}", "job_id": str(job_id)})
+    return templates.TemplateResponse(request, "job.html", {"static": STATIC, "title": f"job {str(job_id)[:8]}", "job_id": str(job_id), "auth_required": _auth_required(request)})
+
+
+def _auth_required(request: Request) -> bool:
+    """Whether the API asks for keys: the pages' copyable snippets carry the header only then."""
+    return bool(request.app.state.settings.auth_required)
 
 
 def install(app: FastAPI) -> None:

@@ -51,14 +51,19 @@ export function progressCell(p) {
 
 export const FINISHED = ["succeeded", "failed", "cancelled"];
 
-// A copyable curl and Python snippet for `path` (a JSON resource, or a file to save).
+// A copyable curl and Python snippet for `path` (a JSON resource, or a file to save). They
+// send the API key (from SYNERGY_API_KEY) only when the server asks for keys (the page's
+// <html data-auth>), so a snippet copied from an open server runs as it is.
 export function snippets(path, { file } = {}) {
   const base = location.origin;
-  const auth = ' -H "Authorization: Bearer $SYNERGY_API_KEY"';
+  const keyed = document.documentElement.dataset.auth === "required";
+  const auth = keyed ? ' -H "Authorization: Bearer $SYNERGY_API_KEY"' : "";
   const curl = file ? `curl -s${auth} '${base}${path}' -o ${file}` : `curl -s${auth} '${base}${path}'`;
+  const imports = keyed ? "import os, httpx" : "import httpx";
+  const headers = keyed ? `, headers={"Authorization": f"Bearer {os.environ['SYNERGY_API_KEY']}"}` : "";
   const py = file
-    ? `import os, httpx\nr = httpx.get("${base}${path}", headers={"Authorization": f"Bearer {os.environ['SYNERGY_API_KEY']}"})\nopen("${file}", "wb").write(r.content)`
-    : `import os, httpx\ndata = httpx.get("${base}${path}", headers={"Authorization": f"Bearer {os.environ['SYNERGY_API_KEY']}"}).json()`;
+    ? `${imports}\nr = httpx.get("${base}${path}"${headers})\nopen("${file}", "wb").write(r.content)`
+    : `${imports}\ndata = httpx.get("${base}${path}"${headers}).json()`;
   const block = (label, text) =>
     el("div", { class: "snippet" }, el("span", { class: "muted", text: label }), el("pre", { text }),
       el("button", { type: "button", class: "copy", onclick: (e) => copy(text, e.target) }, "copy"));

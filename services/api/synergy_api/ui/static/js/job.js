@@ -8,7 +8,7 @@ import { FINISHED, badge, download, duration, el, fmt, progressCell, snippets } 
 const WAIT_S = 25;
 const root = document.getElementById("job");
 const id = root.dataset.jobId;
-const VIEWS = { train: "train", extract: "extract", generalize: "generalize", sweep_cell: "generalize", sweep_chunk: "generalize", sweep: "sweep", experiment: "experiment" };
+const VIEWS = { train: "train", extract: "extract", select: "select", generalize: "generalize", sweep_cell: "generalize", sweep_chunk: "generalize", sweep: "sweep", experiment: "experiment" };
 let view = null;
 let outputsShown = null;
 

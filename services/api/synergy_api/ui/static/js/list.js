@@ -4,8 +4,10 @@
 
 import { request, queued, sleep, whenVisible } from "./api.js";
 import { badge, duration, el, progressCell, snippets } from "./dom.js";
+import { pollWorkers } from "./workers.js";
 
 const POLL_MS = 1000;
+const WORKERS_EVERY = 3; // rounds: the workers' list changes on a heartbeat, not a request
 const PARENTS = ["sweep", "experiment"];
 const rows = document.getElementById("rows");
 const form = document.getElementById("filters");
@@ -107,12 +109,13 @@ async function refresh() {
   const mine = ++generation;
   page = null;
   document.getElementById("snippets").replaceChildren(snippets(`/jobs?${query()}`));
-  while (mine === generation) {
+  for (let round = 0; mine === generation; round++) {
     try {
       await poll();
     } catch (e) {
       rows.replaceChildren(el("tr", {}, el("td", { colspan: "6", class: "error", text: e.message })));
     }
+    if (round % WORKERS_EVERY === 0) await pollWorkers().catch(() => undefined);
     await sleep(POLL_MS);
     await whenVisible();
     while (!live.checked) {

@@ -1,0 +1,26 @@
+#!/bin/sh
+# Choose the original arm's pair among its candidates (runs.txt; every snapshot of every run)
+# by `synergy select`'s rule, fixed before any test cell is seen: qualify on the own plane
+# within 1 cm, score on lower and tilted at (5, 5), 2 repeats x 8 targets x 500 generations
+# from 0, seed 0; rounds, then the top 3 x 3. Writes <arm>/selection.json (every candidate,
+# every pair scored, the choice) and <arm>/selection.log; each candidate's repertory is kept
+# under $SELECTION_STORE/<arm>/cache, so a second run searches only.
+#   sh results/selection/select.sh [ARM]
+set -e
+export OPENBLAS_NUM_THREADS=1
+S=${SYNERGY:-.venv/bin/synergy}
+DIR=results/selection
+STORE=${SELECTION_STORE:-$HOME/.cache/synergy/selection}
+ARM=${1:-original}
+runs() {  # the tags of one target set's runs on $ARM
+  grep -v '^#' $DIR/runs.txt | grep . | while IFS='|' read -r arm tag set_ rest; do
+    [ "$(echo $arm)" = "$ARM" ] && [ "$(echo $set_)" = "$1" ] && echo $tag
+  done
+}
+H=$(for t in $(runs horizontal); do echo $STORE/$ARM/$t; done)
+V=$(for t in $(runs sagittal); do echo $STORE/$ARM/$t; done)
+# The arm the searches run on: the original one, whose validation planes every arm's
+# repertories are scored on (as the arm transfer uses them).
+$S select --horizontal $H --sagittal $V --cache $STORE/$ARM/cache --out $DIR/$ARM/selection.json \
+  --params '{"arm": {"geometry": "authors", "name": "original"}}' 2>&1 | tr '\r' '\n' | grep -v '‰\|%|' > $DIR/$ARM/selection.log
+tail -n 25 $DIR/$ARM/selection.log
