@@ -31,6 +31,14 @@ from synergy_core.results import ExtractionResult
 from synergy_core.selection import Candidate, PairScorer
 
 TEST_CELLS = ("frontal__Lh5_Ls4", "upper__Lh5_Ls5")
+# The recipes whose every horizontal seed was searched beside every sagittal one (the payoff
+# table's RECIPES): by their seed-0 and seed-1 tags; further seeds add `_seedN`.
+RECIPES = {
+    "kept recipe, 4 M": ("h_raw_4m_ls13", "s_raw_4m_ls13"),
+    "kept at width 128, 6.4 M": ("h_raw_ls13_w128_6m4", "s_raw_ls13_w128_6m4"),
+    "width 128, log-std schedule, tail average, 6.4 M": ("h_raw_ls13_w128_6m4_lsf46_avg25", "s_raw_ls13_w128_6m4_lsf46_avg25"),
+    "the same with discount 1": ("h_raw_ls13_w128_6m4_lsf46_avg25_g1", "s_raw_ls13_w128_6m4_lsf46_avg25_g1"),
+}
 CHUNK = 4  # pairs per batch; scores.json is written after each
 
 
@@ -92,6 +100,12 @@ def main() -> None:
     write_table(scores, out / "table.md")
 
 
+def recipe_of(pair: str) -> str | None:
+    h, s = pair.split("__")
+    of = lambda tag, base: tag == base or (tag.startswith(base + "_seed") and tag[len(base) + 5 :].isdigit())  # noqa: E731
+    return next((name for name, (hb, sb) in RECIPES.items() if of(h, hb) and of(s, sb)), None)
+
+
 def write_table(scores: dict, path: Path) -> None:
     rows = sorted(scores["pairs"].items(), key=lambda kv: kv[1]["validation_cm"])
     v = np.array([r["validation_cm"] for _, r in rows])
@@ -107,6 +121,18 @@ def write_table(scores: dict, path: Path) -> None:
         f"- Best on validation: {rows[0][0]} ({rows[0][1]['validation_cm']:.3f}): frontal {rows[0][1][TEST_CELLS[0]]:.3f}, upper {rows[0][1][TEST_CELLS[1]]:.3f}",
         f"- Test cells over all pairs: frontal median {np.median([r[TEST_CELLS[0]] for _, r in rows]):.3f}, upper median {np.median([r[TEST_CELLS[1]] for _, r in rows]):.3f}",
         f"- Searches' wall time: {scores['wall_s']:.0f} s",
+        "",
+        "Each recipe over its pairs of seeds (medians; the pairs scored so far):",
+        "",
+        "| recipe | pairs | validation | frontal (5, 4) | upper (5, 5) |",
+        "|---|---|---|---|---|",
+    ]
+    for name in RECIPES:
+        mine = [r for k, r in rows if recipe_of(k) == name]
+        if mine:
+            med = lambda key: float(np.median([r[key] for r in mine]))  # noqa: E731
+            lines.append(f"| {name} | {len(mine)} | {med('validation_cm'):.3f} | {med(TEST_CELLS[0]):.3f} | {med(TEST_CELLS[1]):.3f} |")
+    lines += [
         "",
         "| pair (horizontal__sagittal) | validation | lower | tilted | frontal (5, 4) | upper (5, 5) |",
         "|---|---|---|---|---|---|",

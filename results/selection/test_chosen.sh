@@ -1,0 +1,23 @@
+#!/bin/sh
+# Table 3's two paper cells, once, for the pair `select.sh` chose (read from
+# <arm>/selection.json): frontal (5, 4) and upper (5, 5) on the original arm, 3 repeats x 8
+# targets x 500 generations from 0, seed 0, as results/paper and the payoff table search
+# them. The repertories are the candidates' own, from select.sh's cache.
+#   sh results/selection/test_chosen.sh [ARM]
+set -e
+export OPENBLAS_NUM_THREADS=1
+S=${SYNERGY:-.venv/bin/synergy}
+PY=${PY:-.venv/bin/python}
+DIR=results/selection
+STORE=${SELECTION_STORE:-$HOME/.cache/synergy/selection}
+ARM=${1:-original}
+stem() { $PY -c "import json,sys; c=json.load(open('$DIR/$ARM/selection.json'))['chosen'][sys.argv[1]]; print(c.replace('/', '__').replace('@', '_at_'))" $1; }
+H=$STORE/$ARM/cache/$(stem horizontal).npz
+V=$STORE/$ARM/cache/$(stem sagittal).npz
+mkdir -p $DIR/$ARM/test
+for cell in frontal:5:4 upper:5:5; do
+  target=${cell%%:*}; lh=$(echo $cell | cut -d: -f2); ls=$(echo $cell | cut -d: -f3)
+  out=$DIR/$ARM/test/${target}__Lh${lh}_Ls${ls}.npz
+  [ -f $out ] || $S generalize --repertory $H:$lh --repertory $V:$ls --target-set $target --repeats 3 --seed 0 \
+    --params '{"arm": {"geometry": "authors"}}' --out $out 2>/dev/null | tee $DIR/$ARM/test/${target}__Lh${lh}_Ls${ls}.txt
+done
