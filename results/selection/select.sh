@@ -6,11 +6,7 @@
 # every pair scored, the choice) and <arm>/selection.log; each candidate's repertory is kept
 # under $SELECTION_STORE/<arm>/cache, so a second run searches only.
 #   sh results/selection/select.sh [ARM]
-set -e
-export OPENBLAS_NUM_THREADS=1
-S=${SYNERGY:-.venv/bin/synergy}
-DIR=results/selection
-STORE=${SELECTION_STORE:-$HOME/.cache/synergy/selection}
+. results/selection/common.sh
 ARM=${1:-original}
 runs() {  # the tags of one target set's runs on $ARM
   grep -v '^#' $DIR/runs.txt | grep . | while IFS='|' read -r arm tag set_ rest; do

@@ -4,12 +4,7 @@
 # targets x 500 generations from 0, seed 0, as results/paper and the payoff table search
 # them. The repertories are the candidates' own, from select.sh's cache.
 #   sh results/selection/test_chosen.sh [ARM]
-set -e
-export OPENBLAS_NUM_THREADS=1
-S=${SYNERGY:-.venv/bin/synergy}
-PY=${PY:-.venv/bin/python}
-DIR=results/selection
-STORE=${SELECTION_STORE:-$HOME/.cache/synergy/selection}
+. results/selection/common.sh
 ARM=${1:-original}
 stem() { $PY -c "import json,sys; c=json.load(open('$DIR/$ARM/selection.json'))['chosen'][sys.argv[1]]; print(c.replace('/', '__').replace('@', '_at_'))" $1; }
 H=$STORE/$ARM/cache/$(stem horizontal).npz

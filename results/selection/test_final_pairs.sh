@@ -3,11 +3,7 @@
 # the runs' final policies (3 horizontal x 3 sagittal seeds), searched as test_chosen.sh
 # searches the chosen pair. Output: <arm>/test/final_pairs/<h>__<s>/*.txt (the error line).
 #   sh results/selection/test_final_pairs.sh [ARM]
-set -e
-export OPENBLAS_NUM_THREADS=1
-S=${SYNERGY:-.venv/bin/synergy}
-DIR=results/selection
-STORE=${SELECTION_STORE:-$HOME/.cache/synergy/selection}
+. results/selection/common.sh
 ARM=${1:-original}
 C=$STORE/$ARM/cache
 for h in h_seed0 h_seed10 h_seed20; do for s in s_seed1 s_seed11 s_seed21; do

@@ -7,11 +7,7 @@
 # and one another copy of the command is training (its pid in <tag>/.running), so two
 # copies side by side share the list: a one-thread run leaves a core free.
 #   sh results/selection/train_candidates.sh
-set -e
-export OPENBLAS_NUM_THREADS=1
-PY=${PY:-.venv/bin/python}
-DIR=results/selection
-STORE=${SELECTION_STORE:-$HOME/.cache/synergy/selection}
+. results/selection/common.sh
 SNAPSHOT_EVERY=${SNAPSHOT_EVERY:-1000000}
 grep -v '^#' $DIR/runs.txt | grep . | while IFS='|' read -r arm tag set_ seed threads; do
   arm=$(echo $arm); tag=$(echo $tag); set_=$(echo $set_); seed=$(echo $seed); threads=$(echo $threads)
