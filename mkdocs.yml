@@ -51,6 +51,7 @@ nav:
       - how-to/index.md
       - Reach your own targets: how-to/own_targets.md
       - Choose a pair on held-out planes: how-to/select.md
+      - Bring your own body: how-to/own_body.md
       - Run a cluster with several workers: how-to/cluster.md
       - Resume after a crash: how-to/resume.md
       - API keys and scopes: how-to/api_keys.md
@@ -71,6 +72,7 @@ nav:
       - The reproduction: reproduction.md
       - The hand reading: hand_reading.md
       - Training and selection: training.md
+      - Other bodies: bodies.md
       - Performance: performance.md
       - Reliability: reliability.md
       - Architecture: architecture.md

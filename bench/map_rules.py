@@ -271,7 +271,7 @@ def cell_both_ways(target_set: str, lh: int, ls: int) -> dict:
     """One cell's searches under both rules, replayed from their saved h: each search's
     target error (cm) and return G of its torques, (R, N) each."""
     from synergy_core.generalize import Simulators
-    from synergy_core.arm import ArmSpec
+    from synergy_core.bodies import body_of
     from synergy_core.task import ReachingTask
     from synergy_core.simulate import open_loop_returns
 
@@ -282,8 +282,8 @@ def cell_both_ways(target_set: str, lh: int, ls: int) -> dict:
         params = sweep_params(target_set, cma)
         _, by_cell = sweep(sources(), params, done={(lh, ls): h}, search=False)
         r = by_cell[(lh, ls)]
-        arm = ArmSpec.from_params(params.arm)
-        sims = Simulators.build(arm, ReachingTask.from_params(params.task, arm))
+        body = body_of(params.arm)
+        sims = Simulators.build(body, ReachingTask.from_params(params.task, body))
         try:
             torques = r.torques.reshape(-1, *r.torques.shape[2:])
             G, _, _ = open_loop_returns(sims.sim, sims.kin, torques, np.tile(r.targets, (r.h.shape[0], 1)), sims.task)

@@ -10,7 +10,7 @@ import pytest
 
 from synergy_core.experiment.files import read_npz
 from synergy_core.generalize import Simulators
-from synergy_core.arm import ArmSpec
+from synergy_core.bodies import body_of
 from synergy_core.params import TaskParams
 from synergy_core.simulate import reach_errors_cm, simulate_controls
 from synergy_core.synergies import synergy_matrix
@@ -48,7 +48,7 @@ def test_summary_json_contract(smoke_run):
 
 def test_trajectories_recompute_the_reported_errors(smoke_run):
     rows = json.loads((smoke_run / "summary.json").read_text())["rows"]
-    arm = ArmSpec()
+    arm = body_of(None)
     for r in rows:
         name = f"{r['target_set']}__policy_{r['source']}" if r["method"] == "policy" else f"{r['target_set']}__Lh{r['L_h']}_Ls{r['L_s']}"
         arrays = read_npz(smoke_run / "trajectories" / f"{name}.npz")

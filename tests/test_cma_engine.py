@@ -77,9 +77,9 @@ def test_matches_pycma_bit_for_bit_on_a_rotated_ellipsoid(n):
 
 def test_matches_pycma_on_the_reach_objective():
     """The real G (one target, open-loop torques decoded from |x|) as the fitness."""
-    from synergy_core.arm import ArmSpec
+    from synergy_core.bodies import body_of
 
-    arm = ArmSpec()
+    arm = body_of(None)
     sims = generalize.Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=1)
     try:
         rng = np.random.default_rng(3)
@@ -145,9 +145,9 @@ def extractions():
 def test_run_searches_gives_pycma_numbers(extractions, answer):
     """Several groups in one call: L' = 1 (popsize 4: pycma in both), L' = 3 twice (one
     shared BatchedCMA) and L' = 4; every returned number equals the pycma engine's."""
-    from synergy_core.arm import ArmSpec
+    from synergy_core.bodies import body_of
 
-    arm = ArmSpec()
+    arm = body_of(None)
     cells = [(1, 0), (2, 1), (1, 2), (2, 2)]
     results = {}
     for engine in ("batched", "pycma"):

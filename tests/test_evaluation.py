@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from synergy_core.arm import build_model, ArmSpec
+from synergy_core.bodies import body_of
 from synergy_core.evaluation import evaluate_policy
 from synergy_core.kinematics import HandKinematics
 from synergy_core.params import ArmParams, TaskParams, TrainParams
@@ -49,7 +50,7 @@ def test_errors_match_a_replay_of_the_actions_and_the_closed_loop_env():
     task, arm = TaskParams(), ArmParams()
     result = evaluate_policy(FeedbackActor(), task, arm)
     model = build_model(ArmSpec.from_params(arm))
-    kin, rtask = HandKinematics.from_model(model), ReachingTask.from_params(task, ArmSpec.from_params(arm))
+    kin, rtask = HandKinematics.from_model(model), ReachingTask.from_params(task, body_of(arm))
     with BatchSimulator(model, 1) as sim:
         traj = simulate_controls(sim, kin, result.actions)
         _, t_err, h_err = open_loop_returns(sim, kin, result.actions, rtask.targets, rtask)

@@ -107,6 +107,8 @@ def test_synergy_waveforms():
     rng = np.random.default_rng(3)
     check_png(figures.synergy_waveforms_png(rng.uniform(0, 1, (2 * T * M, 4)) ** 4, "horizontal, L = 4"))
     check_png(figures.synergy_waveforms_png(np.zeros((2 * T * M, 0))), min_px=100)
+    muscles = tuple(f"m{i}" for i in range(2 * M))
+    check_png(figures.synergy_waveforms_png(rng.uniform(0, 1, (T * 2 * M, 3)), "excitations", joint_names=muscles, split=False))
     with pytest.raises(ValueError):
         figures.synergy_waveforms_png(np.ones((1399, 2)))
 
@@ -202,13 +204,13 @@ def test_never_imports_pyplot():
 
 def test_cma_progress_with_the_real_arm():
     """The simulate_hand the service passes: the batched MuJoCo rollout of an Simulators."""
-    from synergy_core.arm import ArmSpec
+    from synergy_core.bodies import body_of
     from synergy_core.generalize import Simulators
     from synergy_core.params import TaskParams
     from synergy_core.simulate import simulate_controls
     from synergy_core.task import ReachingTask
 
-    arm = ArmSpec()
+    arm = body_of(None)
     task = ReachingTask.from_params(TaskParams(target_set="frontal"), arm)
     sims = Simulators.build(arm, task, nthread=1)
     try:

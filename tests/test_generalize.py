@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from synergy_core import constants, generalize, sweep
+from synergy_core.bodies import body_of
 from synergy_core.experiment.files import read_npz
 from synergy_core.experiment.run import resumable_sweep
 from synergy_core.params import CMAParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams
@@ -84,7 +85,7 @@ def test_lanes_change_no_number(extractions, cores):
     """Searches split over any number of cores (uneven parts too) give the numbers of one core."""
     mats = [extractions[0].repertory(2), extractions[1].repertory(1)]
     p = params(2, 1, generations=12, repeats=2)
-    arm = generalize.ArmSpec()
+    arm = body_of(None)
     task = generalize.ReachingTask.from_params(p.task, arm)
     results = []
     for n in (2, cores):
@@ -111,7 +112,7 @@ def test_errors_recomputed_from_torques(extractions):
     from synergy_core.simulate import BatchSimulator, reach_errors_cm, simulate_controls
 
     r = run(extractions, 2, 2)
-    sims = generalize.Simulators.build(generalize.ArmSpec(), generalize.ReachingTask.from_params(params(2, 2).task, generalize.ArmSpec()))
+    sims = generalize.Simulators.build(body_of(None), generalize.ReachingTask.from_params(params(2, 2).task, body_of(None)))
     traj = simulate_controls(sims.sim, sims.kin, r.torques[0])
     err, home = reach_errors_cm(traj.hand, r.targets, sims.task)
     np.testing.assert_allclose(err, r.target_error_cm[0], atol=1e-9)

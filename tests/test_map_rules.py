@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from synergy_core import constants, cma_batch, generalize, sweep
-from synergy_core.arm import ArmSpec
+from synergy_core.bodies import body_of
 from synergy_core.cma_batch import BatchedCMA, Tolerances
 from synergy_core.experiment import files
 from synergy_core.experiment.plan import plan_experiment
@@ -146,13 +146,13 @@ def test_converged_searches_end_early_and_keep_their_counts(extractions):
 
 
 def _arena(nthread=None):
-    arm = ArmSpec()
+    arm = body_of(None)
     return generalize.Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm), nthread=nthread)
 
 
 def _group(extractions, lh, ls, *starts):
     W = generalize.combine([extractions[0].repertory(lh), extractions[1].repertory(ls)])
-    return generalize.SearchGroup(W, ReachingTask.from_params(TaskParams(target_set="frontal"), ArmSpec()).targets, 2, starts)
+    return generalize.SearchGroup(W, ReachingTask.from_params(TaskParams(target_set="frontal"), body_of(None)).targets, 2, starts)
 
 
 def test_neighbour_cells_run_in_order_and_start_from_their_neighbours():

@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from synergy_core.bodies import body_of
 from synergy_core import arm, constants, kinematics, simulate, task, vecenv
 from synergy_core.params import ArmParams, TaskParams
 
@@ -121,7 +122,8 @@ def test_no_arm_within_the_bounds_blows_up_under_the_hardest_torques(upper, fore
     from synergy_core.params import ArmParams
 
     bounds = ArmParams.model_json_schema()["properties"]
-    assert {upper, fore} <= {b["anyOf"][0][k] for b in bounds.values() if "anyOf" in b for k in ("minimum", "maximum")}
+    lengths = (bounds["upper_arm_length"], bounds["forearm_length"])
+    assert {upper, fore} <= {b["anyOf"][0][k] for b in lengths for k in ("minimum", "maximum")}
     rng = np.random.default_rng(0)
     steps = np.arange(300)
     signs = np.sign(rng.standard_normal((96, 1, 7)))
@@ -153,7 +155,7 @@ def test_authors_hand_reading_is_mujoco_py_reading_xpos_straight_after_mj_step(g
             mujoco.mj_step(model, data)
             seen[step] = data.site_xpos[site].copy()  # no mj_kinematics: as mujoco-py read it
         stale.append((seen[50], seen[100]))
-    authors = task.ReachingTask.from_params(TaskParams(hand_reading="authors"), spec)
+    authors = task.ReachingTask.from_params(TaskParams(hand_reading="authors"), body_of(ArmParams(geometry=geometry)))
     kin = kinematics.HandKinematics.from_model(model)
     with simulate.BatchSimulator(model, 1) as sim:
         hand = simulate.simulate_controls(sim, kin, controls).hand

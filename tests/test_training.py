@@ -19,7 +19,7 @@ from synergy_core.progress import Cancelled, Reporter
 from synergy_core.training import PPO_PRESETS as PRESETS, latest_checkpoint, load_checkpoint, load_policy, resolve, train_policy
 from synergy_core.training.checkpoint import save_checkpoint
 from synergy_core.training.policy import ObsScaler, obs_scaling
-from synergy_core.arm import ArmSpec
+from synergy_core.bodies import body_of
 
 UPDATE = 16 * 100  # one PPO update with 16 envs
 
@@ -85,7 +85,7 @@ def test_observation_scaling_is_inside_the_saved_policy():
     result = train_policy(tiny(1))
     extractor = load_policy(result.policy_zip, result.config).model.features_extractor
     assert isinstance(extractor, ObsScaler)
-    expected = obs_scaling(ArmSpec())
+    expected = obs_scaling(body_of(None))
     np.testing.assert_allclose(extractor.offset.numpy(), expected["offset"], rtol=1e-6)
     np.testing.assert_allclose(extractor.scale.numpy(), expected["scale"], rtol=1e-6)
     assert result.config["obs_scaling"] == expected

@@ -65,6 +65,56 @@ def print_table(rows: list[dict]) -> None:
         print(f"{r['target_set']:<11} {r['method']:<10} {src:<20} {lh!s:>3} {ls!s:>3}  {t['mean']:>7.3f} ± {t['std']:<6.3f}  {h['mean']:>7.3f} ± {h['std']:<6.3f}")
 
 
+# --- bodies -----------------------------------------------------------------------------
+
+
+def _add_body_options(p: argparse.ArgumentParser, default_help: str = "the authors' arm") -> None:
+    from synergy_core.params import BuiltinBodyName
+
+    g = p.add_argument_group("body (ArmParams.body)")
+    g.add_argument("--body", metavar="NAME|MODEL.xml", default=None, help=f"a built-in body ({', '.join(get_args(BuiltinBodyName))}) or an MJCF file of one's own (default: {default_help})")
+    g.add_argument("--effector", default=None, help="with MODEL.xml: the site (or body) that reaches the targets")
+    g.add_argument("--actuators", default=None, help="with MODEL.xml: the actuators the policy drives, comma-separated (default: all)")
+    g.add_argument("--body-joints", default=None, help="with MODEL.xml: the body's joints, comma-separated (default: those its actuators drive)")
+    g.add_argument("--home", default=None, help="with MODEL.xml: the start pose, one position per body joint, comma-separated (default: qpos0)")
+    g.add_argument(
+        "--control", choices=["signed", "excitation"], default=None, help="with MODEL.xml: torques in [-1, 1] or excitations in [0, 1] (default: excitation when every actuator is a muscle)"
+    )
+
+
+def _body_value(a: argparse.Namespace) -> str | dict[str, Any] | None:
+    """``--body`` as ArmParams.body takes it: a built-in name, or a declaration of the file."""
+    from synergy_core.params import BuiltinBodyName
+
+    if a.body is None:
+        return None
+    if a.body in get_args(BuiltinBodyName):
+        return str(a.body)
+    path = Path(a.body)
+    if not path.is_file():
+        raise SystemExit(f"--body {a.body!r}: neither a built-in body ({', '.join(get_args(BuiltinBodyName))}) nor a file")
+    if a.effector is None:
+        raise SystemExit("--body MODEL.xml needs --effector: the site (or body) that reaches the targets")
+    listed = {k: [x.strip() for x in v.split(",") if x.strip()] for k, v in (("actuators", a.actuators), ("joints", a.body_joints)) if v}
+    decl: dict[str, Any] = {"name": "".join(c if c.isalnum() or c in "_.-" else "_" for c in path.stem)[:64] or "body", "mjcf": path.read_text(), "effector": a.effector, **listed}
+    if a.home:
+        decl["home"] = [float(x) for x in a.home.split(",")]
+    if a.control:
+        decl["control"] = a.control
+    return decl
+
+
+def cmd_body(a: argparse.Namespace) -> None:
+    from synergy_core.bodies import BodyError, body_of
+    from synergy_core.params import ArmParams
+
+    try:
+        body = body_of(ArmParams.model_validate({"body": _body_value(a)}))
+    except (BodyError, ValueError) as e:
+        raise SystemExit(f"body: {e}") from None
+    print(json.dumps(body.describe(), indent=2))
+
+
 # --- subcommands ------------------------------------------------------------------------
 
 
@@ -73,7 +123,7 @@ def cmd_train(a: argparse.Namespace) -> None:
     from synergy_core.params import TrainParams
     from synergy_core.training import latest_checkpoint, train_policy
 
-    p = _model(TrainParams, {"preset": a.preset, "task.target_set": a.target_set, "arm.name": a.arm, "total_steps": a.steps, "seed": a.seed}, a.params)
+    p = _model(TrainParams, {"preset": a.preset, "task.target_set": a.target_set, "arm.name": a.arm, "arm.body": _body_value(a), "total_steps": a.steps, "seed": a.seed}, a.params)
     out = Path(a.out)
     ckpt = out / "checkpoints"
     reporter, bar = _progress_bar(f"train {p.task.target_set}")
@@ -90,7 +140,7 @@ def cmd_evaluate(a: argparse.Namespace) -> None:
     from synergy_core.params import EvaluateParams
     from synergy_core.training.policy import load_policy_weights
 
-    p = _model(EvaluateParams, {"policy": a.policy, "task.target_set": a.target_set, "task.n_directions": a.n_directions}, a.params)
+    p = _model(EvaluateParams, {"policy": a.policy, "task.target_set": a.target_set, "task.n_directions": a.n_directions, "arm.body": _body_value(a)}, a.params)
     weights, config, _ = load_policy_file(Path(p.policy))
     result = evaluate_policy(load_policy_weights(weights, config), p.task, p.arm)
     for i, (t, h) in enumerate(zip(result.target_error_cm, result.home_error_cm)):
@@ -104,13 +154,15 @@ def cmd_extract(a: argparse.Namespace) -> None:
     from synergy_core.evaluation import evaluate_policy
     from synergy_core.experiment.files import load_policy_file, write_npz
     from synergy_core.params import ExtractParams
+    from synergy_core.bodies import body_of
     from synergy_core.synergies import extract_synergies
     from synergy_core.training.policy import load_policy_weights
 
-    p = _model(ExtractParams, {"policy": a.policy, "max_synergies": a.max_synergies}, a.params)
+    p = _model(ExtractParams, {"policy": a.policy, "max_synergies": a.max_synergies, "arm.body": _body_value(a)}, a.params)
     weights, config, _ = load_policy_file(Path(p.policy))
-    ev = evaluate_policy(load_policy_weights(weights, config), p.task, p.arm)
-    result = extract_synergies(ev.actions, p)
+    handle = load_policy_weights(weights, config)
+    ev = evaluate_policy(handle, p.task, p.arm)
+    result = extract_synergies(ev.actions, p, body_of(p.arm or handle.train_params.arm).split)
     for n, r2 in enumerate(result.r2_curve, start=1):
         print(f"L = {n}: R^2 = {r2:.4f}")
     print(f"saved {write_npz(Path(a.out), result.arrays())}")
@@ -137,7 +189,7 @@ def cmd_generalize(a: argparse.Namespace) -> None:
     from synergy_core.params import GeneralizeParams
 
     refs, mats = _repertories(a.repertory)
-    fields = {"task.target_set": a.target_set, "cma.generations": a.generations, "cma.repeats": a.repeats, "cma.seed": a.seed}
+    fields = {"task.target_set": a.target_set, "cma.generations": a.generations, "cma.repeats": a.repeats, "cma.seed": a.seed, "arm.body": _body_value(a)}
     p = _model(GeneralizeParams, fields | {"repertories": [r.model_dump() for r in refs] or None}, a.params)
     reporter, bar = _progress_bar(f"CMA-ES {p.task.target_set}")
     with bar:
@@ -154,7 +206,8 @@ def cmd_sweep(a: argparse.Namespace) -> None:
     from synergy_core.sweep import sweep
 
     grid = list(range(a.grid_max + 1)) if a.grid_max is not None else None
-    p = _model(SweepParams, {"sources": a.sources, "task.target_set": a.target_set, "lh_values": grid, "ls_values": grid, "cma.generations": a.generations, "cma.repeats": a.repeats}, a.params)
+    fields = {"sources": a.sources, "task.target_set": a.target_set, "lh_values": grid, "ls_values": grid, "cma.generations": a.generations, "cma.repeats": a.repeats, "arm.body": _body_value(a)}
+    p = _model(SweepParams, fields, a.params)
     sources = [ExtractionResult.from_arrays(read_npz(Path(s))) for s in p.sources]
     reporter, bar = _progress_bar(f"sweep {p.task.target_set}")
     with bar:
@@ -172,7 +225,8 @@ def cmd_experiment(a: argparse.Namespace) -> None:
     from synergy_core.experiment import run_experiment
     from synergy_core.params import ExperimentParams
 
-    p = _model(ExperimentParams, {"preset": a.preset, "seed": a.seed, "horizontal_policy": a.horizontal_policy, "sagittal_policy": a.sagittal_policy}, a.params)
+    fields = {"preset": a.preset, "seed": a.seed, "horizontal_policy": a.horizontal_policy, "sagittal_policy": a.sagittal_policy, "body": _body_value(a)}
+    p = _model(ExperimentParams, fields, a.params)
     out = Path(a.out)
     reporter, bar = _progress_bar(f"experiment {p.preset}")
     with bar:
@@ -231,6 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="go on from OUT/checkpoints")
     p.add_argument("--out", required=True)
     p.add_argument("--params", help=params_help)
+    _add_body_options(p)
 
     p = add("evaluate", cmd_evaluate, "Run a policy deterministically on a target set and print the errors (cm).")
     p.add_argument("policy", help="a policy .zip written by 'synergy train' or 'synergy experiment', or a shipped .pt (assets/policies)")
@@ -238,12 +293,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-directions", type=int, choices=[8, 32], default=None)
     p.add_argument("--out", help="save actions, hand trajectories and errors as .npz")
     p.add_argument("--params", help=params_help)
+    _add_body_options(p, "the policy's own")
 
     p = add("extract", cmd_extract, "Extract NMF synergies (L = 1..8) of a policy on its learned targets; prints R^2.")
     p.add_argument("policy")
     p.add_argument("--max-synergies", type=int, default=None)
     p.add_argument("--out", required=True, help="output .npz (X, W1..W8, H1..H8, r2_curve)")
     p.add_argument("--params", help=params_help)
+    _add_body_options(p, "the policy's own")
 
     p = add("generalize", cmd_generalize, "Combine synergy repertories and tune their activations with CMA-ES per target.")
     p.add_argument("--repertory", action="append", default=[], metavar="FILE.npz:N", help="an extraction and how many of its synergies to use; repeat to combine (W' = [W_1 W_2])")
@@ -253,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--out", help="save h, torques, trajectories, errors and CMA-ES history as .npz")
     p.add_argument("--params", help=params_help)
+    _add_body_options(p)
 
     p = add("sweep", cmd_sweep, "Error map over (L_h, L_s): CMA-ES per cell, mean over repeats x targets.")
     p.add_argument("sources", nargs=2, metavar="EXTRACTION.npz", help="gives L_h, then L_s")
@@ -262,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=None)
     p.add_argument("--out", help="save the maps as JSON")
     p.add_argument("--params", help=params_help)
+    _add_body_options(p)
 
     add_select_command(add, params_help)
 
@@ -280,10 +339,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--sagittal-policy", help="use this policy .zip instead of training one")
     r.add_argument("--out", required=True)
     r.add_argument("--params", help=params_help)
+    _add_body_options(r)
 
     p = add("bench", cmd_bench, "Measure simulation, PPO-env and CMA-ES throughput on this machine.")
     p.add_argument("--json", action="store_true", help="one JSON object on one line")
     p.add_argument("--quick", action="store_true", help="shorter measurements (less precise)")
+
+    p = add("body", cmd_body, "Show a body: its actuators, effector, joints and start position, as the science commands will use it.")
+    _add_body_options(p)
 
     p = add("arm", cmd_arm, "Print the arm's MJCF (or --write it) for any link lengths.")
     p.add_argument("--name", choices=["original", "shorter", "longer"], default="original")

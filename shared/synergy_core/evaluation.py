@@ -1,7 +1,7 @@
 """Run a policy deterministically on a target set (paper table 3, policy rows; the authors' published code).
 
 The policy acts closed loop in ``ReachVecEnv(N, fixed_targets=True)`` (env i reaches target
-i), with its mean action a(s). The applied actions (clipped to [-1, 1]) are kept and
+i), with its mean action a(s). The applied actions (clipped to the body's control range) are kept and
 replayed open loop with ``simulate_controls``: the physics is deterministic, so the replay
 is the same movement, and it yields the hand trajectory q(t), t = 0..T, from which the
 errors |q_target - q(t_target)| and |q_initial - q(t_finish)| are read (in cm).
@@ -13,7 +13,6 @@ from typing import Any, Protocol, cast
 
 import numpy as np
 
-from . import constants
 from .params import ArmParams, TaskParams
 from .results import EvaluationResult
 from .simulate import reach_errors_cm, simulate_controls
@@ -22,25 +21,26 @@ from .vecenv import ReachVecEnv
 
 
 class Actor(Protocol):
-    """Anything that maps observations (B, 18) to actions (B, 7), e.g. ``PolicyHandle``."""
+    """Anything that maps observations (B, S) to actions (B, M), e.g. ``PolicyHandle``."""
 
     def predict(self, obs: np.ndarray) -> np.ndarray: ...
 
 
-def _actions(policy: Actor, obs: np.ndarray) -> np.ndarray:
+def _actions(policy: Actor, obs: np.ndarray, n_actions: int) -> np.ndarray:
     out = policy.predict(obs)
     if isinstance(out, tuple):  # an SB3 model or policy: (actions, state)
         raise TypeError("pass a PolicyHandle (training.load_policy) or an object whose predict returns actions")
-    return np.asarray(out, dtype=np.float64).reshape(obs.shape[0], constants.N_JOINTS)
+    return np.asarray(out, dtype=np.float64).reshape(obs.shape[0], n_actions)
 
 
 def rollout_actions(policy: Actor, env: ReachVecEnv) -> np.ndarray:
-    """One closed-loop episode of every env: the applied actions (N, T, 7), clipped."""
+    """One closed-loop episode of every env: the applied actions (N, T, M), clipped to the
+    body's control range."""
     obs = env.reset()
-    steps = env.task.t_finish
-    actions = np.empty((env.num_envs, steps, constants.N_JOINTS))
+    steps, body = env.task.t_finish, env.body
+    actions = np.empty((env.num_envs, steps, body.n_actions))
     for t in range(steps):
-        a = np.clip(_actions(policy, obs), -1.0, 1.0)
+        a = np.clip(_actions(policy, obs, body.n_actions), *body.control_range)
         actions[:, t] = a
         obs, _, _, _ = cast("tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]", env.step(a))  # ReachVecEnv's obs: an array
     return actions

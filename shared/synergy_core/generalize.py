@@ -23,13 +23,13 @@ from typing import cast
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .arm import ArmSpec, build_model
+from .bodies import Body, body_of
 from .kinematics import HandKinematics
 from .params import CMAParams, GeneralizeParams
 from .progress import Reporter
 from .results import GeneralizationResult
 from .search_pool import Job, Ledger, Population, WarmStart, activations, make_strategy, population_size, search_seed
-from .simulate import BatchSimulator, reach_errors_cm, simulate_controls
+from .simulate import BatchSimulator, clip_controls, reach_errors_cm, simulate_controls
 from .synergies import decode
 from .task import ReachingTask
 
@@ -70,11 +70,25 @@ class Simulators:
     cores: list[BatchSimulator]
 
     @classmethod
-    def build(cls, arm: ArmSpec, task: ReachingTask, nthread: int | None = None) -> "Simulators":
-        model = build_model(arm)
-        sim = BatchSimulator(model, nthread)
-        cores = [BatchSimulator(model, 1) for _ in range(sim.nthread)]
-        return cls(sim, HandKinematics.from_model(model), task, cores)
+    def build(cls, body: Body, task: ReachingTask, nthread: int | None = None) -> "Simulators":
+        sim = BatchSimulator.of(body, nthread)
+        cores = [BatchSimulator.of(body, 1) for _ in range(sim.nthread)]
+        return cls(sim, body.kinematics, task, cores)
+
+    @property
+    def body(self) -> Body:
+        return cast("Body", self.sim.body)
+
+    def decode(self, W: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """The body's controls for activations h of W (``synergies.decode``), after checking
+        that W's rows fit the body: 2MT for signed controls, MT for excitations."""
+        body = self.body
+        rows = (2 if body.split else 1) * self.task.t_finish * body.n_actions
+        if W.shape[0] != rows:
+            raise ValueError(
+                f"the repertory has {W.shape[0]} rows; the body {body.name!r} ({body.n_actions} {body.control} controls x {self.task.t_finish} steps) needs {rows}: was it extracted on another body?"
+            )
+        return decode(W, h, self.task.t_finish, body.split)
 
     def close(self) -> None:
         for sim in (self.sim, *self.cores):
@@ -217,7 +231,7 @@ def _final_result(
     """Decode the answers, simulate them once more and package them per repeat; ``gens``
     holds each search's generation count (NaN where not known)."""
     r, n = g.repeats, len(g.targets)
-    torques = np.clip(decode(g.W, h), -1.0, 1.0)
+    torques = clip_controls(sims.sim, sims.decode(g.W, h))
     traj = simulate_controls(sims.sim, sims.kin, torques)
     target_err, home_err = reach_errors_cm(traj.hand, np.tile(g.targets, (r, 1)), sims.task)
     if keep_history:
@@ -260,9 +274,9 @@ def combine(repertories: list[np.ndarray]) -> np.ndarray:
 
 def generalize(repertories: list[np.ndarray], params: GeneralizeParams, reporter: Reporter | None = None, sims: Simulators | None = None) -> GeneralizationResult:
     """Tune activations of the combined repertories for every target of ``params.task``."""
-    arm = ArmSpec.from_params(params.arm)
+    body = body_of(params.arm)
     own = sims is None
-    sims = sims or Simulators.build(arm, ReachingTask.from_params(params.task, arm))
+    sims = sims or Simulators.build(body, ReachingTask.from_params(params.task, body))
     try:
         group = SearchGroup(W=combine(repertories), targets=sims.task.targets, repeats=params.cma.repeats)
         result = run_searches([group], sims, params.cma, reporter)[0]

@@ -2,7 +2,8 @@
 
 The closed-loop vector environment needs the hand position of every environment after every
 step. ``mj_kinematics`` per ``MjData`` would be a Python loop; for a serial chain of hinges
-the same transform is a handful of batched matrix products (tested equal to MuJoCo's).
+and slides the same transform is a handful of batched matrix products (tested equal to
+MuJoCo's). The effector is a site, or a body's frame.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .arm import hand_site_id
+from .arm import HAND_SITE
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -43,16 +44,23 @@ def _axis_rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HandKinematics:
-    """The chain world -> hand site as constant offsets and hinge joints."""
+    """The chain world -> effector as constant offsets and hinge or slide joints (each
+    joint: qpos address, anchor, axis, whether it slides)."""
 
-    bodies: tuple[tuple[np.ndarray, np.ndarray, tuple[tuple[int, np.ndarray, np.ndarray], ...]], ...]
+    bodies: tuple[tuple[np.ndarray, np.ndarray, tuple[tuple[int, np.ndarray, np.ndarray, bool], ...]], ...]
     site_pos: np.ndarray
 
     @classmethod
-    def from_model(cls, model: mujoco.MjModel) -> "HandKinematics":
-        site = hand_site_id(model)
+    def from_model(cls, model: mujoco.MjModel, effector: str = HAND_SITE) -> "HandKinematics":
+        """The chain to ``effector``: a site's name, else a body's (its frame's origin)."""
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, effector)
+        if site >= 0:
+            b, offset = int(model.site_bodyid[site]), model.site_pos[site].copy()
+        else:
+            b, offset = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, effector), np.zeros(3)
+            if b < 0:
+                raise ValueError(f"effector {effector!r} is neither a site nor a body of the model")
         chain = []
-        b = int(model.site_bodyid[site])
         while b != 0:
             chain.append(b)
             b = int(model.body_parentid[b])
@@ -60,11 +68,12 @@ class HandKinematics:
         for b in reversed(chain):
             joints = []
             for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
-                if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
-                    raise ValueError("HandKinematics supports hinge joints only")
-                joints.append((int(model.jnt_qposadr[j]), model.jnt_pos[j].copy(), model.jnt_axis[j].copy()))
+                kind = int(model.jnt_type[j])
+                if kind not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                    raise ValueError(f"the effector {effector!r} hangs from a ball or free joint ({mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)!r}): only hinges and slides are supported")
+                joints.append((int(model.jnt_qposadr[j]), model.jnt_pos[j].copy(), model.jnt_axis[j].copy(), kind == int(mujoco.mjtJoint.mjJNT_SLIDE)))
             bodies.append((model.body_pos[b].copy(), _quat_to_mat(model.body_quat[b]), tuple(joints)))
-        return cls(tuple(bodies), model.site_pos[site].copy())
+        return cls(tuple(bodies), offset)
 
     def hand_position(self, qpos: np.ndarray) -> np.ndarray:
         """Hand point (B,3) for joint angles qpos (B,nq), as mj_kinematics computes it."""
@@ -75,7 +84,10 @@ class HandKinematics:
         for body_pos, body_rot, joints in self.bodies:
             pos = pos + rot @ body_pos
             rot = rot @ body_rot
-            for adr, jpos, jaxis in joints:
+            for adr, jpos, jaxis, slides in joints:
+                if slides:
+                    pos = pos + (rot @ jaxis) * qpos[:, adr, None]
+                    continue
                 anchor = pos + rot @ jpos
                 r = _axis_rotations(rot @ jaxis, qpos[:, adr])
                 pos = anchor + np.einsum("bij,bj->bi", r, pos - anchor)

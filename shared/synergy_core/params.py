@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SerializationInfo, SerializerFunctionWrapHandler, field_validator, model_serializer, model_validator
 
 from . import constants
 from .budgets import TrainPresetName
@@ -44,8 +44,63 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class ArmParams(StrictModel):
-    """Link lengths (m) of the arm; ``name`` picks a row of the paper's table 4."""
+# The bodies the package declares (synergy_core.bodies); a user's own is a BodyDeclaration.
+BuiltinBodyName = Literal["authors", "authors_muscles", "pusher"]
+ControlKind = Literal["signed", "excitation"]
+MAX_MJCF_CHARS = 262_144
+MAX_ACTUATORS = 64
+MjcfName = Annotated[str, Field(min_length=1, max_length=128)]
+# A body stored in the job service (POST /bodies), by id; the service puts its declaration
+# in the job's params before a worker sees them.
+StoredBodyId = Annotated[str, Field(pattern=r"^[0-9a-fA-F]{8}-?[0-9a-fA-F]{4}-?[0-9a-fA-F]{4}-?[0-9a-fA-F]{4}-?[0-9a-fA-F]{12}$")]
+
+
+class BodyDeclaration(StrictModel):
+    """A body of one's own: an MJCF model and the parts of it the method uses."""
+
+    name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+    mjcf: Annotated[str, Field(min_length=1, max_length=MAX_MJCF_CHARS)] = Field(description="MJCF text, self-contained: no <include> and no files (meshes, textures, height fields, skins).")
+    effector: MjcfName = Field(description="The point that reaches the targets: a site's name, or a body's (its frame's origin).")
+    actuators: Annotated[list[MjcfName], Field(min_length=1, max_length=MAX_ACTUATORS)] | None = Field(
+        default=None, description="The actuators the policy drives, in this order; default: all of the model's. Others get 0."
+    )
+    joints: Annotated[list[MjcfName], Field(min_length=1, max_length=MAX_ACTUATORS)] | None = Field(
+        default=None,
+        description="The joints that belong to the body: the policy observes their positions and velocities; default: those the actuators drive. Other joints (an object's slides) are simulated but neither seen nor driven.",
+    )
+    home: Annotated[list[Annotated[float, Field(ge=-100.0, le=100.0, allow_inf_nan=False)]], Field(max_length=MAX_ACTUATORS)] | None = Field(
+        default=None, description="The start pose: one position per body joint (rad or m); default: the model's qpos0."
+    )
+    control: ControlKind | None = Field(
+        default=None,
+        description="signed: torques in [-1, 1], NMF on their +/- split (the paper); excitation: muscle excitations in [0, 1], NMF on them directly. Default: excitation when every driven actuator is a muscle, else signed.",
+    )
+
+
+BodyChoice = BuiltinBodyName | BodyDeclaration | StoredBodyId
+
+
+class _DefaultBodyUnwritten(StrictModel):
+    """Params with a ``body`` field: the default body, named "authors" or not, is one body
+    (its params compare alike), and it is left out of dumps, so every record made before
+    bodies existed (policy configs, map fingerprints, summaries) reads, and hashes, as it did."""
+
+    @field_validator("body", check_fields=False)
+    @classmethod
+    def _default_body_unnamed(cls, v: object) -> object:
+        return None if v == "authors" else v
+
+    @model_serializer(mode="wrap")
+    def _without_default_body(self, handler: SerializerFunctionWrapHandler, info: SerializationInfo) -> dict[str, Any]:
+        out: dict[str, Any] = handler(self)
+        if out.get("body", "") is None:
+            del out["body"]
+        return out
+
+
+class ArmParams(_DefaultBodyUnwritten):
+    """Link lengths (m) of the arm; ``name`` picks a row of the paper's table 4. ``body``
+    puts another body in its place (the lengths then apply to the authors' skeleton only)."""
 
     name: ArmName = "original"
     upper_arm_length: Annotated[float, Field(ge=0.15, le=0.6)] | None = None
@@ -55,9 +110,18 @@ class ArmParams(StrictModel):
         description="authors: the authors' palm, four three-phalanx fingers and thumb (4.529 kg for the original arm); simplified: an earlier copy with two finger capsules and no thumb (4.463 kg).",
     )
 
+    body: BodyChoice | None = Field(
+        default=None,
+        description="The body: authors (the default: the authors' 7-joint arm, torque-driven), authors_muscles (its skeleton and hand driven by an antagonist pair of muscles per joint: 14 excitations), pusher (gymnasium's 7-joint Pusher arm, its fingertip the effector), a declaration of one's own, or the id of one stored with POST /bodies.",
+    )
+
     def lengths(self) -> tuple[float, float]:
         upper, fore = constants.ARM_LENGTHS[self.name]
         return (self.upper_arm_length or upper, self.forearm_length or fore)
+
+    def sized_by_default(self) -> bool:
+        """Whether the name and lengths are the original arm's (a body of its own ignores them)."""
+        return self.name == "original" and self.upper_arm_length is None and self.forearm_length is None
 
 
 class TaskParams(StrictModel):
@@ -276,7 +340,7 @@ class SelectParams(StrictModel):
         return v
 
 
-class ExperimentParams(StrictModel):
+class ExperimentParams(_DefaultBodyUnwritten):
     """The paper end to end: two policies, synergies, sweeps, table 3, figures."""
 
     preset: Literal["smoke", "demo", "fast", "paper"] = Field(
@@ -298,6 +362,10 @@ class ExperimentParams(StrictModel):
     repeats: Annotated[int, Field(ge=1, le=MAX_REPEATS)] | None = None
     grid_max: Annotated[int, Field(ge=1, le=constants.MAX_SYNERGIES)] | None = Field(default=None, description="Sweep L_h, L_s over 0..grid_max; default: the preset's.")
     arm_transfer: bool | None = Field(default=None, description="Also run the shorter/longer-arm rows.")
+    body: BodyChoice | None = Field(
+        default=None,
+        description="The body every policy of the experiment is trained, evaluated and searched on (ArmParams.body); default: the authors' arm. The arm transfer rows need a body the link lengths size (authors, authors_muscles).",
+    )
     arm_geometry: ArmGeometry | None = Field(
         default=None,
         description="The hand of every arm the experiment trains, evaluates and searches on (ArmParams.geometry); default: ArmParams'. The shipped policies were trained on the authors' hand: on another hand none is shipped, so shipped_policies trains them.",

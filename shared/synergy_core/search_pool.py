@@ -22,8 +22,7 @@ import numpy as np
 
 from . import constants, cma_batch
 from .params import CMAParams
-from .simulate import BatchSimulator, open_loop_returns, score_open_loop
-from .synergies import decode
+from .simulate import BatchSimulator, clip_controls, open_loop_returns, score_open_loop
 
 if TYPE_CHECKING:
     from .generalize import Simulators
@@ -297,7 +296,7 @@ class Population:
         controls, goals = [], []
         for i, X in options.items():
             k, _, n = L.searches[i]
-            controls.append(decode(L.jobs[k].W, activations(X, L.jobs[k].n_synergies)))
+            controls.append(sims.decode(L.jobs[k].W, activations(X, L.jobs[k].n_synergies)))
             goals.append(np.repeat(L.jobs[k].targets[n][None], len(X), axis=0))
         G, _, _ = open_loop_returns(core, sims.kin, np.concatenate(controls), np.concatenate(goals), sims.task)
         offset = 0
@@ -319,10 +318,10 @@ class Population:
         controls, goals = [], []
         for seg in self.segments:
             job, X = L.jobs[seg.group], asked[seg.key][seg.rows]
-            controls.append(decode(job.W, activations(X.reshape(-1, X.shape[-1]), job.n_synergies)))
+            controls.append(sims.decode(job.W, activations(X.reshape(-1, X.shape[-1]), job.n_synergies)))
             targets = np.array([L.searches[self.members[seg.key][r]][2] for r in seg.rows])
             goals.append(np.repeat(job.targets[targets], X.shape[1], axis=0))
-        c = np.clip(np.concatenate(controls), -1.0, 1.0)
+        c = clip_controls(core, np.concatenate(controls))
         states = np.empty((*c.shape[:2], core.nstate))
         core.run(core.home_states(len(c)), c, states)
         G, err, _ = score_open_loop(core, sims.kin, c, states, np.concatenate(goals), sims.task)

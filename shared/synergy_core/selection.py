@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .arm import ArmSpec
+from .bodies import body_of
 from .budgets import VALIDATION_SETS
 from .generalize import SearchGroup, Simulators, combine, run_searches
 from .params import SelectParams, TaskParams
@@ -120,8 +120,8 @@ class PairScorer:
         refuse_test_sets(params.validation_sets)
         self.params = params
         self.reporter = reporter or Reporter()
-        arm = ArmSpec.from_params(params.arm)
-        self.sims = {s: Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set=s), arm)) for s in params.validation_sets}
+        body = body_of(params.arm)
+        self.sims = {s: Simulators.build(body, ReachingTask.from_params(TaskParams(target_set=s), body)) for s in params.validation_sets}
         self.scores: dict[tuple[str, str], PairScore] = {}
         self.searches = 0
         self.wall_s = 0.0
@@ -221,7 +221,7 @@ def prepare_candidate(name: str, policy: Any, meta: dict[str, Any] | None = None
 
     own = policy.train_params
     evaluation = evaluate_policy(policy, own.task, own.arm)
-    extraction = extract_synergies(evaluation.actions, ExtractParams(policy=name))
+    extraction = extract_synergies(evaluation.actions, ExtractParams(policy=name), body_of(own.arm).split)
     return Candidate(
         name=name,
         plane=own.task.target_set,

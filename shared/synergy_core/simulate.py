@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -17,6 +18,9 @@ from mujoco import rollout
 
 from .kinematics import HandKinematics
 from .task import ReachingTask, effort_cost, hand_and_velocity
+
+if TYPE_CHECKING:
+    from .bodies import Body
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 
@@ -29,15 +33,24 @@ def default_threads() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
+def _shifted(index: slice | np.ndarray, by: int) -> slice | np.ndarray:
+    if isinstance(index, slice):
+        return slice(index.start + by, index.stop + by)
+    return index + by
+
+
 class BatchSimulator:
     """Persistent ``mujoco.rollout`` pool over one model.
 
-    The full-physics state is [time, qpos, qvel] for this arm (no activations, mocap or
-    plugins); ``qpos``/``qvel`` slice it.
+    The full-physics state is [time, qpos, qvel, act, ...]; ``qpos_slice``/``qvel_slice``
+    cut the whole model's positions and velocities out of it, ``obs_qpos``/``obs_qvel`` the
+    body's own joints'. Given a ``body``, the rollouts start at its start pose and take its
+    actions (B, T, n_actions), scattered onto the model's actuators where it drives only some.
     """
 
-    def __init__(self, model: mujoco.MjModel, nthread: int | None = None):
+    def __init__(self, model: mujoco.MjModel, nthread: int | None = None, body: Body | None = None):
         self.model = model
+        self.body = body
         self.nthread = nthread or default_threads()
         self.datas = [mujoco.MjData(model) for _ in range(self.nthread)]
         self._pool = rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
@@ -45,15 +58,24 @@ class BatchSimulator:
         t = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME.value)
         self.qpos_slice = slice(t, t + model.nq)
         self.qvel_slice = slice(t + model.nq, t + model.nq + model.nv)
+        self.obs_qpos = _shifted(body.qpos_index, t) if body is not None else self.qpos_slice
+        self.obs_qvel = _shifted(body.qvel_index, t + model.nq) if body is not None else self.qvel_slice
+        self.body_qvel = body.qvel_index if body is not None else slice(None)  # within the model's qvel
         self._models: list[mujoco.MjModel] = []
         self._sensordata = np.empty((0, 0, model.nsensordata))
         self._scratch = np.empty((0, 0, self.nstate))
         home = mujoco.MjData(model)
+        if body is not None:
+            home.qpos[:] = body.home_qpos
         self._home_state = np.empty(self.nstate)
         mujoco.mj_getState(model, home, self._home_state, STATE_SPEC)
 
+    @classmethod
+    def of(cls, body: Body, nthread: int | None = None) -> "BatchSimulator":
+        return cls(body.model, nthread, body)
+
     def home_states(self, n: int) -> np.ndarray:
-        """The start pose (all joints 0, at rest) for n arms: (n, nstate)."""
+        """The start pose (the body's; all joints 0 by default), at rest, for n arms: (n, nstate)."""
         return np.tile(self._home_state, (n, 1))
 
     def run(self, initial_state: np.ndarray, controls: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -77,6 +99,8 @@ class BatchSimulator:
         b, t, _ = controls.shape
         if len(self._models) != b:
             self._models = [self.model] * b
+        if self.body is not None and not self.body.drives_all_actuators:
+            controls = self.body.controls(controls)
         # Shapes are ours to guarantee, so skip the wrapper's per-call checks: at one step
         # a call they cost more than the physics of a small batch.
         self._pool.rollout(
@@ -123,9 +147,17 @@ class BatchSimulator:
         self.close()
 
 
+def clip_controls(sim: BatchSimulator, controls: np.ndarray) -> np.ndarray:
+    """Controls clamped to the body's range: [-1, 1] for torques, [0, 1] for excitations."""
+    low, high = sim.body.control_range if sim.body is not None else (-1.0, 1.0)
+    out: np.ndarray = np.clip(controls, low, high)
+    return out
+
+
 @dataclass(frozen=True)
 class Trajectories:
-    """Open-loop results: controls (B,T,7), hand (B,T+1,3), joint angles/velocities (B,T+1,7)."""
+    """Open-loop results: controls (B,T,M), hand (B,T+1,3), the model's positions and
+    velocities (B,T+1,nq), (B,T+1,nv)."""
 
     controls: np.ndarray
     hand: np.ndarray
@@ -135,7 +167,7 @@ class Trajectories:
 
 def simulate_controls(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray) -> Trajectories:
     """Apply torque sequences open loop from the start pose; the hand from step 0 to T."""
-    controls = np.clip(controls, -1.0, 1.0)
+    controls = clip_controls(sim, controls)
     b, t, _ = controls.shape
     states = sim.run(sim.home_states(b), controls)
     start = sim.home_states(1)[0]
@@ -163,7 +195,7 @@ def reach_errors_cm(hand: np.ndarray, targets: np.ndarray, task: ReachingTask) -
 def open_loop_returns(sim: BatchSimulator, kin: HandKinematics, controls: np.ndarray, targets: np.ndarray, task: ReachingTask, gamma: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return G (eq. 2.15) of each torque sequence for its target, and both errors (cm);
     with ``gamma`` < 1 the discounted return instead (``score_open_loop``)."""
-    controls = np.clip(controls, -1.0, 1.0)
+    controls = clip_controls(sim, controls)
     states = sim.run_scratch(sim.home_states(controls.shape[0]), controls)
     return score_open_loop(sim, kin, controls, states, targets, task, gamma)
 
@@ -186,7 +218,7 @@ def score_open_loop(
     steps = (task.t_target, task.t_finish)
     scored = [states[:, i - 1] if i > 0 else np.broadcast_to(start, (b, sim.nstate)) for i in (reading_index(step, task) for step in steps)]
     s = np.concatenate(scored)
-    hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task)
+    hand, vel = hand_and_velocity(kin, s[:, sim.qpos_slice], s[:, sim.qvel_slice], task, sim.body_qvel)
     hands = (hand[:b], hand[b:])
     for k, (step, goal) in enumerate(zip(steps, (targets, task.home), strict=True)):
         term = np.sum((goal - hands[k]) ** 2, axis=-1) + task.k1 * np.sum(vel[k * b : (k + 1) * b] ** 2, axis=-1)

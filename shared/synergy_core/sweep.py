@@ -20,7 +20,7 @@ from typing import Any, Callable, cast
 import numpy as np
 
 from . import constants
-from .arm import ArmSpec
+from .bodies import body_of
 from .generalize import Simulators, SearchGroup, WarmStart, combine, replay_searches, run_searches
 from .params import SweepParams
 from .progress import Reporter
@@ -80,8 +80,8 @@ def cell_group(sources: list[ExtractionResult], lh: int, ls: int, targets: np.nd
 
 
 def _simulators(params: SweepParams) -> Simulators:
-    arm = ArmSpec.from_params(params.arm)
-    return Simulators.build(arm, ReachingTask.from_params(params.task, arm))
+    body = body_of(params.arm)
+    return Simulators.build(body, ReachingTask.from_params(params.task, body))
 
 
 def sweep_cell(

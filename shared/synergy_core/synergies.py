@@ -3,7 +3,8 @@
 Column n of X (2MT x N) stacks a+_n(0..T-1) over a-_n(0..T-1), each time-major
 (row t*M + m holds joint m at step t). X ~ W H with W (2MT x L) the synergies and
 H (L x N) their activations; any activation vector h decodes to torques
-[a+; a-] = W h, a = a+ - a-.
+[a+; a-] = W h, a = a+ - a-. Excitations (a body of muscles, ``split=False``) are
+non-negative already: X (MT x N) holds them as they are, and a = W h.
 """
 
 from __future__ import annotations
@@ -25,18 +26,28 @@ def split_actions(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(actions, 0.0), np.maximum(-actions, 0.0)
 
 
-def synergy_matrix(actions: np.ndarray) -> np.ndarray:
-    """X (2MT x N) from actions (N, T, M)."""
-    pos, neg = split_actions(np.asarray(actions, dtype=float))
+def synergy_matrix(actions: np.ndarray, split: bool = True) -> np.ndarray:
+    """X (2MT x N) from actions (N, T, M); with ``split=False`` X (MT x N) of excitations."""
+    actions = np.asarray(actions, dtype=float)
     n = actions.shape[0]
+    if not split:
+        if (actions < 0).any():
+            raise ValueError("excitations must be non-negative; signed controls need split=True")
+        out: np.ndarray = actions.reshape(n, -1).T
+        return out
+    pos, neg = split_actions(actions)
     return np.concatenate([pos.reshape(n, -1), neg.reshape(n, -1)], axis=1).T
 
 
-def decode(W: np.ndarray, h: np.ndarray, n_steps: int = constants.EPISODE_STEPS) -> np.ndarray:
-    """Torques from activations: h (..., L) -> a (..., T, M), a = a+ - a- of W h."""
+def decode(W: np.ndarray, h: np.ndarray, n_steps: int = constants.EPISODE_STEPS, split: bool = True) -> np.ndarray:
+    """Controls from activations: h (..., L) -> a (..., T, M), a = a+ - a- of W h (or W h
+    itself for excitations, ``split=False``)."""
     stacked = np.asarray(h) @ W.T
-    half = W.shape[0] // 2
-    a = stacked[..., :half] - stacked[..., half:]
+    if split:
+        half = W.shape[0] // 2
+        a = stacked[..., :half] - stacked[..., half:]
+    else:
+        a = stacked
     out: np.ndarray = a.reshape(*a.shape[:-1], n_steps, -1)
     return out
 
@@ -75,25 +86,26 @@ def fit_nmf(
     return W, model.components_
 
 
-def synergy_set(actions: np.ndarray, X: np.ndarray, n_synergies: int, max_iter: int) -> SynergySet:
+def synergy_set(actions: np.ndarray, X: np.ndarray, n_synergies: int, max_iter: int, split: bool = True) -> SynergySet:
     W, H = fit_nmf(X, n_synergies, max_iter)
-    r2 = reconstruction_r2(actions, decode(W, H.T, actions.shape[1]))
+    r2 = reconstruction_r2(actions, decode(W, H.T, actions.shape[1], split))
     return SynergySet(W=W, H=H, r2=r2)
 
 
-def r2_curve(actions: np.ndarray, max_synergies: int, max_iter: int = constants.NMF_MAX_ITER_R2) -> np.ndarray:
+def r2_curve(actions: np.ndarray, max_synergies: int, max_iter: int = constants.NMF_MAX_ITER_R2, split: bool = True) -> np.ndarray:
     """R^2 of the reconstruction for L = 1..max_synergies (index L-1)."""
-    X = synergy_matrix(actions)
-    return np.array([synergy_set(actions, X, n, max_iter).r2 for n in range(1, max_synergies + 1)])
+    X = synergy_matrix(actions, split)
+    return np.array([synergy_set(actions, X, n, max_iter, split).r2 for n in range(1, max_synergies + 1)])
 
 
-def extract_synergies(actions: np.ndarray, params: ExtractParams) -> ExtractionResult:
-    """Synergy sets for L = 1..max_synergies and the R^2 curve, from actions (N, T, M).
+def extract_synergies(actions: np.ndarray, params: ExtractParams, split: bool = True) -> ExtractionResult:
+    """Synergy sets for L = 1..max_synergies and the R^2 curve, from actions (N, T, M);
+    ``split`` as the body's control kind has it (``Body.split``).
 
     L cannot exceed N (the rank of X), so the number of trials caps max_synergies.
     """
     actions = np.asarray(actions, dtype=float)
-    X = synergy_matrix(actions)
+    X = synergy_matrix(actions, split)
     top = min(params.max_synergies, actions.shape[0])
-    sets = {n: synergy_set(actions, X, n, params.max_iter) for n in range(1, top + 1)}
-    return ExtractionResult(X=X, r2_curve=r2_curve(actions, top, params.max_iter_r2), synergies=sets)
+    sets = {n: synergy_set(actions, X, n, params.max_iter, split) for n in range(1, top + 1)}
+    return ExtractionResult(X=X, r2_curve=r2_curve(actions, top, params.max_iter_r2, split), synergies=sets)

@@ -11,19 +11,19 @@ hand read after the step (ours) or before it (the authors' mujoco-py reading).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
 from . import constants
-from .arm import ArmSpec, build_model
 from .kinematics import HandKinematics
 from .params import ArmParams, TaskParams
 from .targets import target_positions
 
-OBS_DIM = 2 * constants.N_JOINTS + 3 + 1
+if TYPE_CHECKING:
+    from .bodies import Body
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,9 @@ class ReachingTask:
     t_finish: int = constants.EPISODE_STEPS
 
     @classmethod
-    def from_params(cls, task: TaskParams, arm: ArmSpec) -> "ReachingTask":
-        home = arm.hand_home
+    def from_params(cls, task: TaskParams, body: Body) -> "ReachingTask":
+        """The task on ``body``: its targets around q_initial, the effector at the start pose."""
+        home = body.home_point
         return cls(
             targets=target_positions(task, home),
             home=home,
@@ -100,15 +101,16 @@ def step_goal(step: int, targets: np.ndarray, task: ReachingTask) -> np.ndarray 
     return None
 
 
-def hand_and_velocity(kin: HandKinematics, qpos: np.ndarray, qvel: np.ndarray, task: ReachingTask) -> tuple[np.ndarray, np.ndarray]:
-    """The hand point and the k1 term's velocity (joint or hand), batched."""
+def hand_and_velocity(kin: HandKinematics, qpos: np.ndarray, qvel: np.ndarray, task: ReachingTask, joints: slice | np.ndarray = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    """The hand point and the k1 term's velocity (the body's ``joints``, or the hand's), batched
+    over the model's positions and velocities."""
     hand = kin.hand_position(qpos)
-    vel = qvel if task.velocity_term == "joint" else kin.hand_velocity(qpos, qvel)
+    vel = qvel[:, joints] if task.velocity_term == "joint" else kin.hand_velocity(qpos, qvel)
     return hand, vel
 
 
 class ReachEnv(gym.Env):
-    """One arm, one target per episode, plain ``mj_step``: the reference the fast paths match.
+    """One body, one target per episode, plain ``mj_step``: the reference the fast paths match.
 
     ``reset(options={"target_index": i})`` picks target i; otherwise a target is drawn
     uniformly from the set with the env's RNG.
@@ -125,19 +127,22 @@ class ReachEnv(gym.Env):
         task_params = TaskParams.model_validate(task or {})
         if targets is not None:
             task_params = task_params.model_copy(update={"target_set": targets})
-        self.arm = ArmSpec.from_params(ArmParams.model_validate(arm or {}))
-        self.model = build_model(self.arm)
+        from .bodies import body_of
+
+        self.body = body_of(ArmParams.model_validate(arm or {}))
+        self.model = self.body.model
         self.data = mujoco.MjData(self.model)
-        self.kin = HandKinematics.from_model(self.model)
-        self.task = ReachingTask.from_params(task_params, self.arm)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (constants.N_JOINTS,), np.float32)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
+        self.kin = self.body.kinematics
+        self.task = ReachingTask.from_params(task_params, self.body)
+        low, high = self.body.control_range
+        self.action_space = gym.spaces.Box(low, high, (self.body.n_actions,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.body.obs_dim,), np.float32)
         self._target = self.task.targets[0]
         self._step = 0
 
     def _obs(self) -> np.ndarray:
-        d = self.data
-        out: np.ndarray = observation(d.qpos[None], d.qvel[None], self._target[None], self._step, self.task.t_finish)[0]
+        d, b = self.data, self.body
+        out: np.ndarray = observation(d.qpos[None, b.qpos_index], d.qvel[None, b.qvel_index], self._target[None], self._step, self.task.t_finish)[0]
         return out
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -147,21 +152,22 @@ class ReachEnv(gym.Env):
             index = int(self.np_random.integers(len(self.task.targets)))
         self._target = self.task.targets[index]
         mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = self.body.home_qpos
         self._step = 0
         return self._obs(), {"target_index": index}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        a = np.clip(np.asarray(action, dtype=float), *self.body.control_range)
         d = self.data
         before = (d.qpos.copy(), d.qvel.copy())
-        d.ctrl[:] = a
+        d.ctrl[:] = self.body.controls(a)
         mujoco.mj_step(self.model, d)
         self._step += 1
         goal = step_goal(self._step, self._target[None], self.task)
         hand = vel = None
         if goal is not None:
             qpos, qvel = before if self.task.hand_reading == "authors" else (d.qpos, d.qvel)
-            hand, vel = hand_and_velocity(self.kin, qpos[None], qvel[None], self.task)
+            hand, vel = hand_and_velocity(self.kin, qpos[None], qvel[None], self.task, self.body.qvel_index)
         r = float(reward(a[None], self.task, goal, hand, vel)[0])
         done = self._step >= self.task.t_finish
         return self._obs(), r, done, False, {}

@@ -15,19 +15,19 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from . import constants
-from .arm import ArmSpec, build_model
-from .kinematics import HandKinematics
+from .bodies import body_of
 from .params import ArmParams, TaskParams
 
 if TYPE_CHECKING:
     import gymnasium as gym
     from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 from .simulate import BatchSimulator
-from .task import OBS_DIM, ReachingTask, hand_and_velocity, observation, reward, step_goal
+from .task import ReachingTask, hand_and_velocity, observation, reward, step_goal
 
 
 class ReachVecEnv(VecEnv):
-    """``n_envs`` arms; each episode draws its target uniformly from the task's set.
+    """``n_envs`` bodies (``arm.body``; the authors' arm by default); each episode draws its
+    target uniformly from the task's set.
 
     With ``fixed_targets`` env i always reaches target i (n_envs == number of targets),
     as evaluation does. ``effort_on="raw"`` charges the effort term on the action as
@@ -46,11 +46,11 @@ class ReachVecEnv(VecEnv):
         fixed_targets: bool = False,
         effort_on: str = "clipped",
     ):
-        self.arm = ArmSpec.from_params(arm)
-        self.model = build_model(self.arm)
-        self.kin = HandKinematics.from_model(self.model)
-        self.task = ReachingTask.from_params(task or TaskParams(), self.arm)
-        self.sim = BatchSimulator(self.model, nthread)
+        self.body = body_of(arm)
+        self.model = self.body.model
+        self.kin = self.body.kinematics
+        self.task = ReachingTask.from_params(task or TaskParams(), self.body)
+        self.sim = BatchSimulator.of(self.body, nthread)
         self.render_mode = None
         if fixed_targets and n_envs != len(self.task.targets):
             raise ValueError(f"fixed_targets needs n_envs == {len(self.task.targets)} targets, got {n_envs}")
@@ -59,15 +59,16 @@ class ReachVecEnv(VecEnv):
             raise ValueError(f"effort_on must be 'clipped' or 'raw', got {effort_on!r}")
         self._raw_effort = effort_on == "raw"
         # "raw": SB3 clips to the action space, so a wide one lets the sampled action
-        # through to the reward; the physics still clamps the control to [-1, 1].
-        bound = constants.RAW_ACTION_BOUND if self._raw_effort else 1.0
+        # through to the reward; the physics still clamps the control to its range.
+        self._range = self.body.control_range
+        low, high = (-constants.RAW_ACTION_BOUND, constants.RAW_ACTION_BOUND) if self._raw_effort else self._range
         super().__init__(
             n_envs,
-            spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32),
-            spaces.Box(-bound, bound, (constants.N_JOINTS,), np.float32),
+            spaces.Box(-np.inf, np.inf, (self.body.obs_dim,), np.float32),
+            spaces.Box(low, high, (self.body.n_actions,), np.float32),
         )
         self._rng = np.random.default_rng(seed)
-        self._actions = np.zeros((n_envs, constants.N_JOINTS))
+        self._actions = np.zeros((n_envs, self.body.n_actions))
         self._sampled = self._actions
         self._state_out = np.empty((n_envs, 1, self.sim.nstate))
         self._start_episodes()
@@ -83,7 +84,7 @@ class ReachVecEnv(VecEnv):
 
     def _obs(self) -> np.ndarray:
         s = self._state
-        return observation(s[:, self.sim.qpos_slice], s[:, self.sim.qvel_slice], self._targets, self._step, self.task.t_finish)
+        return observation(s[:, self.sim.obs_qpos], s[:, self.sim.obs_qvel], self._targets, self._step, self.task.t_finish)
 
     def seed(self, seed: int | None = None) -> list[int | None]:
         self._rng = np.random.default_rng(seed)
@@ -98,7 +99,7 @@ class ReachVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         sampled = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        self._actions = np.clip(sampled, -1.0, 1.0)
+        self._actions = np.clip(sampled, *self._range)
         self._sampled = sampled if self._raw_effort else self._actions
 
     def step_wait(self) -> VecEnvStepReturn:
@@ -110,7 +111,7 @@ class ReachVecEnv(VecEnv):
         hand = vel = None
         if goal is not None:
             read = before if self.task.hand_reading == "authors" else after
-            hand, vel = hand_and_velocity(self.kin, read[:, self.sim.qpos_slice], read[:, self.sim.qvel_slice], self.task)
+            hand, vel = hand_and_velocity(self.kin, read[:, self.sim.qpos_slice], read[:, self.sim.qvel_slice], self.task, self.sim.body_qvel)
             if self._step == self.task.t_target:
                 self._target_error = 100 * np.linalg.norm(goal - hand, axis=-1)
         rewards = reward(self._sampled, self.task, goal, hand, vel)

@@ -263,6 +263,23 @@ class WorkerRow(Base):
     last_beat: Mapped[datetime] = mapped_column(default=utcnow, index=True)
 
 
+class StoredBody(Base):
+    """A user's body (``POST /bodies``): its declaration as given (the MJCF text with it)
+    and what the checker described of it. Jobs name it by id; the API puts the declaration
+    in their params, so a worker never reads this table."""
+
+    __tablename__ = "bodies"
+
+    id: Mapped[uuid.UUID] = _id()
+    name: Mapped[str] = mapped_column(String(64))
+    declaration: Mapped[dict[str, Any]] = mapped_column(JSON)
+    description: Mapped[dict[str, Any]] = mapped_column(JSON)
+    submitted_by: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    __table_args__ = (Index("ix_bodies_created_id", "created_at", "id"),)
+
+
 OUTPUT_TABLES: dict[str, type[_Output]] = {
     "policy": Policy,
     "evaluation": Evaluation,

@@ -83,6 +83,19 @@ class Settings(BaseSettings):
         ge=2**20,
         description="Bytes of memory one worker process may need for a step of a job (synergy_core.cost's estimate; the paper preset: about 0.7 GB); past it: 422.",
     )
+    body_check_seconds: float = Field(
+        default=20.0,
+        gt=0.0,
+        le=600.0,
+        description="Wall-clock (and CPU) seconds the child process that checks an uploaded body (POST /bodies, or one inline in a job) may take; past it: 422.",
+    )
+    body_check_memory_mb: int = Field(
+        default=1024,
+        ge=256,
+        le=65_536,
+        description="Address space (MB, RLIMIT_AS) of the child process that checks an uploaded body; a model that needs more is refused (422).",
+    )
+    body_checks: int = Field(default=2, ge=1, le=64, description="Body checks one API process runs at once; more wait for a turn.")
     max_active_jobs_per_key: int = Field(default=20, ge=1, description="Queued and running jobs one API key may have; past it: 429.")
     cors_origins: list[str] = Field(default_factory=list, description="Origins allowed for browser dashboards (CORS).")
     allowed_hosts: list[str] = Field(

@@ -20,6 +20,11 @@ from synergy_client._ops import ROUTES, RESULT_SEGMENTS
 from .conftest import Faults
 from .test_results import stored  # noqa: F401  (fixture)
 
+# A planar two-link arm: two motors, its tip a site (what `upload_body` is called with).
+TWO_LINK = """<mujoco><worldbody><body name="upper"><joint name="shoulder" axis="0 0 1"/><geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/>
+<body name="fore" pos="0.3 0 0"><joint name="elbow" axis="0 0 1"/><geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.02"/><site name="tip" pos="0.25 0 0"/></body>
+</body></worldbody><actuator><motor name="shoulder" joint="shoulder"/><motor name="elbow" joint="elbow"/></actuator></mujoco>"""
+
 # Browser pages (a dashboard) are not API operations and need no client method.
 PAGES = re.compile(r"^/(ui(/.*)?)?$")
 
@@ -57,6 +62,9 @@ def call_every_method(api: Client, ids: dict[str, uuid.UUID], tmp: Path, has_ser
     run("health")
     run("ready")
     run("workers")
+    body = run("upload_body", {"name": "two-link", "mjcf": TWO_LINK, "effector": "tip"})
+    run("body", body.id)
+    run("bodies")
     job = run("submit", "train", {"preset": "smoke"})
     run("job", job.id)
     run("jobs", kind="train")

@@ -31,7 +31,9 @@ def test_workers_are_typed_and_the_async_client_agrees(api: Client, app: Any, be
         async with AsyncClient(BASE, transport=httpx.ASGITransport(app=app), retry=FAST_RETRY) as c:
             return await c.workers()
 
-    assert asyncio.run(listed()) == [me]
+    # The worker may beat between the two reads: everything but the beat's time agrees.
+    (again,) = asyncio.run(listed())
+    assert again.model_copy(update={"last_beat": me.last_beat}) == me
 
 
 def test_wait_warns_once_when_no_worker_serves_the_queue(api: Client) -> None:

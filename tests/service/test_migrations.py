@@ -13,8 +13,8 @@ from synergy_store import migrate
 from synergy_store.db import dispose_all, get_engine
 from synergy_store.models import Base
 
-TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series", "workers", "selections"}
-HEAD = "0007"
+TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series", "workers", "selections", "bodies"}
+HEAD = "0008"
 
 
 def _tables(url: str) -> set[str]:
@@ -31,8 +31,8 @@ def check_round_trip(url: str) -> None:
     assert migrate.current(url) == HEAD
     assert TABLES <= _tables(url)
     _no_diff(url)
-    # Back to 0001: the key, series, worker and selection tables go, the rest stays; and forward again.
-    later = {"api_keys", "job_series", "workers", "selections"}
+    # Back to 0001: the key, series, worker, selection and body tables go, the rest stays; and forward again.
+    later = {"api_keys", "job_series", "workers", "selections", "bodies"}
     migrate.downgrade(url, "0001")
     assert migrate.current(url) == "0001"
     assert not later & _tables(url) and TABLES - later <= _tables(url)

@@ -26,7 +26,7 @@ from .errors import (  # noqa: E402
     Unauthorized,
     WaitTimeout,
 )
-from .models import ChildJob, Job, JobPage, JobSummary, Link, OutputLink, SeriesItem, SeriesPage, Worker, WorkerList  # noqa: E402
+from .models import Body, BodyDeclaration, BodyPage, BodySummary, ChildJob, Job, JobPage, JobSummary, Link, OutputLink, SeriesItem, SeriesPage, Worker, WorkerList  # noqa: E402
 from .results import (  # noqa: E402
     Evaluation,
     Experiment,
@@ -48,6 +48,10 @@ from .retry import Retry  # noqa: E402
 __all__ = [
     "ApiError",
     "AsyncClient",
+    "Body",
+    "BodyDeclaration",
+    "BodyPage",
+    "BodySummary",
     "ChildJob",
     "Client",
     "Conflict",

@@ -11,15 +11,16 @@ import uuid
 import warnings
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
 from urllib.parse import quote
 
 import httpx
 import numpy as np
-from pydantic import TypeAdapter
+from pydantic import BaseModel, TypeAdapter
 
 from .errors import Conflict, Forbidden, JobCancelled, JobFailed, NotFound, NoWorkerWarning, WaitTimeout
-from .models import FINISHED, Health, Job, JobPage, OutputLink, Readiness, SeriesItem, SeriesPage, Worker, WorkerList
+from .models import FINISHED, Body, BodyPage, BodySummary, Health, Job, JobPage, OutputLink, Readiness, SeriesItem, SeriesPage, Worker, WorkerList
 from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Selection, Sweep, Synergies, SynergySet
 
 T = TypeVar("T")
@@ -45,6 +46,9 @@ ROUTES: dict[tuple[str, str], TypeAdapter[Any] | None] = {
     ("POST", "/jobs/{}/cancel"): TypeAdapter(Job),
     ("GET", "/jobs/{}/series"): TypeAdapter(SeriesPage),
     ("GET", "/workers"): TypeAdapter(WorkerList),
+    ("POST", "/bodies"): TypeAdapter(Body),
+    ("GET", "/bodies"): TypeAdapter(BodyPage),
+    ("GET", "/bodies/{}"): TypeAdapter(Body),
     ("GET", "/policies/{}/download"): None,
     ("GET", "/paper"): TypeAdapter(Paper),
     **{("GET", f"/{seg}/{{}}"): TypeAdapter(model) for seg, model in RESULT_SEGMENTS.items()},
@@ -175,6 +179,42 @@ def poll_job(job_id: Any, wait: float, etag: str | None) -> Op[tuple[Job | None,
 def workers() -> Op[list[Worker]]:
     listed: WorkerList = yield from get("/workers")
     return list(listed.items)
+
+
+def upload_body(declaration: dict[str, Any]) -> Op[Body]:
+    # Not repeated after a lost answer: a second upload would store a second body.
+    call = Call("POST", "/bodies", body=declaration, idempotent=False)
+    return parse(call, (yield call))
+
+
+def body(body_id: Any) -> Op[Body]:
+    return (yield from get("/bodies/{}", body_id.id if isinstance(body_id, BodySummary) else body_id))
+
+
+def bodies(limit: int | None) -> Op[None]:
+    cursor = None
+    while True:
+        page: BodyPage = yield from get("/bodies", limit=limit, cursor=cursor)
+        for item in page.items:
+            yield Emit(item)
+        if page.next_cursor is None:
+            return
+        cursor = str(page.next_cursor)
+
+
+def body_declaration(declaration: Any, fields: dict[str, Any]) -> dict[str, Any]:
+    """The JSON of ``POST /bodies`` from a declaration (a dict or a ``BodyDeclaration``), an
+    MJCF text, or the path of an MJCF file; ``fields`` (``name``, ``effector``, ...) add
+    to it or override it. A file's name (without ``.xml``) is the body's name by default."""
+    given = {k: v for k, v in fields.items() if v is not None}
+    if isinstance(declaration, BaseModel):
+        declaration = declaration.model_dump(exclude_none=True)
+    if isinstance(declaration, dict):
+        return {**declaration, **given}
+    if isinstance(declaration, str) and declaration.lstrip().startswith("<"):
+        return {"mjcf": declaration, **given}
+    path = Path(declaration)
+    return {"name": path.stem, "mjcf": path.read_text(encoding="utf-8"), **given}
 
 
 def unserved(job: Job) -> Op[bool]:

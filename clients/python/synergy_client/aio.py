@@ -4,6 +4,7 @@ iterators. Both clients drive the same operations (``_ops``)."""
 from __future__ import annotations
 
 import asyncio
+import os
 from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -16,7 +17,7 @@ from ._driver import DEFAULT_TIMEOUT, default_headers, not_a_stream, outcome, re
 from ._ops import Call, Emit
 from .client import _write
 from .errors import ApiError
-from .models import Health, Job, JobSummary, Readiness, SeriesItem, Worker
+from .models import Body, BodyDeclaration, BodySummary, Health, Job, JobSummary, Readiness, SeriesItem, Worker
 from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Selection, Sweep, Synergies, SynergySet
 from .retry import Retry
 
@@ -55,6 +56,26 @@ class AsyncClient:
 
     async def workers(self) -> list[Worker]:
         return await self._run(_ops.workers())
+
+    async def upload_body(
+        self,
+        declaration: dict[str, Any] | BodyDeclaration | str | os.PathLike[str],
+        *,
+        name: str | None = None,
+        effector: str | None = None,
+        actuators: list[str] | None = None,
+        joints: list[str] | None = None,
+        home: list[float] | None = None,
+        control: str | None = None,
+    ) -> Body:
+        fields = {"name": name, "effector": effector, "actuators": actuators, "joints": joints, "home": home, "control": control}
+        return await self._run(_ops.upload_body(_ops.body_declaration(declaration, fields)))
+
+    async def body(self, body_id: Any) -> Body:
+        return await self._run(_ops.body(body_id))
+
+    def bodies(self, limit: int | None = None) -> AsyncIterator[BodySummary]:
+        return self._stream(_ops.bodies(limit))
 
     async def submit(self, kind: str, params: dict[str, Any] | None = None, idempotency_key: str | None = None) -> Job:
         return await self._run(_ops.submit(kind, params, idempotency_key))

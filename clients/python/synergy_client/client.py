@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -14,7 +15,7 @@ from . import _ops
 from ._driver import DEFAULT_TIMEOUT, default_headers, not_a_stream, outcome, request_kwargs, retry_after, step
 from ._ops import Call, Emit
 from .errors import ApiError
-from .models import Health, Job, JobSummary, Readiness, SeriesItem, Worker
+from .models import Body, BodyDeclaration, BodySummary, Health, Job, JobSummary, Readiness, SeriesItem, Worker
 from .results import Evaluation, Experiment, Figure, Generalization, Paper, Policy, Selection, Sweep, Synergies, SynergySet
 from .retry import Retry
 
@@ -58,6 +59,37 @@ class Client:
     def workers(self) -> list[Worker]:
         """The live workers (``GET /workers``): each one's queues, concurrency and the job it runs."""
         return self._run(_ops.workers())
+
+    # --- bodies ---------------------------------------------------------------------------
+
+    def upload_body(
+        self,
+        declaration: dict[str, Any] | BodyDeclaration | str | os.PathLike[str],
+        *,
+        name: str | None = None,
+        effector: str | None = None,
+        actuators: list[str] | None = None,
+        joints: list[str] | None = None,
+        home: list[float] | None = None,
+        control: str | None = None,
+    ) -> Body:
+        """Check a body of one's own and store it (``POST /bodies``); returns what the check
+        found (its actuators, joints, effector, ``home_point``). ``declaration`` is a
+        declaration (a dict with ``name``, ``mjcf``, ``effector``, ...), an MJCF text, or the
+        path of an MJCF file (its name is the body's unless ``name`` is given); the keyword
+        arguments add to it. A model the service refuses raises ``InvalidRequest`` with
+        its message. Not retried after a lost answer (it would store the body twice).
+        Jobs name the body by id: ``client.submit("train", {"arm": {"body": str(body.id)}})``."""
+        fields = {"name": name, "effector": effector, "actuators": actuators, "joints": joints, "home": home, "control": control}
+        return self._run(_ops.upload_body(_ops.body_declaration(declaration, fields)))
+
+    def body(self, body_id: Any) -> Body:
+        """A stored body: what its check found, and its declaration (the MJCF text with it)."""
+        return self._run(_ops.body(body_id))
+
+    def bodies(self, limit: int | None = None) -> Iterator[BodySummary]:
+        """Every stored body, newest first, page after page (``limit`` is the page size)."""
+        return self._stream(_ops.bodies(limit))
 
     # --- jobs -----------------------------------------------------------------------------
 

@@ -115,3 +115,45 @@ class Worker(Model):
 class WorkerList(Model):
     items: list[Worker]
     heartbeat_seconds: float
+
+
+class BodyDeclaration(Model):
+    """A body of one's own, as uploaded: the MJCF text and the parts of it the method uses."""
+
+    name: str
+    mjcf: str
+    effector: str
+    actuators: list[str] | None = None
+    joints: list[str] | None = None
+    home: list[float] | None = None
+    control: Literal["signed", "excitation"] | None = None
+
+
+class BodySummary(Model):
+    """A stored body (``POST /bodies``) and what the service's check of it found; a job
+    names it by id wherever it takes a body (``{"arm": {"body": str(body.id)}}``)."""
+
+    id: uuid.UUID
+    url: str
+    name: str
+    created_at: datetime
+    control: Literal["signed", "excitation"]
+    actuators: list[str]
+    joints: list[str]
+    effector: str
+    home: list[float]
+    home_point: list[float]
+    n_bodies: int | None = None
+    n_joints_in_model: int | None = None
+    mass_kg: float | None = None
+    timestep: float | None = None
+    other_joints: list[str] = Field(default_factory=list)
+
+
+class Body(BodySummary):
+    declaration: BodyDeclaration
+
+
+class BodyPage(Model):
+    items: list[BodySummary]
+    next_cursor: uuid.UUID | None

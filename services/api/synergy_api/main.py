@@ -16,6 +16,7 @@ from synergy_store.settings import Settings, get_settings
 
 from . import errors, health
 from .auth import authorize
+from .bodies.endpoints import router as bodies_router
 from .errors import error_responses
 from .jobs.endpoints import router as jobs_router
 from .jobs.reads import FastJobRead
@@ -65,6 +66,7 @@ def create_app(settings: Settings | None = None, celery: Any = None) -> FastAPI:
     app.include_router(jobs_router, dependencies=guard, responses=refusals)
     app.include_router(results_router, dependencies=guard, responses=refusals)
     app.include_router(workers_router, dependencies=guard, responses=refusals)
+    app.include_router(bodies_router, dependencies=guard, responses=refusals)
     ui.install(app)  # the dashboard's pages hold no data: they need no key
     return app
 

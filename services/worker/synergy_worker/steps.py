@@ -100,6 +100,7 @@ def evaluate(ctx: JobContext) -> Writer:
 
 def extract(ctx: JobContext) -> Writer:
     """Synergies from a policy's trials on its own (or the given) targets and arm."""
+    from synergy_core.bodies import body_of
     from synergy_core.evaluation import evaluate_policy
     from synergy_core.synergies import extract_synergies
 
@@ -113,7 +114,7 @@ def extract(ctx: JobContext) -> Writer:
     ev = evaluate_policy(handle, task, arm)
     ctx.reporter.check()
     ctx.reporter(0.3, "NMF on the action matrix")
-    result = extract_synergies(ev.actions, p)
+    result = extract_synergies(ev.actions, p, body_of(arm).split)
 
     def write(s: Session) -> None:
         ev_row = outputs.save_evaluation(s, ctx.job_id, ev, row.id, arm.model_dump(mode="json"), task.model_dump(mode="json"))

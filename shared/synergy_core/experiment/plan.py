@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Literal, cast
 
 from .. import budgets, constants
+from ..bodies import body_of
 from ..params import ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TargetSetName, TaskParams, TrainParams
 from ..training.shipped import shipped_policy_path
 
@@ -96,12 +97,16 @@ class ExperimentPlan:
 
 
 def experiment_arm(params: ExperimentParams, name: ArmName = "original") -> ArmParams:
-    return ArmParams(name=name, geometry=params.arm_geometry or constants.DEFAULT_ARM_GEOMETRY)
+    return ArmParams(name=name, geometry=params.arm_geometry or constants.DEFAULT_ARM_GEOMETRY, body=params.body)
 
 
 def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     preset = EXPERIMENT_PRESETS[params.preset]
     transfer = preset.arm_transfer if params.arm_transfer is None else params.arm_transfer
+    if not body_of(experiment_arm(params)).link_lengths:  # no shorter or longer version of it
+        if params.arm_transfer:
+            raise ValueError("arm_transfer: the shorter and longer arms are the authors' skeleton's (table 4); this body has its own geometry")
+        transfer = False
     if transfer == "if shipped":
         transfer = all(shipped_policy_path(TrainParams(arm=experiment_arm(params, arm), task=TaskParams(target_set=s))) for arm in TRANSFER_ARMS for s in TRAINED_SETS)
     arms = cast("list[ArmName]", ["original"] + (list(TRANSFER_ARMS) if transfer else []))

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .. import figures
-from ..arm import ArmSpec
+from ..bodies import body_of
 from ..generalize import Simulators, combine
 from ..params import TaskParams
 from ..results import EvaluationResult, ExtractionResult, GeneralizationResult, SweepResult
@@ -46,7 +46,8 @@ def make_figures(
     rows: list[dict[str, Any]],
 ) -> dict[str, bytes]:
     """Every figure of the experiment, by file stem: {name: PNG bytes}."""
-    home = ArmSpec().hand_home
+    body = body_of(plan.arm())
+    home = body.home_point
     pngs: dict[str, bytes] = {}
     curves = {k: s.get("learning_curve", []) for k, s in sidecars.items() if s.get("learning_curve")}
     if curves:
@@ -55,7 +56,7 @@ def make_figures(
     for source in TRAINED_SETS:
         ex = extractions[source]
         n = min(SHOWN_SYNERGIES[source], max(ex.synergies))
-        pngs[f"synergies_{source}_L{n}"] = figures.synergy_waveforms_png(ex.synergies[n].W, f"{source} policy: {n} synergies")
+        pngs[f"synergies_{source}_L{n}"] = figures.synergy_waveforms_png(ex.synergies[n].W, f"{source} policy: {n} synergies", joint_names=body.labels, split=body.split)
         pngs[f"activity_{source}_L{n}"] = figures.activity_vs_direction_png(ex.synergies[n].H, f"{source} policy: synergy activity")
         pngs[f"trajectories_32_{source}"] = figures.hand_trajectories_png(directions32[source].hand, directions32[source].targets, home, f"{source} policy, 32 directions")
         pngs[f"trajectories_policy_{source}"] = figures.hand_trajectories_sets_png(
@@ -86,9 +87,9 @@ def write_figures(directory: Path, pngs: dict[str, bytes]) -> list[Path]:
 def _cma_progress(plan: ExperimentPlan, extractions: dict[str, ExtractionResult], searched: GeneralizationResult) -> bytes:
     gp = plan.progress_params()
     W = combine([extractions[r.source].repertory(r.n_synergies) for r in gp.repertories])
-    arm = ArmSpec.from_params(plan.arm())
-    sims = Simulators.build(arm, ReachingTask.from_params(TaskParams(target_set="frontal"), arm))
+    body = body_of(plan.arm())
+    sims = Simulators.build(body, ReachingTask.from_params(TaskParams(target_set="frontal"), body))
     try:
-        return figures.cma_progress_png(searched, W, lambda torques: simulate_controls(sims.sim, sims.kin, torques).hand, (0, 2), home=arm.hand_home)
+        return figures.cma_progress_png(searched, W, lambda torques: simulate_controls(sims.sim, sims.kin, torques).hand, (0, 2), home=body.home_point, split=body.split)
     finally:
         sims.close()

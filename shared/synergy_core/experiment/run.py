@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .. import constants
+from ..bodies import body_of
 from ..evaluation import evaluate_policy
 from ..generalize import generalize
 from ..params import ExperimentParams, ExtractParams, SweepParams
@@ -96,7 +97,7 @@ def _mean_per_cell(a: np.ndarray) -> np.ndarray:
 
 def extract_from(handle: PolicyHandle, params: ExtractParams) -> ExtractionResult:
     """Synergies of a policy from its 8 trials on its own learned targets."""
-    return extract_synergies(evaluate_policy(handle).actions, params)
+    return extract_synergies(evaluate_policy(handle).actions, params, body_of(handle.train_params.arm).split)
 
 
 def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | None = None) -> dict[str, Any]:

@@ -50,11 +50,12 @@ def snapshot_hands(
     targets: Sequence[int],
     repeat: int,
     snaps: Sequence[int],
+    split: bool = True,
 ) -> np.ndarray:
     """Hand paths (K, S, T+1, 3) of the CMA mean at snapshot indices ``snaps`` for the given targets."""
     h = np.asarray(result.mean_snapshots)[repeat][np.ix_(list(targets), list(snaps))]  # (K, S, L')
     k, s, n_syn = h.shape
-    torques = np.clip(decode(W, h.reshape(k * s, n_syn)), -1.0, 1.0)
+    torques = np.clip(decode(W, h.reshape(k * s, n_syn), split=split), -1.0, 1.0)
     hand = np.asarray(simulate_hand(torques), dtype=float)
     return hand.reshape(k, s, *hand.shape[1:])
 
@@ -72,6 +73,7 @@ def cma_progress_png(
     view: str = "3d",
     t_target: int | None = constants.TARGET_STEP,
     title: str = "CMA-ES progress",
+    split: bool = True,
 ) -> bytes:
     """Left: best-sample target error (cm, log) and return per generation, median and bands
     over every repeat x target. Right, one panel per index in ``targets_to_show``: the hand
@@ -80,7 +82,8 @@ def cma_progress_png(
 
     ``W`` (2MT, L') is the repertory the search used; ``simulate_hand(torques (B,T,7)) ->
     hand (B,T+1,3)`` runs them (e.g. ``simulate_controls(sims.sim, sims.kin, a).hand``).
-    ``view`` is "3d" or "plane" (2-D, on the plane the targets span).
+    ``view`` is "3d" or "plane" (2-D, on the plane the targets span); ``split`` as the
+    body's controls (``synergies.decode``).
     """
     if view not in ("3d", "plane"):
         raise ValueError(f"view must be '3d' or 'plane', got {view!r}")
@@ -119,7 +122,7 @@ def cma_progress_png(
 
     cmap = colormaps["plasma"]
     norm = LogNorm(min(wanted), max(wanted)) if len(wanted) > 1 and min(wanted) > 0 else Normalize(0, max(wanted or [1]))
-    hands = snapshot_hands(result, W, simulate_hand, shown, repeat, snap_idx) if shown and snap_idx else None
+    hands = snapshot_hands(result, W, simulate_hand, shown, repeat, snap_idx, split) if shown and snap_idx else None
     i, j = plane_axes(targets)
     for c, n in enumerate(shown):
         if view == "3d":

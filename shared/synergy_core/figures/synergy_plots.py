@@ -1,4 +1,5 @@
-"""Synergy waveforms (a+ and a- per joint over time) and activation vs target direction."""
+"""Synergy waveforms (a+ and a- per joint, or the excitation per muscle, over time) and
+activation vs target direction."""
 
 from __future__ import annotations
 
@@ -16,11 +17,16 @@ if TYPE_CHECKING:
 POSITIVE, NEGATIVE = "tab:red", "tab:blue"
 
 
-def split_synergy(W: np.ndarray, n_joints: int = constants.N_JOINTS) -> tuple[np.ndarray, np.ndarray]:
-    """W (2MT, L) -> a+ (L, T, M) and a- (L, T, M): rows t*M + m, a+ block then a- block."""
+def split_synergy(W: np.ndarray, n_joints: int = constants.N_JOINTS, split: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """W (2MT, L) -> a+ (L, T, M) and a- (L, T, M): rows t*M + m, a+ block then a- block.
+    Excitations (``split=False``): W (MT, L) -> the excitations (L, T, M) and zeros."""
     W = np.asarray(W, dtype=float)
-    if W.ndim != 2 or W.shape[0] % (2 * n_joints):
-        raise ValueError(f"W must be (2*T*{n_joints}, L), got {W.shape}")
+    blocks = 2 if split else 1
+    if W.ndim != 2 or W.shape[0] % (blocks * n_joints):
+        raise ValueError(f"W must be ({blocks}*T*{n_joints}, L), got {W.shape}")
+    if not split:
+        excitation = W.T.reshape(-1, W.shape[0] // n_joints, n_joints)
+        return excitation, np.zeros_like(excitation)
     half = W.shape[0] // 2
     t = half // n_joints
     pos = W[:half].T.reshape(-1, t, n_joints)
@@ -39,11 +45,13 @@ def synergy_waveforms_png(
     *,
     dt: float = constants.CONTROL_DT,
     joint_names: tuple[str, ...] = constants.JOINT_NAMES,
+    split: bool = True,
 ) -> bytes:
-    """A grid: one column per synergy, one row per joint; in each panel the positive part
-    a+ (up, red) and the negative part a- (drawn downward, blue) over time. One y-scale
-    for all panels, so amplitudes compare across synergies and joints."""
-    pos, neg = split_synergy(W, len(joint_names))
+    """A grid: one column per synergy, one row per joint (``joint_names``: the body's
+    labels); in each panel the positive part a+ (up, red) and the negative part a- (drawn
+    downward, blue) over time, or for excitations (``split=False``) the excitation alone.
+    One y-scale for all panels, so amplitudes compare across synergies and joints."""
+    pos, neg = split_synergy(W, len(joint_names), split)
     n_syn, t, m = pos.shape
     if n_syn == 0:
         fig = new_figure(4, 2)
@@ -58,15 +66,16 @@ def synergy_waveforms_png(
     fig.subplots_adjust(left=1.15 / width, right=1 - 0.15 / width, bottom=0.8 / height, top=1 - 0.55 / height, wspace=0.12, hspace=0.18)
     # Limits set per panel, not shared: sharing 56 axes costs seconds in sibling bookkeeping.
     axes = np.asarray(fig.subplots(m, n_syn, squeeze=False))
-    xlim, ylim = (0.0, t * dt), (-1.08 * peak, 1.08 * peak)
+    xlim, ylim = (0.0, t * dt), (-1.08 * peak if split else 0.0, 1.08 * peak)
     # Few fixed ticks: tick objects are most of the drawing time here.
     r = float(f"{peak:.1g}") if float(f"{peak:.1g}") <= peak else peak
-    xticks, yticks = [0.0, t * dt / 2], [-r, 0.0, r]
+    xticks, yticks = [0.0, t * dt / 2], [-r, 0.0, r] if split else [0.0, r]
     for l in range(n_syn):
         for j in range(m):
             ax = axes[j, l]
             ax.fill_between(time, 0, pos[l, :, j], fc=POSITIVE, ec=POSITIVE, alpha=0.6, lw=0.5)
-            ax.fill_between(time, 0, -neg[l, :, j], fc=NEGATIVE, ec=NEGATIVE, alpha=0.6, lw=0.5)
+            if split:
+                ax.fill_between(time, 0, -neg[l, :, j], fc=NEGATIVE, ec=NEGATIVE, alpha=0.6, lw=0.5)
             ax.grid(False)
             ax.set_xticks(xticks, [f"{x:g}" for x in xticks])
             ax.set_yticks(yticks)
@@ -81,13 +90,8 @@ def synergy_waveforms_png(
                 ax.set_xlabel("time (s)", fontsize=7)
     from matplotlib.patches import Patch
 
-    fig.legend(
-        [Patch(color=POSITIVE, alpha=0.6), Patch(color=NEGATIVE, alpha=0.6)],
-        ["positive part a⁺", "negative part a⁻ (drawn as −a⁻)"],
-        loc="lower center",
-        ncols=2,
-        frameon=False,
-    )
+    parts = [(POSITIVE, "positive part a⁺"), (NEGATIVE, "negative part a⁻ (drawn as −a⁻)")] if split else [(POSITIVE, "excitation")]
+    fig.legend([Patch(color=c, alpha=0.6) for c, _ in parts], [label for _, label in parts], loc="lower center", ncols=len(parts), frameon=False)
     fig.suptitle(f"{title}  (L = {n_syn}; columns of W, shared scale)")
     return to_png(fig)
 

@@ -25,7 +25,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from .. import constants
-from ..arm import ArmSpec
+from ..bodies import Body, body_of
 from ..params import TrainParams, recorded_train_params
 from ..ppo_presets import PPOHyperparams
 from ..results import weights_of
@@ -37,14 +37,14 @@ if TYPE_CHECKING:
 QVEL_SCALE = 2.0
 
 
-def obs_scaling(arm: ArmSpec) -> dict[str, list[float]]:
+def obs_scaling(body: Body) -> dict[str, list[float]]:
     """Offset and scale per observation entry: (s - offset) / scale is of order 1.
 
     theta in rad is already O(1); theta_dot / QVEL_SCALE; (q_target - q_initial) / l;
     phi in [0, 1] -> [-1, 1].
     """
-    n = constants.N_JOINTS
-    offset = [0.0] * (2 * n) + [float(x) for x in arm.hand_home] + [0.5]
+    n = body.n_joints
+    offset = [0.0] * (2 * n) + [float(x) for x in body.home_point] + [0.5]
     scale = [1.0] * n + [QVEL_SCALE] * n + [constants.TARGET_RADIUS] * 3 + [0.5]
     return {"offset": offset, "scale": scale}
 
@@ -132,9 +132,9 @@ def _policy_kwargs(hp: PPOHyperparams, scaling: dict[str, list[float]] | None, o
     return kwargs
 
 
-def policy_kwargs(hp: PPOHyperparams, arm: ArmSpec) -> dict[str, Any]:
+def policy_kwargs(hp: PPOHyperparams, body: Body) -> dict[str, Any]:
     """SB3 ``policy_kwargs`` for the resolved hyperparameters."""
-    return _policy_kwargs(hp, obs_scaling(arm), hp.ortho_init)
+    return _policy_kwargs(hp, obs_scaling(body), hp.ortho_init)
 
 
 def sb3_custom_objects(hp: PPOHyperparams | None = None) -> dict[str, Any]:
@@ -147,16 +147,22 @@ def sb3_custom_objects(hp: PPOHyperparams | None = None) -> dict[str, Any]:
 
 @dataclass
 class PolicyHandle:
-    """A trained policy ready to act: ``predict`` gives the mean action a(s), clipped."""
+    """A trained policy ready to act: ``predict`` gives the mean action a(s), clipped to its
+    body's control range."""
 
     model: ActorCriticPolicy
     config: dict[str, Any]
 
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        """Actions (B, 7) in control units for observations (B, 18); the mean by default."""
+        """Actions (B, M) in control units for observations (B, S); the mean by default."""
         actions, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=deterministic)
-        out: np.ndarray = np.clip(actions, -1.0, 1.0)
+        out: np.ndarray = np.clip(actions, *self.body.control_range)
         return out
+
+    @property
+    def body(self) -> Body:
+        """The body the policy was trained on."""
+        return body_of(self.train_params.arm)
 
     @property
     def train_params(self) -> TrainParams:
@@ -175,13 +181,14 @@ def load_weights(weights: bytes) -> dict[str, th.Tensor]:
 def _network(config: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box, dict[str, Any]]:
     """The observation and action spaces and the SB3 ``policy_kwargs`` a config describes."""
     hp, scaling = PPOHyperparams.from_record(config["hyperparams"]), config["obs_scaling"]
-    n_obs = len(scaling["offset"]) if scaling else 2 * constants.N_JOINTS + 4  # s = [theta, theta_dot, q_target, phi]
+    body = body_of(recorded_train_params(config["params"]).arm)
+    n_obs = len(scaling["offset"]) if scaling else body.obs_dim
     scaling = {"offset": scaling["offset"], "scale": scaling["scale"]} if scaling else None
     kwargs = _policy_kwargs(hp, scaling, ortho_init=False)  # no init: the weights are loaded next
-    # Actions leave predict() clipped to [-1, 1] (the control range) whatever the training
-    # space was, so the space here only has to hold that range.
+    # Actions leave predict() clipped to the control range whatever the training space
+    # was, so the space here only has to hold that range.
     obs_space = gym.spaces.Box(-np.inf, np.inf, (n_obs,), dtype=np.float32)
-    act_space = gym.spaces.Box(-1.0, 1.0, (constants.N_JOINTS,), dtype=np.float32)
+    act_space = gym.spaces.Box(*body.control_range, (body.n_actions,), dtype=np.float32)
     return obs_space, act_space, kwargs
 
 

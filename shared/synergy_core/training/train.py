@@ -22,7 +22,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
-from ..arm import ArmSpec
+from ..bodies import body_of
 from ..evaluation import evaluate_policy
 from ..params import TrainParams, recorded_train_params
 from ..ppo_presets import PPOHyperparams, resolve
@@ -79,7 +79,7 @@ def build_ppo(params: TrainParams, hp: PPOHyperparams, env: VecEnv) -> PPO:
         env,
         learning_rate=schedules["learning_rate"],
         clip_range=schedules["clip_range"],
-        policy_kwargs=policy_kwargs(hp, ArmSpec.from_params(params.arm)),
+        policy_kwargs=policy_kwargs(hp, body_of(params.arm)),
         seed=params.seed,
         device="cpu",
         verbose=0,
@@ -145,7 +145,7 @@ def train_config(params: TrainParams, hp: PPOHyperparams) -> dict[str, Any]:
     return {
         "params": params.model_dump(mode="json"),
         "hyperparams": hp.record(),
-        "obs_scaling": policy_kwargs(hp, ArmSpec.from_params(params.arm)).get("features_extractor_kwargs"),
+        "obs_scaling": policy_kwargs(hp, body_of(params.arm)).get("features_extractor_kwargs"),
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
     }
 

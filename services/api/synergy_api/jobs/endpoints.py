@@ -6,19 +6,20 @@ import asyncio
 import hashlib
 import time
 import uuid
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from anyio import to_thread
 from fastapi import APIRouter, Body, Depends, Header, Query, Request, Response
-from fastapi.exceptions import RequestValidationError
-from pydantic import TypeAdapter, ValidationError
+from pydantic import TypeAdapter
 
 from synergy_store.models import FINISHED
 
 from .. import auth
+from ..bodies import service as bodies
 from ..deps import CeleryDep, ReadSession, SettingsDep, WriteSessions
 from ..errors import error_responses
 from ..links import link, output_links
+from ..strict import strict_json
 from . import admission, reads, series, service
 from .schemas import SUBMIT_DESCRIPTION, SUBMIT_EXAMPLES, JobCreate, JobKind, JobOut, JobPage, JobStatus
 
@@ -38,9 +39,9 @@ SUBMIT_ERRORS = error_responses(
     429,
     descriptions={
         403: "A cross-origin POST (an origin neither the API's own nor in SYNERGY_CORS_ORIGINS)",
-        404: "An id in `params` names no output, nor a finished job that made one; `message` names the field",
+        404: "An id in `params` names no output, nor a finished job that made one, nor a stored body (POST /bodies); `message` names the field",
         409: "Idempotency-Key already used with another body",
-        422: "Invalid input, or a job over SYNERGY_MAX_JOB_COST; `message` names the field and the bound",
+        422: "Invalid input, a job over SYNERGY_MAX_JOB_COST, or a body declared inline that its check refuses; `message` names the field and the bound",
     },
 )
 LOCATION = {"Location": {"description": "`/jobs/{id}` of the job", "schema": {"type": "string"}}}
@@ -48,24 +49,7 @@ JOB_LINKS = {"job": link("/jobs/{job_id}", "Watch the job", job_id="$response.bo
 ETAG = {"ETag": {"description": "The job's current version; send it back in If-None-Match", "schema": {"type": "string"}}}
 
 
-_STRICT_BODY: TypeAdapter[Any] = TypeAdapter(JobCreate)
-
-
-async def strict_json_types(request: Request) -> None:
-    """The body's JSON types as the schema states them: pydantic's lax mode, which validates
-    the route's body, would also take 0 for false or "5" for 5. JSON Schema counts 10.0 as
-    an integer, so strict mode's refusal of it is not kept."""
-    try:
-        _STRICT_BODY.validate_json(await request.body(), strict=True)
-    except ValidationError as e:
-        refused = [err for err in e.errors() if not _integral_float(err)]
-        if refused:
-            raise RequestValidationError([{**err, "loc": ("body", *err["loc"])} for err in refused]) from None
-
-
-def _integral_float(err: Any) -> bool:
-    value = err.get("input")
-    return err["type"] == "int_type" and isinstance(value, float) and value.is_integer()
+strict_json_types = strict_json(TypeAdapter(JobCreate))
 
 
 @router.post(
@@ -87,7 +71,8 @@ def submit_job(
     idempotency_key: Annotated[str | None, Header(max_length=255, description="Same key and body: the same job.")] = None,
 ) -> JobOut:
     admission.check_cost(body.kind, body.params, settings)
-    params = body.params.model_dump(mode="json")
+    # A stored body's id becomes its declaration; a declaration given inline is checked.
+    params = bodies.resolve_params(session, body.kind, body.params, settings)
     job, created = service.submit(writer, celery, body.kind, params, idempotency_key, getattr(request.state, "api_key", None), settings)
     response.headers["Location"] = f"/jobs/{job.id}"
     if not created:

@@ -40,6 +40,16 @@ def job_page(request: Request, job_id: uuid.UUID) -> HTMLResponse:
     return templates.TemplateResponse(request, "job.html", {"static": STATIC, "title": f"job {str(job_id)[:8]}", "job_id": str(job_id), "auth_required": _auth_required(request)})
 
 
+@router.get("/ui/bodies", response_class=HTMLResponse)
+def bodies_page(request: Request) -> HTMLResponse:
+    return templates.TemplateResponse(request, "bodies.html", {"static": STATIC, "title": "bodies", "auth_required": _auth_required(request)})
+
+
+@router.get("/ui/bodies/{body_id}", response_class=HTMLResponse)
+def body_page(request: Request, body_id: uuid.UUID) -> HTMLResponse:
+    return templates.TemplateResponse(request, "body.html", {"static": STATIC, "title": f"body {str(body_id)[:8]}", "body_id": str(body_id), "auth_required": _auth_required(request)})
+
+
 def _auth_required(request: Request) -> bool:
     """Whether the API asks for keys: the pages' copyable snippets carry the header only then."""
     return bool(request.app.state.settings.auth_required)
