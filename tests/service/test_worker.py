@@ -142,13 +142,16 @@ def test_a_real_divergence_fails_the_job_readably_and_the_worker_runs_the_next(
     No request parameter can do this (torques are clipped, link lengths bounded), hence the
     patched gear table; tests/integration/test_physics_blowup.py gets a blow-up from a
     stored input instead, with nothing patched."""
-    from synergy_core import constants
+    from synergy_core import bodies, constants
 
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working folder
     body = {"kind": "generalize", "params": {"repertories": [{"source": synergies[0], "n_synergies": 2}], "cma": CMA}}
+    # Bodies are built once per params and kept: build the patched arm, then forget it.
+    bodies._body.cache_clear()
     with monkeypatch.context() as m:
         m.setattr(constants, "MOTOR_GEARS", tuple(g * 1e9 for g in constants.MOTOR_GEARS))
         bad = wait_for(client, client.post("/jobs", json=body).json()["id"])
+    bodies._body.cache_clear()
     assert bad["status"] == "failed" and bad["outputs"] == [], bad
     assert bad["error"].startswith("PhysicsError: the simulation diverged") and "Traceback" not in bad["error"]
     assert "QACC" in (tmp_path / "MUJOCO_LOG.TXT").read_text()  # MuJoCo's own report of the runaway
