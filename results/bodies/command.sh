@@ -5,7 +5,8 @@
 # under the converged rule, no arm transfer (the question here is the body, not its size).
 #   sh results/bodies/command.sh train BODY     the two policies side by side, one torch thread each
 #   sh results/bodies/command.sh analyse BODY   synergies, maps, table 3 and figures from them
-# Both resume: a training from its checkpoints, the maps from their saved cells.
+#   sh results/bodies/command.sh report BODY    the same from the map cells saved so far (the others blank)
+# All resume: a training from its checkpoints, the maps from their saved cells.
 set -e
 export OPENBLAS_NUM_THREADS=1
 step=$1; body=$2; out=results/bodies/$body
@@ -21,10 +22,11 @@ train)
   done
   wait
   tail -n 1 $out/horizontal.log $out/sagittal.log;;
-analyse)
+analyse|report)
+  extra=""; [ $step = report ] && extra='"saved_cells_only": true, '
   $S experiment run --preset fast --seed 0 --body $body --out $out \
     --horizontal-policy $out/horizontal/policy.zip --sagittal-policy $out/sagittal/policy.zip \
-    --params '{"arm_transfer": false, "sweep_sets": ["frontal", "upper"]}' 2>&1 | tr '\r' '\n' | grep -v '%|' > $out/experiment.log
+    --params "{$extra\"arm_transfer\": false, \"sweep_sets\": [\"frontal\", \"upper\"]}" 2>&1 | tr '\r' '\n' | grep -v '%|' > $out/experiment.log
   tail -n 20 $out/experiment.log;;
-*) echo "usage: $0 train|analyse BODY" >&2; exit 2;;
+*) echo "usage: $0 train|analyse|report BODY" >&2; exit 2;;
 esac
