@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass
+from functools import cached_property
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -159,9 +160,9 @@ class PolicyHandle:
         out: np.ndarray = np.clip(actions, *self.body.control_range)
         return out
 
-    @property
+    @cached_property
     def body(self) -> Body:
-        """The body the policy was trained on."""
+        """The body the policy was trained on (resolved once: ``predict`` runs every step)."""
         return body_of(self.train_params.arm)
 
     @property
