@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from synergy_cli import main
 from synergy_core import constants
 from synergy_core.arm import ASSET_PATH, ArmSpec
 from synergy_core.bodies import BUILTIN_BODIES, BodyError, body_of, declared_body
@@ -196,8 +197,17 @@ def synergy(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "synergy_cli", *args], capture_output=True, text=True, check=True, timeout=900)
 
 
+def synergy_here(capsys: pytest.CaptureFixture[str], *args: str) -> str:
+    """``synergy ARGS`` through the command line's own entry point, in this process: the
+    same parsing and commands, without a fresh interpreter's imports (~5 s a command; the
+    entry point as a process is tests/test_cli.py's)."""
+    capsys.readouterr()
+    assert main(list(args)) == 0
+    return capsys.readouterr().out
+
+
 @pytest.mark.parametrize("body", ["authors_muscles", "pusher", "two_link.xml"])
-def test_each_body_trains_extracts_combines_and_sweeps_from_the_command_line(body, tmp_path):
+def test_each_body_trains_extracts_combines_and_sweeps_from_the_command_line(body, tmp_path, capsys):
     if body.endswith(".xml"):
         (tmp_path / body).write_text(TWO_LINK)
         flags = ["--body", str(tmp_path / body), "--effector", "tip", "--actuators", "shoulder_motor,elbow_motor", "--home", "0.3,1.2"]
@@ -206,18 +216,18 @@ def test_each_body_trains_extracts_combines_and_sweeps_from_the_command_line(bod
     n_actions = body_of(ArmParams(body=two_link() if body.endswith(".xml") else body)).n_actions
     extractions = []
     for plane in ("horizontal", "sagittal"):
-        synergy("train", "--preset", "smoke", "--steps", "2000", "--target-set", plane, "--out", str(tmp_path / plane), *flags)
-        out = synergy("extract", str(tmp_path / plane / "policy.zip"), "--max-synergies", "2", "--out", str(tmp_path / f"{plane}.npz"))
-        assert "L = 2" in out.stdout
+        synergy_here(capsys, "train", "--preset", "smoke", "--steps", "2000", "--target-set", plane, "--out", str(tmp_path / plane), *flags)
+        out = synergy_here(capsys, "extract", str(tmp_path / plane / "policy.zip"), "--max-synergies", "2", "--out", str(tmp_path / f"{plane}.npz"))
+        assert "L = 2" in out
         extractions.append(tmp_path / f"{plane}.npz")
     X = np.load(extractions[0])["X"]
     assert X.shape[0] == (1 if body == "authors_muscles" else 2) * n_actions * constants.EPISODE_STEPS
-    g = synergy("generalize", "--repertory", f"{extractions[0]}:1", "--repertory", f"{extractions[1]}:1", "--generations", "3", "--out", str(tmp_path / "g.npz"), *flags)
-    assert "L' = 2" in g.stdout
+    g = synergy_here(capsys, "generalize", "--repertory", f"{extractions[0]}:1", "--repertory", f"{extractions[1]}:1", "--generations", "3", "--out", str(tmp_path / "g.npz"), *flags)
+    assert "L' = 2" in g
     torques = np.load(tmp_path / "g.npz")["torques"]
     assert torques.shape[-1] == n_actions
-    s = synergy("sweep", str(extractions[0]), str(extractions[1]), "--grid-max", "1", "--generations", "2", "--repeats", "1", "--out", str(tmp_path / "s.json"), *flags)
-    assert "best cell" in s.stdout
+    s = synergy_here(capsys, "sweep", str(extractions[0]), str(extractions[1]), "--grid-max", "1", "--generations", "2", "--repeats", "1", "--out", str(tmp_path / "s.json"), *flags)
+    assert "best cell" in s
     assert json.loads((tmp_path / "s.json").read_text())["target_error_mean"]
 
 

@@ -55,10 +55,23 @@ def celery_worker_parameters() -> dict[str, Any]:
     return {"perform_ping_check": False, "queues": ["train", "compute"], "shutdown_timeout": 30.0}
 
 
-@pytest.fixture
-def celery_worker(celery_app: Any, celery_worker_parameters: dict[str, Any]) -> Iterator[Any]:
-    from celery.contrib.testing.worker import start_worker
+# Celery's consumer loop waits up to 2 s for a message before it looks at the stop flag,
+# and the in-memory transport sleeps a poll interval on top: 3-4 s to stop each worker
+# thread. Waits of a tenth of a second stop it in one; messages are delivered as before.
+DRAIN_SECONDS = 0.1
 
+
+@pytest.fixture
+def celery_worker(celery_app: Any, celery_worker_parameters: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> Iterator[Any]:
+    from celery.contrib.testing.worker import start_worker
+    from kombu.transport.virtual import Transport
+
+    drain = Transport.drain_events
+
+    def drain_briefly(self: Transport, connection: Any, timeout: float | None = None) -> Any:
+        return drain(self, connection, timeout=DRAIN_SECONDS if timeout is None else min(timeout, DRAIN_SECONDS))
+
+    monkeypatch.setattr(Transport, "drain_events", drain_briefly)
     with start_worker(celery_app, pool="solo", **celery_worker_parameters) as w:
         yield w
 

@@ -90,8 +90,8 @@ def test_serve_with_several_api_processes_serves_the_store_and_stops_them_all(tm
     proc = subprocess.Popen([sys.executable, "-m", "synergy_cli", "serve", "--no-worker", "--workers", "2"], env=env, cwd=ROOT,
                             stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and "Started server process" not in log.read_text():
+        deadline = time.monotonic() + 90  # both processes up, not merely the first (they start one after the other)
+        while time.monotonic() < deadline and log.read_text().count("Application startup complete") < 2:
             time.sleep(0.3)
         jid = str(Client(f"http://127.0.0.1:{port}").submit("experiment", {"preset": "smoke"}).id)  # auth off: embedded, localhost
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as c:

@@ -26,13 +26,18 @@ FORBIDDEN_ELEMENTS = frozenset({"include", "plugin", "extension", "instance", "m
 FORBIDDEN_ATTRIBUTES = frozenset({"file", "meshdir", "texturedir", "assetdir", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback", "content_type"})
 
 
-def check_self_contained(mjcf: str) -> None:
-    """Refuse XML that names a file, a plugin or a DTD, before MuJoCo parses it."""
-    head = mjcf.lstrip()[:1]
+def check_plain_text(mjcf: str) -> None:
+    """Refuse a text that is not XML at all, or carries a DTD, by looking at it as a string
+    (nothing parses it): cheap enough for the process that received it to run first."""
     if "<!DOCTYPE" in mjcf.upper() or "<!ENTITY" in mjcf.upper():
         raise BodyError("mjcf: a DOCTYPE or ENTITY declaration is not allowed")
-    if head != "<":
+    if mjcf.lstrip()[:1] != "<":
         raise BodyError("mjcf: not XML (it must start with '<')")
+
+
+def check_self_contained(mjcf: str) -> None:
+    """Refuse XML that names a file, a plugin or a DTD, before MuJoCo parses it."""
+    check_plain_text(mjcf)
     try:
         root = ET.fromstring(mjcf)
     except ET.ParseError as e:

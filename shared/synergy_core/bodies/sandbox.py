@@ -10,7 +10,9 @@ clock limit and turns every way the child can end into the body's description or
 ``BodyError`` that says what went wrong (MuJoCo's own message for a model it refuses).
 
 The declaration's own checks (``declared``: no file, no DTD, what ``<replicate>`` would
-make counted before MuJoCo compiles it) run in the child too.
+make counted before MuJoCo compiles it) run in the child too; the parent only looks at
+the text as a string first (``check_plain_text``), so a text that is not XML at all costs
+no child.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import Any
 
 from ..params import BodyDeclaration
 from .body import BodyError
-from .declared import declared_body
+from .declared import check_plain_text, declared_body
 
 TIMEOUT_S = 20.0
 MEMORY_MB = 1024
@@ -58,6 +60,7 @@ def inspect_declaration(decl: BodyDeclaration, timeout_s: float = TIMEOUT_S, mem
     ``memory_mb`` of address space and ``timeout_s`` of wall-clock (and CPU) time.
     Raises ``BodyError`` naming the problem, the time limit or the memory limit, and
     ``CheckerError`` when the checker itself fails."""
+    check_plain_text(decl.mjcf)  # most broken uploads end here, without a child's start-up (~0.3 s)
     env = _child_env()
     cpu_s = max(1, int(timeout_s + 0.999))
     with tempfile.TemporaryDirectory(prefix="synergy-body-") as empty:
