@@ -177,3 +177,20 @@ def test_saved_cells_only_replays_and_leaves_the_rest_blank(extractions, tmp_pat
     assert set(cells) == {(1, 0), (1, 1)}
     assert np.isnan(result.target_error_mean[2]).all() and np.isfinite(result.target_error_mean[1]).all()
     np.testing.assert_array_equal(cells[(1, 1)].h, saved[(1, 1)].h)
+
+
+def test_a_partial_map_without_the_paper_cell_still_reports(extractions, tmp_path):
+    """Report mode (`saved_cells_only`) part-way: the frontal map's paper cell, clipped to the
+    smoke grid's (2, 2), is not saved yet, so the figures get no path for it (and no KeyError)."""
+    from synergy_core.experiment.plan import plan_experiment
+    from synergy_core.experiment.report import _best_synergy_paths
+    from synergy_core.params import ExperimentParams
+
+    plan = plan_experiment(ExperimentParams(preset="smoke"))
+    sweep = SweepParams(sources=["h", "s"], lh_values=[0, 1, 2], ls_values=[0, 1, 2], cma=CMAParams(generations=3, repeats=1))
+    path = tmp_path / "frontal_activations.npz"
+    resumable_sweep(extractions, sweep.model_copy(update={"lh_values": [1]}), path, Reporter())
+    partial = resumable_sweep(extractions, sweep, path, Reporter(), search=False)
+    assert (2, 2) not in partial[1] and _best_synergy_paths(plan, {"frontal": partial}) == {}
+    whole = resumable_sweep(extractions, sweep, path, Reporter())
+    assert list(_best_synergy_paths(plan, {"frontal": whole})) == ["frontal (synergies L_h=2, L_s=2)"]
