@@ -29,7 +29,8 @@ FORBIDDEN_ATTRIBUTES = frozenset({"file", "meshdir", "texturedir", "assetdir", "
 def check_plain_text(mjcf: str) -> None:
     """Refuse a text that is not XML at all, or carries a DTD, by looking at it as a string
     (nothing parses it): cheap enough for the process that received it to run first."""
-    if "<!DOCTYPE" in mjcf.upper() or "<!ENTITY" in mjcf.upper():
+    upper = mjcf.upper()
+    if "<!DOCTYPE" in upper or "<!ENTITY" in upper:
         raise BodyError("mjcf: a DOCTYPE or ENTITY declaration is not allowed")
     if mjcf.lstrip()[:1] != "<":
         raise BodyError("mjcf: not XML (it must start with '<')")

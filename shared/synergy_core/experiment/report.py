@@ -25,7 +25,7 @@ SHOWN_SYNERGIES = {"horizontal": 5, "sagittal": 4}
 
 def _best_synergy_paths(plan: ExperimentPlan, sweeps: dict[str, tuple[SweepResult, dict[tuple[int, int], GeneralizationResult]]]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Hand paths of the first reported cell on each new set (the paper's cell, clipped);
-    a partial map (`saved_cells_only`) that lacks that cell has no path to draw."""
+    a partial map (``saved_cells_only``) that lacks that cell has no path to draw."""
     out = {}
     for target_set in NEW_SETS:
         if target_set in sweeps:
