@@ -129,3 +129,31 @@ def test_synergy_select_on_a_training_folder_writes_every_candidate_and_the_choi
     on_test = [a for a in cmd[:-2] if a not in ("--validation-sets", "tilted")] + ["--params", '{"validation_sets": ["frontal"]}']
     refused = subprocess.run(on_test, capture_output=True, text=True, timeout=300)
     assert refused.returncode != 0 and "validation_sets" in refused.stderr
+
+
+def test_an_experiment_with_candidates_chooses_each_pair_on_the_validation_planes_and_resumes(tmp_path):
+    """Two candidate runs a plane, each with a snapshot half-way: four candidates a plane,
+    the pair chosen by ``synergy select``'s rule, its weights the experiment's policies;
+    run again into the same folder, nothing retrains and every number comes out the same."""
+    from synergy_core.experiment.run import run_experiment
+    from synergy_core.params import ExperimentParams
+
+    rollout = 6400  # one PPO update of the smoke recipe
+    params = ExperimentParams(preset="smoke", candidates=2, checkpoint_every=rollout, train_steps=2 * rollout, generations=4, sweep_sets=["frontal"], grid_max=1)
+    summary = run_experiment(params, tmp_path)
+    record = json.loads((tmp_path / "selection" / "original.json").read_text())
+    names = {c["name"] for c in record["candidates"]}
+    assert names == {f"{plane}:seed{seed}{at}" for plane, seeds in (("horizontal", (0, 10)), ("sagittal", (1, 11))) for seed in seeds for at in (f"@{rollout}", "")}
+    assert record["rule"]["validation_sets"] == ["lower", "tilted"] and record["rule"]["cell"] == [1, 1] and record["rule"]["generations"] == 4
+    assert summary["chosen"] == record["chosen"] and record["pairs"]
+    # The experiment's policies are the chosen candidates' weights.
+    for plane, name in record["chosen"].items():
+        run, _, steps = name.partition("@")
+        folder = tmp_path / "candidates" / f"{plane}_{0 if run.endswith(('seed0', 'seed1')) else 1}"
+        chosen = th.load(tmp_path / "policies" / f"{plane}.pt", weights_only=True)
+        source = th.load(folder / "snapshots" / f"step-{int(steps):012d}.pt", weights_only=True) if steps else load_weights(weights_of((folder / "policy.zip").read_bytes()))
+        assert all(th.equal(chosen[k], source[k]) for k in source)
+    mtimes = {p: p.stat().st_mtime_ns for p in (tmp_path / "candidates").rglob("*.npz")}
+    again = run_experiment(params, tmp_path)
+    assert again == summary and {p: p.stat().st_mtime_ns for p in mtimes} == mtimes  # the candidates' repertories read back, not remade
+    assert json.loads((tmp_path / "selection" / "original.json").read_text())["pairs"] == record["pairs"]

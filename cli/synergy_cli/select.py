@@ -4,7 +4,6 @@ validation score (``synergy_core.selection``)."""
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -15,39 +14,22 @@ def candidate_files(spec: str) -> list[tuple[str, Path, dict[str, Any]]]:
     """(name, policy file, meta) for one --horizontal/--sagittal argument: a policy file, or
     a training folder (``scripts/train_fast.py --out``), whose snapshots along the run are
     the candidates (its final policy when it kept none)."""
+    from synergy_core.training.callbacks import snapshot_paths
+
     path = Path(spec)
     if path.is_file():
         return [(f"{path.parent.name}/{path.stem}", path, {"source": str(path)})]
-    snaps = sorted((path / SNAPSHOTS).glob("step-*.pt")) if path.is_dir() else []
+    snaps = snapshot_paths(path / SNAPSHOTS)
     if snaps:
-        return [(f"{path.name}@{int(p.stem.split('-')[1])}", p, {"source": str(p), "steps": int(p.stem.split("-")[1])}) for p in snaps]
+        return [(f"{path.name}@{steps}", p, {"source": str(p), "steps": steps}) for steps, p in snaps]
     final = path / "policy.zip"
     if final.is_file():
         return [(path.name, final, {"source": str(final)})]
     raise SystemExit(f"{spec}: neither a policy file nor a training folder with {SNAPSHOTS}/ or policy.zip")
 
 
-def _cached_candidate(name: str, policy_path: Path, meta: dict[str, Any], cache: Path | None):
-    """A candidate, its extraction and own-plane errors read from ``cache`` when there."""
-    from synergy_core.experiment.files import load_policy_file, read_npz, write_json, write_npz
-    from synergy_core.results import ExtractionResult
-    from synergy_core.selection import Candidate, prepare_candidate
-    from synergy_core.training.policy import load_policy_weights
-
-    stem = name.replace("/", "__").replace("@", "_at_")
-    if cache is not None and (cache / f"{stem}.json").is_file():
-        info = json.loads((cache / f"{stem}.json").read_text())
-        extraction = ExtractionResult.from_arrays(read_npz(cache / f"{stem}.npz"))
-        return Candidate(name, info["plane"], info["own_error_cm"], info["own_home_cm"], extraction, meta)
-    weights, config, _ = load_policy_file(policy_path)
-    candidate = prepare_candidate(name, load_policy_weights(weights, config), meta)
-    if cache is not None:
-        write_npz(cache / f"{stem}.npz", candidate.extraction.arrays())
-        write_json(cache / f"{stem}.json", {"plane": candidate.plane, "own_error_cm": candidate.own_error_cm, "own_home_cm": candidate.own_home_cm, **meta})
-    return candidate
-
-
 def cmd_select(a: argparse.Namespace) -> None:
+    from synergy_core.experiment.candidates import cached_candidate, policy_file_loader
     from synergy_core.experiment.files import write_json
     from synergy_core.params import SelectParams
 
@@ -67,7 +49,7 @@ def cmd_select(a: argparse.Namespace) -> None:
             out = []
             for k, (name, path, meta) in enumerate(found):
                 reporter(k / len(found), f"evaluate and extract {name}")
-                out.append(_cached_candidate(name, path, meta, cache))
+                out.append(cached_candidate(name, policy_file_loader(path), meta, cache))
             reporter(1.0, f"{len(found)} candidates")
         candidates[plane] = out
         for c in out:

@@ -142,7 +142,7 @@ def experiment_cost(p: ExperimentParams) -> Cost:
     arms = 1 + (len(budgets.TRANSFER_ARMS) if transfer else 0)
     given = (p.horizontal_policy is not None) + (p.sagittal_policy is not None)
     per_policy = p.train_steps or TRAIN_PRESET_STEPS[train_preset]
-    train = (arms * len(budgets.TRAINED_SETS) - given) * per_policy
+    train = (arms * len(budgets.TRAINED_SETS) - given) * per_policy * p.candidates
     analyze = (
         len(budgets.TRAINED_SETS) * (len(budgets.ALL_SETS) * 8 * constants.EPISODE_STEPS + EVALUATE_DIRECTIONS * constants.EPISODE_STEPS)
         + arms * len(budgets.TRAINED_SETS) * 8 * constants.EPISODE_STEPS
@@ -159,5 +159,14 @@ def experiment_cost(p: ExperimentParams) -> Cost:
         searches += len(budgets.TRANSFER_ARMS) * search_steps(sum(min(n, grid_max) for n in budgets.TRANSFER_CELL), frontal, cma)
     first = budgets.PAPER_CELLS["frontal"][0]
     searches += search_steps(sum(min(n, grid_max) for n in first), frontal, cma.model_copy(update={"repeats": 1}))
+    if p.selecting:  # each arm's candidates: their rollouts, then every pair the rounds may score
+        per_plane = p.candidates * (max(1, per_policy // p.checkpoint_every) if p.checkpoint_every else 1)
+        rule = SelectParams(horizontal=["h"], sagittal=["s"])
+        validation = cma.model_copy(update={"repeats": rule.cma.repeats})
+        cell = sum(min(n, grid_max) for n in rule.cell)
+        pairs = select_pairs_at_most(per_plane, per_plane, rule.top)
+        searches += arms * pairs * sum(search_steps(cell, TaskParams(target_set=ts), validation) for ts in rule.validation_sets)
+        analyze += arms * 2 * per_plane * rollout_cost(None)
     peak = max(train_peak_bytes(train_preset, None), search_peak_bytes(sweep_searches_at_once((grid_max + 1) ** 2, frontal, cma)))
-    return Cost(train + analyze + searches, ("preset", "train_preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer"), peak, ("preset", "train_preset", "repeats"))
+    fields = ("preset", "train_preset", "train_steps", "generations", "repeats", "grid_max", "sweep_sets", "arm_transfer", "candidates", "checkpoint_every")
+    return Cost(train + analyze + searches, fields, peak, ("preset", "train_preset", "repeats"))

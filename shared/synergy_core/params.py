@@ -161,6 +161,11 @@ class TrainParams(StrictModel):
         "(its sidecar records the command that trained it) instead of training; "
         "trains as asked when none is shipped.",
     )
+    snapshot_every: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(
+        default=None,
+        exclude_if=lambda v: v is None,  # unset, it is left out of dumps: every earlier config reads and hashes as it did
+        description="Also keep the policy's weights every this many steps along the run: the run's candidates for a selection (the job stores each as a policy, along_run true).",
+    )
 
 
 def recorded_train_params(record: dict[str, Any]) -> TrainParams:
@@ -304,6 +309,7 @@ class SweepParams(StrictModel):
 
 
 MAX_CANDIDATES = 64
+MAX_EXPERIMENT_CANDIDATES = 8  # seeds per plane and arm: with checkpoints, up to 8 x 8 candidates a plane
 
 
 class SelectParams(StrictModel):
@@ -384,3 +390,37 @@ class ExperimentParams(_DefaultBodyUnwritten):
         default=None,
         description="The target sets whose error maps to sweep; default: the preset's (all four, the new planes first; demo: frontal and upper).",
     )
+    candidates: Annotated[int, Field(ge=1, le=MAX_EXPERIMENT_CANDIDATES)] = Field(
+        default=1,
+        exclude_if=lambda v: v == 1,  # the default is left out of dumps: an experiment without a selection records as before
+        description="Policies trained per plane and arm, at the policy's seed + 10 k (k = 0..candidates-1). With more than one, or with checkpoint_every, "
+        "a selection stage chooses each arm's pair on the validation planes (lower, tilted; SelectParams' rule, on the original arm) before the analysis. 1: no selection.",
+    )
+    checkpoint_every: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(
+        default=None,
+        exclude_if=lambda v: v is None,
+        description="Also make candidates of the weights every this many steps along each candidate's run (TrainParams.snapshot_every). Default: each run's final policy only.",
+    )
+
+    @property
+    def selecting(self) -> bool:
+        """Whether a selection stage chooses the policies among candidates."""
+        return self.candidates > 1 or self.checkpoint_every is not None
+
+    @model_validator(mode="after")
+    def _candidates_are_trained(self) -> Self:
+        if not self.selecting:
+            return self
+        if self.horizontal_policy or self.sagittal_policy:
+            raise ValueError("candidates, checkpoint_every: a selection trains its candidates; leave horizontal_policy and sagittal_policy unset")
+        if self.shipped_policies:
+            raise ValueError("candidates, checkpoint_every: a selection trains its candidates; one policy per plane is shipped (shipped_policies: false)")
+        if self.checkpoint_every is not None:
+            from .budgets import EXPERIMENT_PRESETS
+            from .ppo_presets import PPO_PRESETS
+
+            steps = self.train_steps or PPO_PRESETS[self.train_preset or EXPERIMENT_PRESETS[self.preset].train_preset].total_steps
+            per_plane = self.candidates * max(1, steps // self.checkpoint_every)
+            if per_plane > MAX_CANDIDATES:
+                raise ValueError(f"checkpoint_every: {self.candidates} runs x {steps // self.checkpoint_every} snapshots = {per_plane} candidates a plane; at most {MAX_CANDIDATES}")
+        return self

@@ -116,6 +116,13 @@ class _Output:
 
 class Policy(_Output, Base):
     __tablename__ = "policies"
+    # A train job stores its result (snapshot_steps 0) and, asked for (TrainParams.snapshot_every),
+    # its weights along the run, each once.
+    __table_args__ = (UniqueConstraint("job_id", "snapshot_steps", name="uq_policies_job_id_snapshot_steps"),)
+
+    job_id: Mapped[uuid.UUID] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    # 0: the run's result; N > 0: the weights after N steps along the run (a selection's candidate).
+    snapshot_steps: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
 
     # The network's state_dict (torch.save; read with weights_only=True) beside the JSON
     # config that rebuilds the model: no pickle is stored. The SB3 zip is made on demand.

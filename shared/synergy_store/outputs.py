@@ -70,13 +70,16 @@ def stored_policy(result: TrainResult) -> StoredPolicy:
     return StoredPolicy(weights=weights, download_bytes=len(sb3_zip(weights, result.config)))
 
 
-def save_policy(s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str, stored: StoredPolicy | None = None) -> Policy:
+def save_policy(s: Session, job_id: uuid.UUID, result: TrainResult, arm: dict[str, Any], target_set: str, stored: StoredPolicy | None = None, snapshot_steps: int = 0) -> Policy:
     """The policy as its weights and config (no pickle is stored); ``stored`` as made by
-    ``stored_policy`` beforehand (made here when not given)."""
+    ``stored_policy`` beforehand (made here when not given). ``snapshot_steps`` > 0: not the
+    run's result but its weights after that many steps (``result`` then holds the run's
+    curve up to there)."""
     stored = stored or stored_policy(result)
     row = Policy(
         id=uuid.uuid4(),
         job_id=job_id,
+        snapshot_steps=snapshot_steps,
         weights=stored.weights,
         download_bytes=stored.download_bytes,
         config=_jsonable(result.config),
@@ -190,7 +193,16 @@ def get_figure(s: Session, owner_type: str, owner_id: uuid.UUID, name: str) -> F
 
 
 def output_of_job(s: Session, table: type, job_id: uuid.UUID) -> Any:
-    return s.scalars(select(table).where(table.job_id == job_id)).first()
+    """The job's output in ``table``; of a train job, its result (not a snapshot along the run)."""
+    q = select(table).where(table.job_id == job_id)
+    if table is Policy:
+        q = q.where(Policy.snapshot_steps == 0)
+    return s.scalars(q).first()
+
+
+def policy_snapshots(s: Session, job_id: uuid.UUID) -> list[Policy]:
+    """A train job's policies along the run (``TrainParams.snapshot_every``), by steps."""
+    return list(s.scalars(select(Policy).where(Policy.job_id == job_id, Policy.snapshot_steps > 0).order_by(Policy.snapshot_steps)))
 
 
 def outputs_of_job(s: Session, table: type, job_id: uuid.UUID) -> list[Any]:

@@ -60,3 +60,22 @@ def test_the_select_page_shows_the_grid_with_the_chosen_pair_and_the_candidates(
         assert "96 searches in 40 s" in page.locator("#view").inner_text()
         if SHOTS:
             page.screenshot(path=str(Path(SHOTS) / "select.png"), full_page=True)
+
+
+def test_an_experiment_page_shows_each_arms_selection_grid_once_chosen(page: Any, tmp_path: Path) -> None:
+    with service(tmp_path) as (base, settings):
+        with session_scope(settings.database_url) as s:
+            exp = jobs.create_job(s, "experiment", {"preset": "smoke", "candidates": 2})
+            exp.status = "running"
+            for arm, status in (("original", "succeeded"), ("shorter", "running")):
+                child = jobs.create_job(s, "select", {"horizontal": ["h"], "sagittal": ["s"]}, parent_id=exp.id, role=f"select:{arm}")
+                child.status = status
+                if status == "succeeded":
+                    outputs.save_selection(s, child.id, RESULT.record())
+            exp_id = exp.id
+        page.goto(f"{base}/ui/jobs/{exp_id}")
+        page.locator("#selection-grid-original").wait_for(timeout=10_000)
+        assert page.locator("#selection-grid-original td.chosen").get_attribute("data-pair") == "h@4000000|s@6000000"
+        assert page.locator("#selection-chosen-original").inner_text() == "chosen: h@4000000 + s@6000000"
+        assert "original arm" in page.locator("#selections").inner_text()
+        assert page.locator("#selection-grid-shorter").count() == 0  # still choosing

@@ -14,7 +14,7 @@ from synergy_store.db import dispose_all, get_engine
 from synergy_store.models import Base
 
 TABLES = {"jobs", "policies", "evaluations", "synergy_sets", "generalizations", "sweeps", "experiments", "figures", "arrays", "api_keys", "job_series", "workers", "selections", "bodies"}
-HEAD = "0008"
+HEAD = "0009"
 
 
 def _tables(url: str) -> set[str]:

@@ -41,3 +41,34 @@ def test_a_select_job_refuses_a_test_set_and_a_policy_of_the_wrong_plane(client:
     h = _train(client, "horizontal", 0)
     job = wait_for(client, client.post("/jobs", json=_small([h["id"]], [h["id"]])).json()["id"], timeout=300)
     assert job["status"] == "failed" and "trained on the horizontal targets, not the sagittal ones" in (job["error"] or ""), job
+
+
+ROLLOUT = 6400  # one PPO update of the smoke recipe
+
+
+def test_a_train_job_with_snapshots_stores_its_weights_along_the_run_beside_its_result(client: TestClient, celery_worker: Any) -> None:
+    body = {"kind": "train", "params": {"preset": "smoke", "total_steps": 2 * ROLLOUT, "snapshot_every": ROLLOUT, "seed": 3, "torch_threads": 1}}
+    job = wait_for(client, client.post("/jobs", json=body).json()["id"], timeout=300)
+    assert job["status"] == "succeeded", job
+    policies = [client.get(o["url"]).json() for o in job["outputs"] if o["type"] == "policy"]
+    assert [(p["snapshot_steps"], p["steps"]) for p in policies] == [(0, 2 * ROLLOUT), (ROLLOUT, ROLLOUT)]
+    assert policies[1]["learning_curve"] == policies[0]["learning_curve"][:1]
+    # The job's id names its result, as before snapshots existed.
+    ev = wait_for(client, client.post("/jobs", json={"kind": "evaluate", "params": {"policy": job["id"]}}).json()["id"], timeout=120)
+    assert client.get(ev["outputs"][0]["url"]).json()["policy_id"] == policies[0]["id"]
+    assert client.get(policies[1]["download_url"]).content[:2] == b"PK"
+
+
+def test_an_experiment_with_candidates_trains_each_as_a_child_and_chooses_per_arm(client: TestClient, celery_worker: Any) -> None:
+    params = {"preset": "smoke", "candidates": 2, "checkpoint_every": ROLLOUT, "train_steps": 2 * ROLLOUT, "generations": 3, "sweep_sets": ["frontal"], "grid_max": 1}
+    job = wait_for(client, client.post("/jobs", json={"kind": "experiment", "params": params}).json()["id"], timeout=600)
+    assert job["status"] == "succeeded", job["error"]
+    roles = [c["role"] for c in job["children"]]
+    assert {"candidate:horizontal:0", "candidate:horizontal:1", "candidate:sagittal:0", "candidate:sagittal:1", "select:original"} <= set(roles)
+    assert "train:horizontal" not in roles
+    exp = client.get(next(o["url"] for o in job["outputs"] if o["type"] == "experiment")).json()
+    sel = client.get(f"/selections/{exp['meta']['selections']['original']}").json()
+    assert len([c for c in sel["candidates"] if c["plane"] == "horizontal"]) == 4  # 2 runs x (a snapshot half-way, the result)
+    assert {c["steps"] for c in sel["candidates"]} == {ROLLOUT, 2 * ROLLOUT}
+    assert exp["meta"]["policies"] == sel["chosen"]  # the experiment analysed the chosen pair
+    assert sel["rule"]["validation_sets"] == ["lower", "tilted"] and sel["rule"]["cell"] == [1, 1]

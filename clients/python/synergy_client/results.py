@@ -62,6 +62,7 @@ class Policy(Resource):
     arm: dict[str, Any]
     target_set: str
     steps: int
+    snapshot_steps: int = 0  # N > 0: the run's weights after N steps, beside its result (0)
     wall_time_s: float
     learning_curve: list[dict[str, Any]]
 

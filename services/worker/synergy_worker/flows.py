@@ -21,7 +21,7 @@ from sqlalchemy.orm import Session
 from synergy_core.params import EvaluateParams, ExperimentParams, ExtractParams, SweepParams
 from synergy_store import jobs as store
 from synergy_store import outputs
-from synergy_store.models import Evaluation, Generalization, Job, Policy, Sweep, SynergySetRow
+from synergy_store.models import Evaluation, Generalization, Job, Policy, Selection, Sweep, SynergySetRow
 
 from . import series
 from .runner import JobContext, Writer
@@ -160,20 +160,43 @@ def experiment_start(ctx: JobContext) -> Step:
     kids = []
     with ctx.reads() as s:
         for step in graph.train_stage(plan):
-            if ref := given.get(step.policy):
+            if isinstance(step, graph.Train) and (ref := given.get(step.policy)):
                 policies[step.policy] = str(load_policy_row(s, ref).id)
             else:
-                kids.append(Child(step.role, step.kind, plan.train[step.policy].model_dump(mode="json")))
+                kids.append(Child(step.role, step.kind, graph.train_params(plan, step).model_dump(mode="json")))
     state = {"policies": policies}
     if not kids:
         ctx.state = state
         return experiment_analyze(ctx, {})
+    if plan.params.selecting:
+        return Next("candidates", kids, (0.0, 0.5), f"training {len(kids)} candidate runs", state)
     return Next("train", kids, (0.0, 0.55), f"training {len(kids)} policies", state)
 
 
-def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
-    """Policies trained: evaluate each on every target set and extract its synergies."""
+def experiment_select(ctx: JobContext, kids: Kids) -> Step:
+    """Candidates trained: each arm's pair chosen among them on the validation planes, one
+    select job per arm (its candidates named by their policy ids)."""
     from synergy_core.experiment import graph
+    from synergy_core.experiment.plan import TRAINED_SETS, policy_key
+
+    plan = _plan(ctx)
+    found: dict[str, list[str]] = {key: [] for key in plan.train}
+    with ctx.reads() as s:
+        for step, k in sorted(steps(kids), key=lambda sk: sk[0].role):
+            if isinstance(step, graph.TrainCandidate):
+                found[step.policy] += [str(row.id) for row in outputs.policy_snapshots(s, k.id)] + [str(_out(s, Policy, k).id)]
+    children = []
+    for step in graph.select_stage(plan):
+        h, v = (found[policy_key(step.arm, ts)] for ts in TRAINED_SETS)
+        children.append(Child(step.role, step.kind, plan.select_params(h, v).model_dump(mode="json")))
+    n = sum(map(len, found.values()))
+    return Next("select", children, (0.5, 0.55), f"choosing {len(children)} pairs among {n} candidates on the validation planes", dict(ctx.state))
+
+
+def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
+    """Policies trained (or chosen): evaluate each on every target set and extract its synergies."""
+    from synergy_core.experiment import graph
+    from synergy_core.experiment.plan import TRAINED_SETS, policy_key
 
     plan = _plan(ctx)
     state = dict(ctx.state)
@@ -181,6 +204,11 @@ def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
         for step, k in steps(kids):
             if isinstance(step, graph.Train):
                 state["policies"][step.policy] = str(_out(s, Policy, k).id)
+            elif isinstance(step, graph.Select):
+                row = _out(s, Selection, k)
+                state.setdefault("selections", {})[step.arm] = str(row.id)
+                for ts in TRAINED_SETS:
+                    state["policies"][policy_key(step.arm, ts)] = row.chosen[ts]
     pol = state["policies"]
     children = []
     for step in graph.analyze_stage(plan):
@@ -263,6 +291,8 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
         "sweeps": sweep_ids,
         "figure_error": ctx.state.get("figure_error"),
     }
+    if "selections" in st:
+        meta["selections"] = st["selections"]
 
     def write(s: Session) -> None:
         row = outputs.save_experiment(s, ctx.job_id, rows, meta)
@@ -278,5 +308,5 @@ StageFn = Callable[[JobContext, Kids], Step]
 FLOWS: dict[str, tuple[Callable[[JobContext], Step], dict[str, StageFn]]] = {
     # kind: (start, {stage whose children just finished: what comes next})
     "sweep": (sweep_start, {"cells": sweep_finish}),
-    "experiment": (experiment_start, {"train": experiment_analyze, "analyze": experiment_sweep, "sweep": experiment_finish}),
+    "experiment": (experiment_start, {"candidates": experiment_select, "train": experiment_analyze, "select": experiment_analyze, "analyze": experiment_sweep, "sweep": experiment_finish}),
 }

@@ -56,16 +56,38 @@ def train(ctx: JobContext) -> Writer:
         result = load_shipped_policy(path)  # our own asset, never a client's upload
     else:
         ckpt.mkdir(parents=True, exist_ok=True)
-        result = train_policy(p, ctx.reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt))
+        result = train_policy(p, ctx.reporter, checkpoint_dir=ckpt, resume_from=latest_checkpoint(ckpt), snapshot_dir=ckpt / "snapshots")
     stored = outputs.stored_policy(result)
+    snapshots = _snapshots_before_the_end(ckpt / "snapshots", result)
+    arm = p.arm.model_dump(mode="json")
 
     def write(s: Session) -> None:
-        outputs.save_policy(s, ctx.job_id, result, p.arm.model_dump(mode="json"), p.task.target_set, stored)
+        outputs.save_policy(s, ctx.job_id, result, arm, p.task.target_set, stored)
+        for snapshot, snapshot_stored in snapshots:
+            outputs.save_policy(s, ctx.job_id, snapshot, arm, p.task.target_set, snapshot_stored, snapshot_steps=snapshot.steps)
         _learning_curve_figure(s, ctx.job_id, result)
 
     # Only once the policy is in the store: a final write that fails keeps what resumes it.
     ctx.after_commit.append(lambda: shutil.rmtree(ckpt, ignore_errors=True))
     return write
+
+
+def _snapshots_before_the_end(directory: Any, result: Any) -> list[tuple[Any, outputs.StoredPolicy]]:
+    """The run's weights along the way (``TrainParams.snapshot_every``), each as a result of
+    its own (the curve up to it) with its stored form; the one at the end is the result."""
+    from synergy_core.results import TrainResult
+    from synergy_core.training.callbacks import snapshot_paths
+    from synergy_core.training.policy import sb3_zip
+
+    found = []
+    for steps, path in snapshot_paths(directory):
+        if steps >= result.steps:
+            continue
+        weights = path.read_bytes()
+        curve = [point for point in result.learning_curve if point.get("steps", 0) <= steps]
+        snapshot = TrainResult(policy_zip=b"", config=result.config, learning_curve=curve, steps=steps, wall_time_s=curve[-1].get("wall_s", 0.0) if curve else 0.0)
+        found.append((snapshot, outputs.StoredPolicy(weights=weights, download_bytes=len(sb3_zip(weights, result.config)))))
+    return found
 
 
 def _learning_curve_figure(s: Session, job_id: uuid.UUID, result: Any) -> None:

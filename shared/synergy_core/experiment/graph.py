@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Union, cast, get_args, get_type_hints
 
-from ..params import ArmName, TargetSetName, TaskParams
+from ..params import ArmName, TargetSetName, TaskParams, TrainParams
 from .plan import ALL_SETS, TRAINED_SETS, TRANSFER_ARMS, ExperimentPlan, policy_key
 
 
@@ -42,6 +42,29 @@ class Train(_Step):
 
 
 @dataclass(frozen=True)
+class TrainCandidate(_Step):
+    """Candidate ``index`` of one policy of ``plan.train`` (``plan.candidate_train``): a run
+    at its own seed whose final policy, and with ``checkpoint_every`` its snapshots along
+    the run, are candidates of a selection."""
+
+    prefix, kind, output = "candidate", "train", "policy"
+    policy: str
+    index: int
+
+
+@dataclass(frozen=True)
+class Select(_Step):
+    """Choose one arm's pair among its candidates, on the validation planes."""
+
+    prefix, kind, output = "select", "select", "selection"
+    arm: ArmName
+
+    def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
+        keys = [policy_key(self.arm, s) for s in TRAINED_SETS]
+        return tuple(TrainCandidate(key, k) for key in keys for k in range(plan.params.candidates))
+
+
+@dataclass(frozen=True)
 class Extract(_Step):
     """Synergies of a trained policy, from its 8 trials on its own targets."""
 
@@ -49,7 +72,7 @@ class Extract(_Step):
     policy: str
 
     def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
-        return (Train(self.policy),)
+        return (Select(arm_of(self.policy)),) if plan.params.selecting else (Train(self.policy),)
 
 
 @dataclass(frozen=True)
@@ -61,7 +84,7 @@ class Evaluate(_Step):
     target_set: TargetSetName
 
     def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
-        return (Train(policy_key("original", self.source)),)
+        return Extract(policy_key("original", self.source)).inputs(plan)
 
     def task(self) -> TaskParams:
         return TaskParams(target_set=self.target_set)
@@ -75,7 +98,7 @@ class Evaluate32(_Step):
     source: TargetSetName
 
     def inputs(self, plan: ExperimentPlan) -> tuple["StepKey", ...]:
-        return (Train(policy_key("original", self.source)),)
+        return Extract(policy_key("original", self.source)).inputs(plan)
 
     def task(self) -> TaskParams:
         return TaskParams(target_set=self.source, n_directions=32)
@@ -113,8 +136,13 @@ class Progress(_Step):
         return tuple(Extract(r.source) for r in plan.progress_params().repertories)
 
 
-StepKey = Union[Train, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress]
-_BY_PREFIX: dict[str, type[StepKey]] = {c.prefix: c for c in (Train, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress)}
+StepKey = Union[Train, TrainCandidate, Select, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress]
+_BY_PREFIX: dict[str, type[StepKey]] = {c.prefix: c for c in (Train, TrainCandidate, Select, Extract, Evaluate, Evaluate32, Sweep, Transfer, Progress)}
+
+
+def arm_of(key: str) -> ArmName:
+    """The arm of a policy key (``policy_key``'s inverse)."""
+    return cast(ArmName, key.split("/")[0]) if "/" in key else "original"
 
 
 def parse_role(role: str | None) -> StepKey | None:
@@ -128,11 +156,26 @@ def parse_role(role: str | None) -> StepKey | None:
     names = [f.name for f in fields(step)]
     if len(values) != len(names) or any(get_args(hints[n]) and v not in get_args(hints[n]) for n, v in zip(names, values)):
         return None
-    return step(*cast(list[Any], values))  # checked against the fields above
+    if any(hints[n] is int and not v.isdigit() for n, v in zip(names, values)):
+        return None
+    typed: list[Any] = [int(v) if hints[n] is int else v for n, v in zip(names, values)]
+    return step(*typed)  # checked against the fields above
 
 
-def train_stage(plan: ExperimentPlan) -> list[Train]:
+def train_stage(plan: ExperimentPlan) -> list[Train | TrainCandidate]:
+    """Each policy, or, when the experiment selects, each policy's candidate runs."""
+    if plan.params.selecting:
+        return [TrainCandidate(key, k) for key in plan.train for k in range(plan.params.candidates)]
     return [Train(key) for key in plan.train]
+
+
+def train_params(plan: ExperimentPlan, step: Train | TrainCandidate) -> TrainParams:
+    return plan.candidate_train(step.policy, step.index) if isinstance(step, TrainCandidate) else plan.train[step.policy]
+
+
+def select_stage(plan: ExperimentPlan) -> list[Select]:
+    """Each arm's pair chosen among its candidates; none without a selection."""
+    return [Select(arm) for arm in plan.arms] if plan.params.selecting else []
 
 
 def analyze_stage(plan: ExperimentPlan) -> list[Extract | Evaluate | Evaluate32]:

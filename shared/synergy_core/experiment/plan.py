@@ -8,7 +8,7 @@ from typing import Literal, cast
 
 from .. import budgets, constants
 from ..bodies import body_of
-from ..params import ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SweepParams, TargetSetName, TaskParams, TrainParams
+from ..params import ArmName, ArmParams, CMAParams, ExperimentParams, ExtractParams, GeneralizeParams, RepertoryRef, SelectParams, SweepParams, TargetSetName, TaskParams, TrainParams
 from ..training.shipped import shipped_policy_path
 
 # The presets and the paper's cells live in ..budgets (no imports, for the job service's
@@ -16,6 +16,9 @@ from ..training.shipped import shipped_policy_path
 TRAINED_SETS, ALL_SETS, NEW_SETS = budgets.TRAINED_SETS, budgets.ALL_SETS, budgets.NEW_SETS
 EXPERIMENT_PRESETS, PAPER_CELLS = budgets.EXPERIMENT_PRESETS, budgets.PAPER_CELLS
 TRANSFER_CELL, TRANSFER_ARMS = budgets.TRANSFER_CELL, budgets.TRANSFER_ARMS
+# Candidate k of a policy trains at the policy's seed + 10 k: the seeds of
+# results/selection/runs.txt, clear of the 2-per-arm seeds of the policies themselves.
+CANDIDATE_SEED_STRIDE = 10
 
 
 def policy_key(arm: str, target_set: str) -> str:
@@ -91,6 +94,24 @@ class ExperimentPlan:
             cma=self.cma.model_copy(update={"repeats": 1}),
         )
 
+    @property
+    def arms(self) -> tuple[ArmName, ...]:
+        return ("original", *(TRANSFER_ARMS if self.arm_transfer else ()))
+
+    def candidate_train(self, key: str, index: int) -> TrainParams:
+        """Candidate ``index`` of policy ``key``: its seed + 10 index, keeping its weights
+        every ``checkpoint_every`` steps along the run when asked."""
+        tp = self.train[key]
+        return tp.model_copy(update={"seed": tp.seed + CANDIDATE_SEED_STRIDE * index, "snapshot_every": self.params.checkpoint_every})
+
+    def select_params(self, horizontal: list[str], sagittal: list[str]) -> SelectParams:
+        """The selection of one arm's pair: ``SelectParams``' rule (validation sets, cell,
+        qualification, rounds), with the experiment's generations and seed. Every arm's
+        candidates are scored on the original arm, as the arm transfer uses them."""
+        cell = tuple(min(n, self.grid_max) for n in SelectParams.model_fields["cell"].default)
+        cma = SelectParams.model_fields["cma"].default.model_copy(update={"generations": self.generations, "seed": self.params.seed})
+        return SelectParams(horizontal=horizontal, sagittal=sagittal, arm=self.arm(), cell=cell, cma=cma)
+
     def reported_cells(self, target_set: str) -> list[tuple[int, int]]:
         """The paper's cells on this set, clipped to the grid (small presets sweep less)."""
         return budgets.reported_cells(target_set, self.grid_max)
@@ -110,7 +131,8 @@ def plan_experiment(params: ExperimentParams) -> ExperimentPlan:
     if transfer == "if shipped":
         transfer = all(shipped_policy_path(TrainParams(arm=experiment_arm(params, arm), task=TaskParams(target_set=s))) for arm in TRANSFER_ARMS for s in TRAINED_SETS)
     arms = cast("list[ArmName]", ["original"] + (list(TRANSFER_ARMS) if transfer else []))
-    shipped = preset.shipped if params.shipped_policies is None else params.shipped_policies
+    # A selection trains its candidates (ExperimentParams refuses shipped_policies with it).
+    shipped = False if params.selecting else preset.shipped if params.shipped_policies is None else params.shipped_policies
     train = {}
     for a, arm in enumerate(arms):
         for s, target_set in enumerate(TRAINED_SETS):

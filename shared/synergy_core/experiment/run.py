@@ -27,6 +27,7 @@ from ..synergies import extract_synergies
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
 from ..training.policy import load_policy_weights
 from . import files, graph
+from .candidates import select_policies
 from .plan import TRAINED_SETS, ExperimentPlan, plan_experiment
 from .report import make_figures, write_figures
 from .summary import summary_rows
@@ -115,12 +116,16 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     stretches = files.earlier_stretches(out / "run.json")
     files.write_json(out / "run.json", record | {"status": "running", "stretches": stretches})
 
-    handles, sidecars = {}, {}
-    trains = graph.train_stage(plan)
-    for i, train in enumerate(trains):
-        part = reporter.sub(STAGES["train"] * i / len(trains), STAGES["train"] * (i + 1) / len(trains))
-        part(0.0, f"policy {train.policy}")
-        handles[train.policy], sidecars[train.policy] = obtain_policy(plan, train.policy, out, part)
+    handles: dict[str, PolicyHandle] = {}
+    sidecars: dict[str, dict[str, Any]] = {}
+    if params.selecting:  # the policies chosen among candidates on the validation planes
+        handles, sidecars = select_policies(plan, out, reporter.sub(0.0, STAGES["train"]))
+    else:
+        trains = graph.train_stage(plan)
+        for i, train in enumerate(trains):
+            part = reporter.sub(STAGES["train"] * i / len(trains), STAGES["train"] * (i + 1) / len(trains))
+            part(0.0, f"policy {train.policy}")
+            handles[train.policy], sidecars[train.policy] = obtain_policy(plan, train.policy, out, part)
     timings["train_s"] = time.monotonic() - t_start
 
     reporter(STAGES["train"], "evaluating policies and extracting synergies")
@@ -175,7 +180,9 @@ def run_experiment(params: ExperimentParams, out: Path, reporter: Reporter | Non
     for old in (out / "trajectories").glob("*.npz"):  # rows an earlier stretch reported, no longer
         if old.stem not in reported:
             old.unlink()
-    summary = {"rows": rows, "preset": params.preset, "seed": params.seed, "generations": plan.generations, "repeats": plan.repeats}
+    summary: dict[str, Any] = {"rows": rows, "preset": params.preset, "seed": params.seed, "generations": plan.generations, "repeats": plan.repeats}
+    if params.selecting:
+        summary["chosen"] = {key: sidecar["candidate"] for key, sidecar in sidecars.items()}
     files.write_json(out / "summary.json", summary)
 
     reporter(STAGES["transfer"], "drawing figures")

@@ -194,6 +194,16 @@ class TailAverage(BaseCallback):
         self.total = {name: th.from_numpy(np.frombuffer(base64.b64decode(data), dtype=np.float64).copy()).reshape(like[name].shape) for name, data in state["sums"].items()}
 
 
+SNAPSHOT_GLOB = "step-*.pt"
+
+
+def snapshot_paths(directory: Path) -> list[tuple[int, Path]]:
+    """(steps, weights file) of every snapshot ``PolicySnapshots`` kept in ``directory``, in
+    step order; none when it does not exist."""
+    found = Path(directory).glob(SNAPSHOT_GLOB) if Path(directory).is_dir() else []
+    return sorted((int(p.stem.split("-")[1]), p) for p in found)
+
+
 class PolicySnapshots(BaseCallback):
     """The policy's weights every ``every_steps`` environment steps, kept (checkpoints are
     pruned and carry the optimizer): ``step-<N>.pt`` (a ``state_dict``, loaded with

@@ -185,8 +185,9 @@ def train_policy(
     ``resume_from``: a checkpoint folder or a directory of them (the latest is taken);
     weights, Adam state, step count, curve, wall time and RNG states are restored and
     training goes on to ``total_steps``. ``hyperparams`` replaces the resolved preset
-    (for tuning). ``snapshot_dir`` with ``snapshot_every``: keep the policy's weights every
-    that many steps there (``PolicySnapshots``), the candidates along the run. Raises ``progress.Cancelled`` when the reporter's cancel check fires.
+    (for tuning). ``snapshot_dir`` with ``snapshot_every`` (default
+    ``params.snapshot_every``): keep the policy's weights every that many steps there
+    (``PolicySnapshots``), the candidates along the run. Raises ``progress.Cancelled`` when the reporter's cancel check fires.
     """
     reporter = reporter or Reporter()
     ckpt = load_checkpoint(resume_from) if resume_from is not None else None
@@ -222,8 +223,9 @@ def train_policy(
         # The TrainingCallback first: it checkpoints at a rollout's start, before the others act.
         extra: list[BaseCallback] = [] if hp.log_std_final is None else [LogStdSchedule(hp.log_std_init, hp.log_std_final, hp.total_steps)]
         extra += [] if average is None else [average]
-        if snapshot_dir is not None and snapshot_every:
-            extra.append(PolicySnapshots(Path(snapshot_dir), snapshot_every, config))
+        every = snapshot_every or params.snapshot_every
+        if snapshot_dir is not None and every:
+            extra.append(PolicySnapshots(Path(snapshot_dir), every, config))
         callbacks = CallbackList([callback, *extra]) if extra else callback
         t0 = time.monotonic()
         remaining = max(0, hp.total_steps - model.num_timesteps)

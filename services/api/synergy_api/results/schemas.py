@@ -40,6 +40,7 @@ class PolicyOut(ResultOut):
     arm: dict[str, Any]
     target_set: str
     steps: int = Field(ge=0)
+    snapshot_steps: int = Field(ge=0, description="0: the training's result; N: its weights after N steps along the run (TrainParams.snapshot_every), a candidate for a selection.")
     wall_time_s: float
     learning_curve: list[dict[str, Any]] = Field(description="One entry per PPO update: steps, return, losses.")
 
@@ -106,7 +107,9 @@ class SweepOut(ResultOut):
 
 class ExperimentOut(ResultOut):
     rows: list[dict[str, Any]] = Field(description="Table 3, in the shape of the command line's summary.json.")
-    meta: dict[str, Any] = Field(description="Ids of the policies, synergy sets and sweeps it used, and its budgets.")
+    meta: dict[str, Any] = Field(
+        description="Ids of the policies, synergy sets and sweeps it used, and its budgets; with a selection (candidates, checkpoint_every), each arm's selection id (selections)."
+    )
 
 
 class ChosenPair(BaseModel):

@@ -58,6 +58,7 @@ def policy(s: Session, row: Policy) -> dict[str, Any]:
         "arm": row.arm,
         "target_set": row.target_set,
         "steps": row.steps,
+        "snapshot_steps": row.snapshot_steps,
         "wall_time_s": row.wall_time_s,
         "learning_curve": row.learning_curve,
     }

@@ -1,11 +1,13 @@
-// An experiment: its stages (from its series) with their children's statuses, table 3
-// beside the paper's with a difference column, the error maps of its sweeps filling in
-// while they run, and the figure gallery once it has finished.
+// An experiment: its stages (from its series) with their children's statuses, each arm's
+// selection among candidates once chosen (when it selects), table 3 beside the paper's with
+// a difference column, the error maps of its sweeps filling in while they run, and the
+// figure gallery once it has finished.
 
 import { getJSON } from "../api.js";
 import { el, figure, fmt, fmtMeanStd, isNum, snippets } from "../dom.js";
 import { paperFigures, rowKey } from "../paper.js";
 import { Series } from "../series.js";
+import { renderSelection } from "./select.js";
 import { followMap } from "./sweep.js";
 
 const COLUMNS = ["target set", "method", "source", "L_h", "L_s", "arm", "ours: at the target", "paper", "difference", "ours: back home", "paper", "difference"];
@@ -17,10 +19,12 @@ export function mount(root, job) {
   const waiting = el("p", { class: "muted", text: "the maps fill in here once the sweep stage has started" });
   const maps = el("div", { class: "maps" }, waiting);
   const gallery = el("div", { class: "gallery" });
-  root.append(el("h2", { text: "stages" }), stages, el("h2", { text: "table 3" }), tableNote, table,
+  const selections = el("div", { class: "selections", id: "selections" });
+  root.append(el("h2", { text: "stages" }), stages, selections, el("h2", { text: "table 3" }), tableNote, table,
     el("h2", { text: "error maps" }), maps, el("h2", { text: "figures" }), gallery);
   let current = job, points = [], tableFor = null, galleryDone = false;
   const sweeps = new Map(); // child id -> {series, status}
+  const chosen = new Set(); // select children shown
   paperFigures().then((paper) => { if (tableFor === null) renderTable(table, tableNote, paper, null); }, () => {});
 
   const drawStages = () => {
@@ -55,11 +59,26 @@ export function mount(root, job) {
     }
   }
 
+  // One grid per arm, once its select child has finished: the candidates' validation scores, the chosen pair marked.
+  async function showSelections() {
+    for (const c of current.children) {
+      if (!c.role?.startsWith("select:") || c.status !== "succeeded" || chosen.has(c.id)) continue;
+      chosen.add(c.id);
+      const out = (await getJSON(`/jobs/${c.id}`)).outputs.find((o) => o.type === "selection");
+      if (!out) continue;
+      const arm = c.role.split(":")[1];
+      const box = el("section", { class: "selection", dataset: { arm } });
+      selections.append(box);
+      renderSelection(box, await getJSON(out.url), `${arm} arm: the candidates' validation scores (cm)`, `-${arm}`);
+    }
+  }
+
   return {
     async update(j) {
       current = j;
       series.follow(() => current.status);
       drawStages();
+      await showSelections();
       const paper = await paperFigures();
       await followSweeps(paper);
       const out = j.outputs.find((o) => o.type === "experiment");
