@@ -8,13 +8,8 @@
 #   sh results/selection/select.sh [ARM]
 . results/selection/common.sh
 ARM=${1:-original}
-runs() {  # the tags of one target set's runs on $ARM
-  grep -v '^#' $DIR/runs.txt | grep . | while IFS='|' read -r arm tag set_ rest; do
-    [ "$(echo $arm)" = "$ARM" ] && [ "$(echo $set_)" = "$1" ] && echo $tag
-  done
-}
-H=$(for t in $(runs horizontal); do echo $STORE/$ARM/$t; done)
-V=$(for t in $(runs sagittal); do echo $STORE/$ARM/$t; done)
+H=$(for t in $(runs $ARM horizontal); do echo $STORE/$ARM/$t; done)
+V=$(for t in $(runs $ARM sagittal); do echo $STORE/$ARM/$t; done)
 # The arm the searches run on: the original one, whose validation planes every arm's
 # repertories are scored on (as the arm transfer uses them).
 $S select --horizontal $H --sagittal $V --cache $STORE/$ARM/cache --out $DIR/$ARM/selection.json \
