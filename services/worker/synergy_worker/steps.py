@@ -76,15 +76,12 @@ def _snapshots_before_the_end(directory: Any, result: Any) -> list[tuple[Any, ou
     """The run's weights along the way (``TrainParams.snapshot_every``), each as a result of
     its own (the curve up to it) with its stored form; the one at the end is the result."""
     from synergy_core.results import TrainResult
-    from synergy_core.training.callbacks import snapshot_paths
+    from synergy_core.training.callbacks import snapshots_before_the_end
     from synergy_core.training.policy import sb3_zip
 
     found = []
-    for steps, path in snapshot_paths(directory):
-        if steps >= result.steps:
-            continue
+    for steps, path, curve in snapshots_before_the_end(directory, result.steps, result.learning_curve):
         weights = path.read_bytes()
-        curve = [point for point in result.learning_curve if point.get("steps", 0) <= steps]
         snapshot = TrainResult(policy_zip=b"", config=result.config, learning_curve=curve, steps=steps, wall_time_s=curve[-1].get("wall_s", 0.0) if curve else 0.0)
         found.append((snapshot, outputs.StoredPolicy(weights=weights, download_bytes=len(sb3_zip(weights, result.config)))))
     return found

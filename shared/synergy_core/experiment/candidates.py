@@ -21,7 +21,7 @@ from ..progress import Reporter
 from ..results import ExtractionResult
 from ..selection import Candidate, prepare_candidate, select_pair
 from ..training import PolicyHandle, latest_checkpoint, load_policy, train_policy
-from ..training.callbacks import snapshot_paths
+from ..training.callbacks import snapshots_before_the_end
 from ..training.policy import load_policy_weights
 from . import files, graph
 from .plan import TRAINED_SETS, ExperimentPlan, policy_key
@@ -62,15 +62,14 @@ def run_candidates(plan: ExperimentPlan, step: graph.TrainCandidate, out: Path, 
     result = train_policy(params, reporter, checkpoint_dir=checkpoints, resume_from=latest_checkpoint(checkpoints), snapshot_dir=folder / "snapshots")
     files.save_policy(folder, "policy", result)
     run = f"{step.policy}:seed{params.seed}"
-    found: list[tuple[str, Callable[[], PolicyHandle], int, Path | None]] = [
-        (f"{run}@{steps}", policy_file_loader(path), steps, path) for steps, path in snapshot_paths(folder / "snapshots") if steps < result.steps
+    found: list[tuple[str, Callable[[], PolicyHandle], int, Path | None, list[dict[str, Any]]]] = [
+        (f"{run}@{steps}", policy_file_loader(path), steps, path, curve) for steps, path, curve in snapshots_before_the_end(folder / "snapshots", result.steps, result.learning_curve)
     ]
-    found.append((run, lambda: load_policy(result.policy_zip, result.config), result.steps, None))
+    found.append((run, lambda: load_policy(result.policy_zip, result.config), result.steps, None, result.learning_curve))
     candidates, records = [], {}
-    for name, handle, steps, path in found:
+    for name, handle, steps, path, curve in found:
         meta = {"policy": step.policy, "seed": params.seed, "steps": steps}
         candidates.append(cached_candidate(name, handle, meta, folder / "prepared"))
-        curve = [point for point in result.learning_curve if point.get("steps", 0) <= steps]
         records[name] = {"config": result.config, "learning_curve": curve, "steps": steps, "weights": path, "handle": handle, "candidate": name}
     return candidates, records
 

@@ -204,6 +204,12 @@ def snapshot_paths(directory: Path) -> list[tuple[int, Path]]:
     return sorted((int(p.stem.split("-")[1]), p) for p in found)
 
 
+def snapshots_before_the_end(directory: Path, steps: int, curve: list[dict[str, Any]]) -> list[tuple[int, Path, list[dict[str, Any]]]]:
+    """(steps, weights file, the run's curve up to it) of each snapshot a run of ``steps``
+    steps kept before its end: the one at the end is the run's result."""
+    return [(n, path, [point for point in curve if point.get("steps", 0) <= n]) for n, path in snapshot_paths(directory) if n < steps]
+
+
 class PolicySnapshots(BaseCallback):
     """The policy's weights every ``every_steps`` environment steps, kept (checkpoints are
     pruned and carry the optimizer): ``step-<N>.pt`` (a ``state_dict``, loaded with
