@@ -164,7 +164,7 @@ class TrainParams(StrictModel):
     snapshot_every: Annotated[int, Field(ge=1_000, le=MAX_TRAIN_STEPS)] | None = Field(
         default=None,
         exclude_if=lambda v: v is None,  # unset, it is left out of dumps: every earlier config reads and hashes as it did
-        description="Also keep the policy's weights every this many steps along the run: the run's candidates for a selection (the job stores each as a policy, along_run true).",
+        description="Also keep the policy's weights every this many steps along the run: the run's candidates for a selection (a train job stores each as a policy beside its result, snapshot_steps N).",
     )
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -94,6 +94,10 @@ class SelectionResult:
             "search_wall_s": self.search_wall_s,
         }
 
+    @property
+    def winner(self) -> PairScore:
+        return next(p for p in self.pairs if (p.horizontal, p.sagittal) == self.chosen)
+
 
 def refuse_test_sets(sets: Sequence[str]) -> None:
     """Selection scores on validation sets only: anything else raises ``ValueError``."""
@@ -102,7 +106,17 @@ def refuse_test_sets(sets: Sequence[str]) -> None:
         raise ValueError(f"validation_sets: {', '.join(bad)} cannot be chosen on; a selection scores only on the validation sets {', '.join(VALIDATION_SETS)} (frontal and upper are the test sets)")
 
 
-def qualification_bounds(candidates: Sequence[Candidate], params: SelectParams) -> dict[str, float]:
+class Entrant(Protocol):
+    """What the rounds need of a candidate (a ``Candidate``, or a service's record of one)."""
+
+    name: str
+    plane: str
+    own_error_cm: float
+    own_home_cm: float
+    meta: dict[str, Any]
+
+
+def qualification_bounds(candidates: Sequence[Entrant], params: SelectParams) -> dict[str, float]:
     """Per plane: ``qualify_cm``, or the plane's best own-plane error plus the slack where
     no candidate reaches the bound (rule 1)."""
     bounds = {}
@@ -110,6 +124,76 @@ def qualification_bounds(candidates: Sequence[Candidate], params: SelectParams) 
         best = min(c.own_error_cm for c in candidates if c.plane == plane)
         bounds[plane] = params.qualify_cm if best <= params.qualify_cm else best + params.qualify_slack_cm
     return bounds
+
+
+ROUNDS = ("horizontal", "sagittal", "top")  # rule 3, in order
+Pair = tuple[str, str]  # (horizontal, sagittal) candidate names
+
+
+@dataclass
+class Entrants:
+    """Every candidate, the bounds that qualified them (rule 1) and the qualified names."""
+
+    everyone: list[Entrant]
+    bounds: dict[str, float]
+
+    @classmethod
+    def enter(cls, horizontal: Sequence[Entrant], sagittal: Sequence[Entrant], params: SelectParams) -> Entrants:
+        everyone = [*horizontal, *sagittal]
+        names = [c.name for c in everyone]
+        if len(set(names)) != len(names):
+            raise ValueError("candidates: every candidate needs its own name")
+        return cls(everyone, qualification_bounds(everyone, params))
+
+    def qualified(self, plane: str) -> list[Entrant]:
+        return [c for c in self.everyone if c.plane == plane and c.own_error_cm <= self.bounds[c.plane]]
+
+    @property
+    def own(self) -> dict[str, float]:
+        return {c.name: c.own_error_cm for c in self.everyone}
+
+    def round_marks(self, top: int) -> list[float]:
+        """Where each round starts and ends on the selection's bar, in proportion to the
+        pairs each may score."""
+        n_h, n_s = len(self.qualified("horizontal")), len(self.qualified("sagittal"))
+        sizes = [n_h, n_s, min(top, n_h) * min(top, n_s)]
+        return [float(m) for m in np.cumsum([0, *sizes]) / sum(sizes)]
+
+    def records(self) -> list[dict[str, Any]]:
+        return [{"name": c.name, "plane": c.plane, "own_error_cm": c.own_error_cm, "own_home_cm": c.own_home_cm, "qualified": c.own_error_cm <= self.bounds[c.plane], **c.meta} for c in self.everyone]
+
+
+def round_pairs(name: str, entrants: Entrants, asked: dict[str, list[Pair]], scores: dict[Pair, PairScore], top: int) -> list[Pair]:
+    """The pairs round ``name`` asks for (rule 3), from the pairs the rounds before it
+    asked (``asked``) and their scores."""
+    if name == "horizontal":
+        anchor = min(entrants.qualified("sagittal"), key=lambda c: (c.own_error_cm, c.name))
+        return [(h.name, anchor.name) for h in entrants.qualified("horizontal")]
+    ranked = {r: _ranked([scores[p] for p in pairs], entrants.own) for r, pairs in asked.items()}
+    if name == "sagittal":
+        best_h = ranked["horizontal"][0].horizontal
+        return [(best_h, s.name) for s in entrants.qualified("sagittal")]
+    top_h = [p.horizontal for p in ranked["horizontal"][:top]]
+    top_s = [p.sagittal for p in ranked["sagittal"][:top]]
+    return [(h, s) for h in top_h for s in top_s]
+
+
+def round_message(name: str, pairs: Sequence[Pair]) -> str:
+    if name == "horizontal":
+        return f"selection: {len(pairs)} horizontal candidates beside {pairs[0][1]}"
+    if name == "sagittal":
+        return f"selection: {len(pairs)} sagittal candidates beside {pairs[0][0]}"
+    return f"selection: the top {len(dict.fromkeys(h for h, _ in pairs))} x {len(dict.fromkeys(s for _, s in pairs))} pairs"
+
+
+def unscored(pairs: Sequence[Pair], scores: dict[Pair, PairScore]) -> list[Pair]:
+    """The pairs not scored yet, each once, in order: a pair scored once is never rescored."""
+    return [p for p in dict.fromkeys(pairs) if p not in scores]
+
+
+def pair_score(pair: Pair, errors: dict[str, np.ndarray], round_name: str) -> PairScore:
+    """A pair's validation score from its target errors on each validation set (rule 2)."""
+    return PairScore(pair[0], pair[1], {n: float(np.mean(e)) for n, e in errors.items()}, {n: float(np.std(e)) for n, e in errors.items()}, round_name)
 
 
 class PairScorer:
@@ -122,7 +206,7 @@ class PairScorer:
         self.reporter = reporter or Reporter()
         body = body_of(params.arm)
         self.sims = {s: Simulators.build(body, ReachingTask.from_params(TaskParams(target_set=s), body)) for s in params.validation_sets}
-        self.scores: dict[tuple[str, str], PairScore] = {}
+        self.scores: dict[Pair, PairScore] = {}
         self.searches = 0
         self.wall_s = 0.0
 
@@ -133,10 +217,8 @@ class PairScorer:
     def score(self, pairs: Sequence[tuple[Candidate, Candidate]], round_name: str, reporter: Reporter | None = None) -> list[PairScore]:
         """Score the pairs not scored yet; return every asked pair's score."""
         reporter = reporter or self.reporter
-        todo: list[tuple[Candidate, Candidate]] = []
-        for h, s in pairs:
-            if (h.name, s.name) not in self.scores and all((h.name, s.name) != (a.name, b.name) for a, b in todo):
-                todo.append((h, s))
+        by_pair = {(h.name, s.name): (h, s) for h, s in pairs}
+        todo = [by_pair[p] for p in unscored(list(by_pair), self.scores)]
         lh, ls = self.params.cell
         t0 = time.monotonic()
         per_set: dict[str, list[Any]] = {}
@@ -147,8 +229,7 @@ class PairScorer:
             self.searches += sum(g.n_searches for g in groups)
         self.wall_s += time.monotonic() - t0
         for i, (h, s) in enumerate(todo):
-            errors = {name: per_set[name][i].target_error_cm for name in self.sims}
-            self.scores[(h.name, s.name)] = PairScore(h.name, s.name, {n: float(np.mean(e)) for n, e in errors.items()}, {n: float(np.std(e)) for n, e in errors.items()}, round_name)
+            self.scores[(h.name, s.name)] = pair_score((h.name, s.name), {name: per_set[name][i].target_error_cm for name in self.sims}, round_name)
         return [self.scores[(h.name, s.name)] for h, s in pairs]
 
 
@@ -162,41 +243,9 @@ def _ranked(scores: Sequence[PairScore], own: dict[str, float]) -> list[PairScor
     return sorted(tied, key=lambda p: (own[p.horizontal] + own[p.sagittal], p.horizontal, p.sagittal)) + [p for p in ordered if p.score - best >= TIE_CM]
 
 
-def select_pair(horizontal: Sequence[Candidate], sagittal: Sequence[Candidate], params: SelectParams, reporter: Reporter | None = None) -> SelectionResult:
-    """Choose a (horizontal, sagittal) pair of repertories by the rule of this module."""
-    refuse_test_sets(params.validation_sets)
-    reporter = reporter or Reporter()
-    everyone = [*horizontal, *sagittal]
-    names = [c.name for c in everyone]
-    if len(set(names)) != len(names):
-        raise ValueError("candidates: every candidate needs its own name")
-    bounds = qualification_bounds(everyone, params)
-    qualified_h = [c for c in horizontal if c.own_error_cm <= bounds[c.plane]]
-    qualified_s = [c for c in sagittal if c.own_error_cm <= bounds[c.plane]]
-    own = {c.name: c.own_error_cm for c in everyone}
-    scorer = PairScorer(params, reporter)
-    # Progress in proportion to the pairs each round may score.
-    n_top = min(params.top, len(qualified_h)) * min(params.top, len(qualified_s))
-    total = len(qualified_h) + len(qualified_s) + n_top
-    marks = np.cumsum([0, len(qualified_h), len(qualified_s), n_top]) / total
-    try:
-        anchor_s = min(qualified_s, key=lambda c: (c.own_error_cm, c.name))
-        reporter(0.0, f"selection: {len(qualified_h)} horizontal candidates beside {anchor_s.name}")
-        round_h = scorer.score([(h, anchor_s) for h in qualified_h], "horizontal", reporter.sub(marks[0], marks[1]))
-        best_h = next(c for c in qualified_h if c.name == _ranked(round_h, own)[0].horizontal)
-        reporter(marks[1], f"selection: {len(qualified_s)} sagittal candidates beside {best_h.name}")
-        round_s = scorer.score([(best_h, s) for s in qualified_s], "sagittal", reporter.sub(marks[1], marks[2]))
-        top_h = [p.horizontal for p in _ranked(round_h, own)[: params.top]]
-        top_s = [p.sagittal for p in _ranked(round_s, own)[: params.top]]
-        by_name = {c.name: c for c in everyone}
-        reporter(marks[2], f"selection: the top {len(top_h)} x {len(top_s)} pairs")
-        scorer.score([(by_name[h], by_name[s]) for h in top_h for s in top_s], "top", reporter.sub(marks[2], marks[3]))
-        pairs = list(scorer.scores.values())
-        winner = _ranked(pairs, own)[0]
-    finally:
-        scorer.close()
-    reporter(1.0, f"selection: {winner.horizontal} + {winner.sagittal}, validation {winner.score:.3f} cm")
-    candidates = [{"name": c.name, "plane": c.plane, "own_error_cm": c.own_error_cm, "own_home_cm": c.own_home_cm, "qualified": c.own_error_cm <= bounds[c.plane], **c.meta} for c in everyone]
+def selection_result(entrants: Entrants, pairs: list[PairScore], params: SelectParams, searches: int, search_wall_s: float) -> SelectionResult:
+    """The winner among every pair scored (rule 4), with the record of how it was found."""
+    winner = _ranked(pairs, entrants.own)[0]
     rule = {
         "validation_sets": list(params.validation_sets),
         "cell": list(params.cell),
@@ -208,7 +257,30 @@ def select_pair(horizontal: Sequence[Candidate], sagittal: Sequence[Candidate], 
         "top": params.top,
         "tie_cm": TIE_CM,
     }
-    return SelectionResult(candidates, pairs, (winner.horizontal, winner.sagittal), bounds, rule, scorer.searches, scorer.wall_s)
+    return SelectionResult(entrants.records(), pairs, (winner.horizontal, winner.sagittal), entrants.bounds, rule, searches, search_wall_s)
+
+
+def select_pair(horizontal: Sequence[Candidate], sagittal: Sequence[Candidate], params: SelectParams, reporter: Reporter | None = None) -> SelectionResult:
+    """Choose a (horizontal, sagittal) pair of repertories by the rule of this module, every
+    round's searches batched on this machine's cores."""
+    refuse_test_sets(params.validation_sets)
+    reporter = reporter or Reporter()
+    entrants = Entrants.enter(horizontal, sagittal, params)
+    by_name = {c.name: c for c in [*horizontal, *sagittal]}
+    marks = entrants.round_marks(params.top)
+    scorer = PairScorer(params, reporter)
+    asked: dict[str, list[Pair]] = {}
+    try:
+        for i, name in enumerate(ROUNDS):
+            pairs = round_pairs(name, entrants, asked, scorer.scores, params.top)
+            reporter(marks[i], round_message(name, pairs))
+            scorer.score([(by_name[h], by_name[s]) for h, s in pairs], name, reporter.sub(marks[i], marks[i + 1]))
+            asked[name] = pairs
+    finally:
+        scorer.close()
+    result = selection_result(entrants, list(scorer.scores.values()), params, scorer.searches, scorer.wall_s)
+    reporter(1.0, f"selection: {result.chosen[0]} + {result.chosen[1]}, validation {result.winner.score:.3f} cm")
+    return result
 
 
 def prepare_candidate(name: str, policy: Any, meta: dict[str, Any] | None = None) -> Candidate:

@@ -127,7 +127,7 @@ KINDS: dict[str, Kind] = {
             "select",
             SelectParams,
             COMPUTE_QUEUE,
-            "step",
+            "graph",
             "selection",
             (Reference(("horizontal", "*"), "policy"), Reference(("sagittal", "*"), "policy")),
             price=cost.select_cost,

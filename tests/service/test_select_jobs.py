@@ -6,6 +6,8 @@ from typing import Any
 
 from fastapi.testclient import TestClient
 
+from synergy_store.settings import Settings
+
 from .conftest import wait_for
 
 
@@ -20,15 +22,38 @@ def _small(horizontal: list[str], sagittal: list[str], **kw: Any) -> dict[str, A
     return {"kind": "select", "params": {"horizontal": horizontal, "sagittal": sagittal, "validation_sets": ["lower"], "cell": [1, 1], "cma": {"generations": 3, "repeats": 1}, **kw}}
 
 
-def test_a_select_job_scores_candidates_named_by_policy_or_train_job_and_stores_the_choice(client: TestClient, celery_worker: Any) -> None:
+def _select_here(settings: Settings, params: dict[str, Any], policy_ids: dict[str, list[str]]) -> dict[str, Any]:
+    """``select_pair`` in this process on the same policies, as ``synergy select`` runs it."""
+    from synergy_core.params import SelectParams
+    from synergy_core.selection import prepare_candidate, select_pair
+    from synergy_store import outputs
+    from synergy_store.db import session_scope
+    from synergy_store.models import Policy
+    from synergy_worker.steps import policy_handle
+
+    with session_scope(settings.database_url) as s:
+        rows = {plane: [outputs.resolve(s, Policy, i) for i in ids] for plane, ids in policy_ids.items()}
+        found = {plane: [prepare_candidate(str(r.id), policy_handle(r), {"policy_id": str(r.id), "steps": r.steps}) for r in rs] for plane, rs in rows.items()}
+    return select_pair(found["horizontal"], found["sagittal"], SelectParams.model_validate(params)).record()
+
+
+def test_a_select_job_scores_candidates_named_by_policy_or_train_job_and_stores_the_choice(client: TestClient, celery_worker: Any, settings: Settings) -> None:
+    """Its candidates are extract jobs and its validation searches a generalize job per pair
+    and set; the record is, the wall time apart, the one the rounds give batched in one
+    process."""
     h = [_train(client, "horizontal", seed) for seed in (0, 1)]
     s = _train(client, "sagittal", 2)
     policy_ids = [next(o["id"] for o in j["outputs"] if o["type"] == "policy") for j in h]
     # One candidate by its policy id, one by the train job that made it.
-    job = wait_for(client, client.post("/jobs", json=_small([policy_ids[0], h[1]["id"]], [s["id"]])).json()["id"], timeout=300)
+    request = _small([policy_ids[0], h[1]["id"]], [s["id"]])
+    job = wait_for(client, client.post("/jobs", json=request).json()["id"], timeout=300)
     assert job["status"] == "succeeded", job
     (out,) = [o for o in job["outputs"] if o["type"] == "selection"]
     body = client.get(out["url"]).json()
+    kinds = sorted((c["role"].split(":")[0], c["kind"]) for c in job["children"])
+    assert kinds.count(("candidate", "extract")) == 3 and kinds.count(("pair", "generalize")) == len(body["pairs"])  # one validation set
+    here = _select_here(settings, request["params"], {"horizontal": policy_ids, "sagittal": [next(o["id"] for o in s["outputs"] if o["type"] == "policy")]})
+    assert {k: v for k, v in body.items() if k in here and k != "search_wall_s"} == {k: v for k, v in here.items() if k != "search_wall_s"}
     assert {c["policy_id"] for c in body["candidates"] if c["plane"] == "horizontal"} == set(policy_ids)
     best = min(body["pairs"], key=lambda p: p["score_cm"])
     assert body["chosen"] == {"horizontal": best["horizontal"], "sagittal": best["sagittal"]}

@@ -22,7 +22,8 @@ from synergy_store.models import FINISHED
 from synergy_store.settings import Settings
 
 from . import series
-from .flows import FLOWS, Done, Next
+from .flows import FLOWS
+from .stage import Done, Next
 from .runner import Heartbeat, JobContext, LeaseLost, claim, commit_retrying, describe, give_up, run_claimed, worker_id
 from .steps import STEPS
 

@@ -1,4 +1,4 @@
-"""Orchestrating jobs (``sweep``, ``experiment``) run as stages of child jobs.
+"""Orchestrating jobs (``sweep``, ``select``, ``experiment``) run as stages of child jobs.
 
 No task ever waits for another: a stage creates its children and lets go of the job; each
 child, when it ends, sends ``advance_job(parent)``; the advance that finds every child of
@@ -11,9 +11,7 @@ this module only moves ids around.
 
 from __future__ import annotations
 
-import uuid
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -24,57 +22,10 @@ from synergy_store import outputs
 from synergy_store.models import Evaluation, Generalization, Job, Policy, Selection, Sweep, SynergySetRow
 
 from . import series
-from .runner import JobContext, Writer
+from .runner import JobContext
+from .select_flow import SELECT_STAGES, select_start
+from .stage import Child, Done, Kids, Next, Step, child_output, steps, stored_row
 from .steps import load_policy_row, load_synergy_row
-
-
-@dataclass
-class Child:
-    role: str
-    kind: str
-    params: dict[str, Any]
-
-
-@dataclass
-class Next:
-    """Run these children, then come back at ``stage``; progress spans [start, end] meanwhile."""
-
-    stage: str
-    children: list[Child]
-    span: tuple[float, float]
-    message: str
-    state: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass
-class Done:
-    writer: Writer
-
-
-Step = Next | Done
-Kids = dict[str, Job]  # id -> child job of the stage just finished
-
-
-def steps(kids: Kids) -> list[tuple[Any, Job]]:
-    """(experiment step key, child) of each child that is a step of the experiment's graph:
-    keyed by id, two children sharing a role both count."""
-    from synergy_core.experiment import graph
-
-    return [(key, k) for k in kids.values() if (key := graph.parse_role(k.role)) is not None]
-
-
-def _out(s: Session, table: type, job: Job) -> Any:
-    row = outputs.output_of_job(s, table, job.id)
-    if row is None:
-        raise RuntimeError(f"child {job.role} ({job.id}) succeeded without its {table.__tablename__} output")
-    return row
-
-
-def _get(s: Session, table: type, ident: str) -> Any:
-    row = s.get(table, uuid.UUID(ident))
-    if row is None:
-        raise RuntimeError(f"{table.__tablename__} {ident} is gone")
-    return row
 
 
 # --- sweep --------------------------------------------------------------------------------
@@ -184,7 +135,7 @@ def experiment_select(ctx: JobContext, kids: Kids) -> Step:
     with ctx.reads() as s:
         for step, k in sorted(steps(kids), key=lambda sk: sk[0].role):
             if isinstance(step, graph.TrainCandidate):
-                found[step.policy] += [str(row.id) for row in outputs.policy_snapshots(s, k.id)] + [str(_out(s, Policy, k).id)]
+                found[step.policy] += [str(row.id) for row in outputs.policy_snapshots(s, k.id)] + [str(child_output(s, Policy, k).id)]
     children = []
     for step in graph.select_stage(plan):
         h, v = (found[policy_key(step.arm, ts)] for ts in TRAINED_SETS)
@@ -203,9 +154,9 @@ def experiment_analyze(ctx: JobContext, kids: Kids) -> Step:
     with ctx.reads() as s:
         for step, k in steps(kids):
             if isinstance(step, graph.Train):
-                state["policies"][step.policy] = str(_out(s, Policy, k).id)
+                state["policies"][step.policy] = str(child_output(s, Policy, k).id)
             elif isinstance(step, graph.Select):
-                row = _out(s, Selection, k)
+                row = child_output(s, Selection, k)
                 state.setdefault("selections", {})[step.arm] = str(row.id)
                 for ts in TRAINED_SETS:
                     state["policies"][policy_key(step.arm, ts)] = row.chosen[ts]
@@ -228,8 +179,8 @@ def experiment_sweep(ctx: JobContext, kids: Kids) -> Step:
     state = dict(ctx.state)
     with ctx.reads() as s:
         done = steps(kids)
-        state["synergies"] = {key.policy: str(_out(s, SynergySetRow, k).id) for key, k in done if isinstance(key, graph.Extract)}
-        state["evaluations"] = {key.role: str(_out(s, Evaluation, k).id) for key, k in done if isinstance(key, (graph.Evaluate, graph.Evaluate32))}
+        state["synergies"] = {key.policy: str(child_output(s, SynergySetRow, k).id) for key, k in done if isinstance(key, graph.Extract)}
+        state["evaluations"] = {key.role: str(child_output(s, Evaluation, k).id) for key, k in done if isinstance(key, (graph.Evaluate, graph.Evaluate32))}
     syn = state["synergies"]
 
     def pinned(gp: Any) -> dict[str, Any]:
@@ -258,17 +209,17 @@ def experiment_finish(ctx: JobContext, kids: Kids) -> Step:
     plan = _plan(ctx)
     st = ctx.state
     with ctx.reads() as s:
-        evs = {graph.parse_role(r): outputs.load_evaluation(s, _get(s, Evaluation, i)) for r, i in st["evaluations"].items()}
-        extractions = {k: outputs.load_extraction(s, _get(s, SynergySetRow, i)) for k, i in st["synergies"].items()}
-        sidecars = {k: {"learning_curve": _get(s, Policy, i).learning_curve} for k, i in st["policies"].items()}
+        evs = {graph.parse_role(r): outputs.load_evaluation(s, stored_row(s, Evaluation, i)) for r, i in st["evaluations"].items()}
+        extractions = {k: outputs.load_extraction(s, stored_row(s, SynergySetRow, i)) for k, i in st["synergies"].items()}
+        sidecars = {k: {"learning_curve": stored_row(s, Policy, i).learning_curve} for k, i in st["policies"].items()}
         sweeps, sweep_ids, gens = {}, {}, {}
         for step, k in steps(kids):
             if isinstance(step, graph.Sweep):
-                row = _out(s, Sweep, k)
+                row = child_output(s, Sweep, k)
                 sweeps[step.target_set] = (outputs.load_sweep(s, row), map_cells(s, store.children(s, k.id)))
                 sweep_ids[step.target_set] = str(row.id)
             elif isinstance(step, (graph.Transfer, graph.Progress)):
-                gens[step] = outputs.load_generalization(s, _out(s, Generalization, k))
+                gens[step] = outputs.load_generalization(s, child_output(s, Generalization, k))
     evaluations = {(key.source, key.target_set): ev for key, ev in evs.items() if isinstance(key, graph.Evaluate)}
     directions32 = {key.source: ev for key, ev in evs.items() if isinstance(key, graph.Evaluate32)}
     transfers = {key.arm: g for key, g in gens.items() if isinstance(key, graph.Transfer)}
@@ -308,5 +259,6 @@ StageFn = Callable[[JobContext, Kids], Step]
 FLOWS: dict[str, tuple[Callable[[JobContext], Step], dict[str, StageFn]]] = {
     # kind: (start, {stage whose children just finished: what comes next})
     "sweep": (sweep_start, {"cells": sweep_finish}),
+    "select": (select_start, SELECT_STAGES),
     "experiment": (experiment_start, {"candidates": experiment_select, "train": experiment_analyze, "select": experiment_analyze, "analyze": experiment_sweep, "sweep": experiment_finish}),
 }

@@ -10,7 +10,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams, SelectParams, SweepParams, TrainParams
+from synergy_core.params import EvaluateParams, ExtractParams, GeneralizeParams, SweepParams, TrainParams
 from synergy_store import jobs as store
 from synergy_store import outputs
 from synergy_store.db import session_factory
@@ -222,32 +222,4 @@ def sweep_chunk(ctx: JobContext) -> Writer:
     return lambda s: None
 
 
-def select(ctx: JobContext) -> Writer:
-    """Each candidate policy's own-plane errors and repertory, then the validation rounds
-    (``synergy_core.selection``); candidates are named by their policy ids."""
-    from synergy_core.selection import prepare_candidate, select_pair
-
-    p = SelectParams.model_validate(ctx.params)
-    planes = {"horizontal": p.horizontal, "sagittal": p.sagittal}
-    with ctx.reads() as s:
-        rows = {plane: [load_policy_row(s, ref) for ref in refs] for plane, refs in planes.items()}
-    total = sum(len(r) for r in rows.values())
-    candidates: dict[str, list[Any]] = {}
-    for plane, plane_rows in rows.items():
-        candidates[plane] = []
-        for i, row in enumerate(plane_rows):
-            if row.target_set != plane:
-                raise MissingInput(f"{plane}.{i}: policy {row.id} was trained on the {row.target_set} targets, not the {plane} ones")
-            done = sum(len(c) for c in candidates.values())
-            ctx.reporter(0.2 * done / total, f"candidate {done + 1}/{total}: its own-plane errors and repertory")
-            ctx.reporter.check()
-            candidates[plane].append(prepare_candidate(str(row.id), policy_handle(row), {"policy_id": str(row.id), "steps": row.steps}))
-    result = select_pair(candidates["horizontal"], candidates["sagittal"], p, ctx.reporter.sub(0.2, 1.0))
-
-    def write(s: Session) -> None:
-        outputs.save_selection(s, ctx.job_id, result.record())
-
-    return write
-
-
-STEPS = {"select": select, "train": train, "evaluate": evaluate, "extract": extract, "generalize": generalize, "sweep_cell": sweep_cell, "sweep_chunk": sweep_chunk}
+STEPS = {"train": train, "evaluate": evaluate, "extract": extract, "generalize": generalize, "sweep_cell": sweep_cell, "sweep_chunk": sweep_chunk}
