@@ -108,13 +108,14 @@ def select_pairs_at_most(n_horizontal: int, n_sagittal: int, top: int) -> int:
 
 def select_cost(p: SelectParams) -> Cost:
     """Each candidate's rollout on its own targets (for its errors and its repertory), then
-    every pair the rounds may score, on every validation set."""
+    every pair the rounds may score, on every validation set; at its peak a job holds one
+    pair's searches on one set (its children run one candidate, or one pair and set, each)."""
     pairs = select_pairs_at_most(len(p.horizontal), len(p.sagittal), p.top)
     rollouts = (len(p.horizontal) + len(p.sagittal)) * rollout_cost(None)
     searches = pairs * sum(search_steps(sum(p.cell), TaskParams(target_set=ts), p.cma) for ts in p.validation_sets)
-    at_once = max(len(p.horizontal), len(p.sagittal)) * p.cma.repeats * n_targets(TaskParams())
+    at_once = p.cma.repeats * n_targets(TaskParams())
     fields = ("horizontal", "sagittal", "top", "validation_sets", "cma.generations", "cma.repeats")
-    return Cost(rollouts + searches, fields, search_peak_bytes(at_once), ("horizontal", "sagittal", "cma.repeats"))
+    return Cost(rollouts + searches, fields, search_peak_bytes(at_once), ("cma.repeats",))
 
 
 def sweep_cells(lh_values: list[int], ls_values: list[int]) -> list[tuple[int, int]]:
