@@ -24,8 +24,16 @@ from synergy_store.models import Evaluation, Generalization, Job, Policy, Select
 from . import series
 from .runner import JobContext
 from .select_flow import SELECT_STAGES, select_start
-from .stage import Child, Done, Kids, Next, Step, child_output, steps, stored_row
+from .stage import Child, Done, Kids, Next, Step, child_output, stored_row
 from .steps import load_policy_row, load_synergy_row
+
+
+def steps(kids: Kids) -> list[tuple[Any, Job]]:
+    """(experiment step key, child) of each child that is a step of the experiment's graph:
+    keyed by id, two children sharing a role both count."""
+    from synergy_core.experiment import graph
+
+    return [(key, k) for k in kids.values() if (key := graph.parse_role(k.role)) is not None]
 
 
 # --- sweep --------------------------------------------------------------------------------

@@ -42,14 +42,6 @@ Step = Next | Done
 Kids = dict[str, Job]  # id -> child job of the stage just finished
 
 
-def steps(kids: Kids) -> list[tuple[Any, Job]]:
-    """(experiment step key, child) of each child that is a step of the experiment's graph:
-    keyed by id, two children sharing a role both count."""
-    from synergy_core.experiment import graph
-
-    return [(key, k) for k in kids.values() if (key := graph.parse_role(k.role)) is not None]
-
-
 def child_output(s: Session, table: type, job: Job) -> Any:
     row = outputs.output_of_job(s, table, job.id)
     if row is None:
