@@ -1,10 +1,11 @@
 #!/bin/sh
-# Choose the original arm's pair among its candidates (runs.txt; every snapshot of every run)
-# by `synergy select`'s rule, fixed before any test cell is seen: qualify on the own plane
-# within 1 cm, score on lower and tilted at (5, 5), 2 repeats x 8 targets x 500 generations
-# from 0, seed 0; rounds, then the top 3 x 3. Writes <arm>/selection.json (every candidate,
-# every pair scored, the choice) and <arm>/selection.log; each candidate's repertory is kept
-# under $SELECTION_STORE/<arm>/cache, so a second run searches only.
+# Choose an arm's pair (the original by default) among its candidates (runs.txt; every
+# snapshot of every run) by `synergy select`'s rule, fixed before any test cell is seen:
+# qualify on the own plane within 1 cm, score on lower and tilted at (5, 5), 2 repeats x 8
+# targets x 500 generations from 0, seed 0; rounds, then the top 3 x 3. Writes
+# <arm>/selection.json (every candidate, every pair scored, the choice) and
+# <arm>/selection.log; each candidate's repertory is kept under
+# $SELECTION_STORE/<arm>/cache, so a second run searches only.
 #   sh results/selection/select.sh [ARM]
 . results/selection/common.sh
 ARM=${1:-original}
