@@ -5,7 +5,8 @@
 # config, seed, learning curve, wall time and this command) to assets/policies/. The seeds
 # are the experiment plan's (2 * arm index + target-set index), so with the same step budget
 # `synergy experiment run --preset fast` trains the same policies. The shipped six are not
-# this script's: results/exact_arm/command.sh trains them with lines of the recipe search.
+# this script's: they are the pairs the selection chose among `fast` runs at three seeds and
+# their snapshots (results/selection; scripts/ship_chosen.py ships them).
 # The six this script made before with the `quick` recipe (8 M-step schedules from scratch
 # on the authors' arm) are kept in results/exact_arm/fast_8m/policies, each sidecar with its
 # command.

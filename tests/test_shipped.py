@@ -14,7 +14,7 @@ from synergy_core.params import ArmParams, ExperimentParams, TaskParams, TrainPa
 from synergy_core.training import load_policy
 from synergy_core.results import weights_of
 from synergy_core.training.policy import load_policy_weights
-from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, main, ship_policy, shipped_policy_path
+from synergy_core.training.shipped import SHIPPED_POLICY_DIR, load_shipped_policy, main, ship_policy, ship_weights, shipped_policy_path
 
 ROOT = Path(__file__).resolve().parents[1]
 ORIGINAL_HORIZONTAL = TrainParams(arm=ArmParams(name="original"), task=TaskParams(target_set="horizontal"))
@@ -31,6 +31,35 @@ def test_every_shipped_policy_has_its_record():
         assert path.stem == f"{params['arm']['name']}_{params['task']['target_set']}"
         assert sidecar["command"] and sidecar["learning_curve"] and sidecar["wall_time_s"] > 0
         assert params["preset"] == "fast" and isinstance(params["seed"], int)
+
+
+def test_the_shipped_six_are_the_selections_choice():
+    """Each shipped policy is the candidate its arm's selection chose: the weights kept in
+    results/selection/<arm>/chosen, byte for byte, and a sidecar naming that candidate, its
+    steps and its run's learning curve up to them."""
+    for path in sorted(SHIPPED_POLICY_DIR.glob("*.pt")):
+        arm, plane = path.stem.split("_")
+        selection = json.loads((ROOT / "results" / "selection" / arm / "selection.json").read_text())
+        sidecar = json.loads(path.with_suffix(".json").read_text())
+        assert sidecar["selection"]["candidate"] == selection["chosen"][plane]
+        assert path.read_bytes() == (ROOT / "results" / "selection" / arm / "chosen" / f"{plane}.pt").read_bytes()
+        assert sidecar["steps"] == int(selection["chosen"][plane].rsplit("@", 1)[1]) == sidecar["learning_curve"][-1]["steps"]
+        hp = sidecar["config"]["hyperparams"]
+        assert [p["steps"] for p in sidecar["learning_curve"]] == list(range(hp["n_envs"] * hp["n_steps"], sidecar["steps"] + 1, hp["n_envs"] * hp["n_steps"]))
+
+
+def test_shipped_weights_load_as_the_policy_they_came_from(tmp_path):
+    """ship_weights writes a snapshot's state_dict as shipped: loaded back through
+    SHA256SUMS it reaches its own targets as the selection measured the candidate."""
+    chosen = ROOT / "results" / "selection" / "original" / "chosen"
+    kept = json.loads((chosen / "horizontal.json").read_text())
+    shipped = ship_weights((chosen / "horizontal.pt").read_bytes(), kept | {"learning_curve": [{"steps": 1}], "wall_time_s": 1.0}, "original_horizontal", "cmd", tmp_path)
+    weights, config, sidecar = files.load_policy_file(shipped)
+    assert sidecar["command"] == "cmd" and weights == (chosen / "horizontal.pt").read_bytes()
+    own = evaluate_policy(load_policy_weights(weights, config)).summary()["target_error_cm"]["mean"]
+    chose = json.loads((chosen.parent / "selection.json").read_text())
+    record = next(c for c in chose["candidates"] if c["name"] == chose["chosen"]["horizontal"])
+    np.testing.assert_allclose(own, record["own_error_cm"], rtol=1e-9)
 
 
 def test_shipping_writes_the_weights_and_keeps_the_actions(tmp_path):

@@ -1,6 +1,9 @@
 #!/bin/sh
-# The six shipped policies on the authors' arm (ArmParams geometry "authors", spec §9a), from
-# the repository root: the recipe search's best recipe (results/recipe_search/candidates.txt,
+# The six policies shipped before the selection chose the shipped ones (results/selection;
+# these six are in assets/policies at commit 9b14dba, and results/paper there was computed
+# from them), on the authors' arm (ArmParams geometry "authors", spec §9a), from
+# the repository root, into results/exact_arm/policies (SHIP; not in git): the recipe
+# search's best recipe (results/recipe_search/candidates.txt,
 # the *_raw_ls13_w128_6m4_lsf46_avg25 lines: raw-action effort, 128 x 128 tanh, log sigma
 # scheduled from -1.3 to -4.6, the mean of the weights over the last quarter of 6.4 M steps),
 # at the experiment plan's seeds (2 * arm index + target-set index), one torch thread each so
@@ -24,7 +27,7 @@ set -e
 export OPENBLAS_NUM_THREADS=1
 PY=${PY:-.venv/bin/python}
 SEARCH=results/recipe_search
-SHIP=${SHIP:-assets/policies}
+SHIP=${SHIP:-results/exact_arm/policies}
 RECIPE=${RECIPE:-raw_ls13_w128_6m4_lsf46_avg25}
 
 ship_search_run() {  # name tag

@@ -83,11 +83,19 @@ def load_shipped_policy(path: Path) -> TrainResult:
 def ship_policy(policy_zip: Path, sidecar: dict[str, Any], name: str, command: str, directory: Path | None = None) -> Path:
     """Write the weights of a training run's SB3 zip as ``<directory>/<name>.pt`` and its
     sidecar, recording ``command``; rewrite ``SHA256SUMS``."""
+    return ship_weights(weights_of(Path(policy_zip).read_bytes()), sidecar, name, command, directory)
+
+
+def ship_weights(weights: bytes, sidecar: dict[str, Any], name: str, command: str, directory: Path | None = None) -> Path:
+    """Write a policy's weights (a ``state_dict`` as ``torch.save`` writes it: a snapshot
+    along a run, or an SB3 zip's ``policy.pth``) as ``<directory>/<name>.pt`` and its
+    sidecar (config, learning curve, steps, wall time), recording ``command``; rewrite
+    ``SHA256SUMS``."""
     directory = directory or SHIPPED_POLICY_DIR
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{name}{WEIGHTS_SUFFIX}"
     commands = _earlier_stages(path.with_suffix(".json"), sidecar) + [command]
-    path.write_bytes(weights_of(Path(policy_zip).read_bytes()))
+    path.write_bytes(weights)
     meta = {k: v for k, v in sidecar.items() if k != "policy_zip"} | {"weights": path.name, "command": command, "commands": commands}
     path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
     write_sums(directory)
