@@ -76,8 +76,7 @@ def test_hand_trajectories():
     hand, targets = circle_paths()
     check_png(figures.hand_trajectories_png(hand, targets, HOME, "horizontal policy"))
     check_png(figures.hand_trajectories_png(hand, targets, None, "no projections", projections=False, t_target=None))
-    sets = {name: circle_paths(n, plane, k) for k, (name, n, plane) in enumerate(
-        [("horizontal", 8, (0, 1)), ("sagittal", 8, (0, 2)), ("frontal", 32, (1, 2)), ("upper", 8, (0, 1))])}
+    sets = {name: circle_paths(n, plane, k) for k, (name, n, plane) in enumerate([("horizontal", 8, (0, 1)), ("sagittal", 8, (0, 2)), ("frontal", 32, (1, 2)), ("upper", 8, (0, 1))])}
     check_png(figures.hand_trajectories_sets_png(sets, HOME))
     with pytest.raises(ValueError):
         figures.hand_trajectories_png(hand, targets[:3], HOME)
@@ -87,15 +86,15 @@ def test_learning_curve():
     rng = np.random.default_rng(2)
     curves = {
         name: [
-            {"steps": s, "mean_return": -50 + 4 * k + rng.normal(), "target_error_cm": 20 * 0.8**k,
-             "home_error_cm": 10 * 0.85**k, "wall_s": 1.0 * k}
-            for k, s in enumerate(range(0, 200_000, 10_000))
+            {"steps": s, "mean_return": -50 + 4 * k + rng.normal(), "target_error_cm": 20 * 0.8**k, "home_error_cm": 10 * 0.85**k, "wall_s": 1.0 * k} for k, s in enumerate(range(0, 200_000, 10_000))
         ]
         for name in ("horizontal", "sagittal")
     }
     curves["empty"] = []
     check_png(figures.learning_curve_png(curves))
     check_png(figures.learning_curve_png({"none": []}))
+    # A curve read back from a progress log has errors but no return: that panel says so.
+    check_png(figures.learning_curve_png({"from a log": [{"steps": 6400 * k, "target_error_cm": 20.0 / k, "home_error_cm": 10.0 / k} for k in range(1, 40)]}))
 
 
 def test_r2_curve():
@@ -170,10 +169,24 @@ def test_cma_progress_without_history():
 
 def test_table():
     rows = [
-        {"target_set": "frontal", "method": "synergies", "source": "horizontal+sagittal", "L_h": 5, "L_s": 4,
-         "target_error_cm": {"mean": 0.621, "std": 0.331}, "initial_error_cm": {"mean": 0.411, "std": 0.164}},
-        {"target_set": "frontal", "method": "policy", "source": "horizontal", "L_h": None, "L_s": None,
-         "target_error_cm": {"mean": 9.52, "std": 5.69}, "initial_error_cm": {"mean": 0.618, "std": 0.23}},
+        {
+            "target_set": "frontal",
+            "method": "synergies",
+            "source": "horizontal+sagittal",
+            "L_h": 5,
+            "L_s": 4,
+            "target_error_cm": {"mean": 0.621, "std": 0.331},
+            "initial_error_cm": {"mean": 0.411, "std": 0.164},
+        },
+        {
+            "target_set": "frontal",
+            "method": "policy",
+            "source": "horizontal",
+            "L_h": None,
+            "L_s": None,
+            "target_error_cm": {"mean": 9.52, "std": 5.69},
+            "initial_error_cm": {"mean": 0.618, "std": 0.23},
+        },
     ]
     check_png(figures.table_png(rows), min_px=80)
     check_png(figures.table_png([]), min_px=60)
@@ -202,6 +215,7 @@ def test_never_imports_pyplot():
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
+
 def test_cma_progress_with_the_real_arm():
     """The simulate_hand the service passes: the batched MuJoCo rollout of an Simulators."""
     from synergy_core.bodies import body_of
@@ -216,7 +230,6 @@ def test_cma_progress_with_the_real_arm():
     try:
         W, res = _generalization()
         res.targets = task.targets
-        check_png(figures.cma_progress_png(
-            res, W, lambda a: simulate_controls(sims.sim, sims.kin, a).hand, [1], home=task.home))
+        check_png(figures.cma_progress_png(res, W, lambda a: simulate_controls(sims.sim, sims.kin, a).hand, [1], home=task.home))
     finally:
         sims.sim.close()

@@ -48,6 +48,10 @@ def learning_curve_png(
                 y = np.where(y > 0, y, np.nan)
             ax.plot(steps[order], y, marker="o" if len(curve) < 30 else None, ms=3, lw=1.4, label=name)
     for ax, (key, label, log) in zip(axes, PANELS):
+        if not any(np.isfinite(_column(curve, key)).any() for curve in curves.values()):
+            # A curve read back from a progress log carries no return, for one.
+            message_axes(ax, f"no {label} in these curves")
+            continue
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3), useMathText=True)
