@@ -49,10 +49,16 @@ def curve_from_log(log: Path, steps_per_update: int) -> list[dict[str, float]]:
     return curve
 
 
+def run_and_steps(candidate: str) -> tuple[str, int]:
+    """``h_seed20@8000000`` -> (``h_seed20``, 8000000): a candidate is its run at a snapshot."""
+    run, steps = candidate.rsplit("@", 1)
+    return run, int(steps)
+
+
 def chosen_sidecar(arm: str, plane: str, selection: dict[str, Any]) -> tuple[bytes, dict[str, Any], str]:
     """(weights, sidecar, candidate name) of the pair's policy for ``plane``."""
     name = selection["chosen"][plane]
-    run, steps = name.rsplit("@", 1)[0], int(name.rsplit("@", 1)[1])
+    run, steps = run_and_steps(name)
     folder, chosen = SELECTION / arm / run, SELECTION / arm / "chosen"
     kept = json.loads((chosen / f"{plane}.json").read_text())
     if int(kept["steps"]) != steps:
@@ -64,7 +70,7 @@ def chosen_sidecar(arm: str, plane: str, selection: dict[str, Any]) -> tuple[byt
     summary = json.loads((folder / "summary.json").read_text())
     wall = summary["wall_time_s"] if steps == summary["steps"] else curve[-1]["wall_s"]
     record = next(c for c in selection["candidates"] if c["name"] == name)
-    winner = next(p for p in selection["pairs"] if p[PLANES[0]] == selection["chosen"][PLANES[0]] and p[PLANES[1]] == selection["chosen"][PLANES[1]])
+    winner = next(p for p in selection["pairs"] if all(p[q] == selection["chosen"][q] for q in PLANES))
     sidecar = {
         "config": kept["config"],
         "learning_curve": curve,
@@ -90,8 +96,7 @@ def main() -> None:
     selection = json.loads((SELECTION / args.arm / "selection.json").read_text())
     for plane in PLANES:
         weights, sidecar, name = chosen_sidecar(args.arm, plane, selection)
-        run = name.rsplit("@", 1)[0]
-        command = f"RUNS='{args.arm} | {run}' sh results/selection/train_candidates.sh && sh results/selection/keep_chosen.sh {args.arm} && .venv/bin/python scripts/ship_chosen.py {args.arm}"
+        command = f"RUNS='{args.arm} | {run_and_steps(name)[0]}' sh results/selection/train_candidates.sh && sh results/selection/keep_chosen.sh {args.arm} && .venv/bin/python scripts/ship_chosen.py {args.arm}"
         print(f"shipped {ship_weights(weights, sidecar, f'{args.arm}_{plane}', command, args.to)} ({name})")
 
 

@@ -76,7 +76,8 @@ def test_hand_trajectories():
     hand, targets = circle_paths()
     check_png(figures.hand_trajectories_png(hand, targets, HOME, "horizontal policy"))
     check_png(figures.hand_trajectories_png(hand, targets, None, "no projections", projections=False, t_target=None))
-    sets = {name: circle_paths(n, plane, k) for k, (name, n, plane) in enumerate([("horizontal", 8, (0, 1)), ("sagittal", 8, (0, 2)), ("frontal", 32, (1, 2)), ("upper", 8, (0, 1))])}
+    sets = {name: circle_paths(n, plane, k) for k, (name, n, plane) in enumerate(
+        [("horizontal", 8, (0, 1)), ("sagittal", 8, (0, 2)), ("frontal", 32, (1, 2)), ("upper", 8, (0, 1))])}
     check_png(figures.hand_trajectories_sets_png(sets, HOME))
     with pytest.raises(ValueError):
         figures.hand_trajectories_png(hand, targets[:3], HOME)
@@ -86,7 +87,9 @@ def test_learning_curve():
     rng = np.random.default_rng(2)
     curves = {
         name: [
-            {"steps": s, "mean_return": -50 + 4 * k + rng.normal(), "target_error_cm": 20 * 0.8**k, "home_error_cm": 10 * 0.85**k, "wall_s": 1.0 * k} for k, s in enumerate(range(0, 200_000, 10_000))
+            {"steps": s, "mean_return": -50 + 4 * k + rng.normal(), "target_error_cm": 20 * 0.8**k,
+             "home_error_cm": 10 * 0.85**k, "wall_s": 1.0 * k}
+            for k, s in enumerate(range(0, 200_000, 10_000))
         ]
         for name in ("horizontal", "sagittal")
     }
@@ -169,24 +172,10 @@ def test_cma_progress_without_history():
 
 def test_table():
     rows = [
-        {
-            "target_set": "frontal",
-            "method": "synergies",
-            "source": "horizontal+sagittal",
-            "L_h": 5,
-            "L_s": 4,
-            "target_error_cm": {"mean": 0.621, "std": 0.331},
-            "initial_error_cm": {"mean": 0.411, "std": 0.164},
-        },
-        {
-            "target_set": "frontal",
-            "method": "policy",
-            "source": "horizontal",
-            "L_h": None,
-            "L_s": None,
-            "target_error_cm": {"mean": 9.52, "std": 5.69},
-            "initial_error_cm": {"mean": 0.618, "std": 0.23},
-        },
+        {"target_set": "frontal", "method": "synergies", "source": "horizontal+sagittal", "L_h": 5, "L_s": 4,
+         "target_error_cm": {"mean": 0.621, "std": 0.331}, "initial_error_cm": {"mean": 0.411, "std": 0.164}},
+        {"target_set": "frontal", "method": "policy", "source": "horizontal", "L_h": None, "L_s": None,
+         "target_error_cm": {"mean": 9.52, "std": 5.69}, "initial_error_cm": {"mean": 0.618, "std": 0.23}},
     ]
     check_png(figures.table_png(rows), min_px=80)
     check_png(figures.table_png([]), min_px=60)
@@ -215,7 +204,6 @@ def test_never_imports_pyplot():
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
-
 def test_cma_progress_with_the_real_arm():
     """The simulate_hand the service passes: the batched MuJoCo rollout of an Simulators."""
     from synergy_core.bodies import body_of
@@ -230,6 +218,7 @@ def test_cma_progress_with_the_real_arm():
     try:
         W, res = _generalization()
         res.targets = task.targets
-        check_png(figures.cma_progress_png(res, W, lambda a: simulate_controls(sims.sim, sims.kin, a).hand, [1], home=task.home))
+        check_png(figures.cma_progress_png(
+            res, W, lambda a: simulate_controls(sims.sim, sims.kin, a).hand, [1], home=task.home))
     finally:
         sims.sim.close()
