@@ -5,9 +5,10 @@
 Read from the committed records only (no search runs): each arm's ``selection.json`` (every
 candidate's own-plane error and whether it qualified, every pair scored on lower and
 tilted, the choice), the chosen pair's test cells (``<arm>/test/*.txt``, searched once after
-the choice) and the test cells of the nine pairs of the runs' final policies
+the choice), the test cells of the nine pairs of the runs' final policies
 (``<arm>/test/final_pairs``), which is what taking each run's last policy, without
-validation, would have given.
+validation, would have given, and, where they were measured, the test cells of every pair
+scored (``<arm>/test/scored_pairs``), which is what the validation score ranked.
 """
 
 from __future__ import annotations
@@ -37,6 +38,38 @@ def cells_of(folder: Path) -> dict[str, tuple[float, float]]:
     return {p.stem: cell_error(p) for p in sorted(folder.glob("*.txt"))}
 
 
+def scored_pair_name(pair: dict[str, Any]) -> str:
+    """A scored pair's folder under ``test/scored_pairs``: its candidates as cache files name them."""
+    return "__".join(pair[p].replace("@", "_at_") for p in PLANES)
+
+
+def ranks(values: list[float]) -> list[float]:
+    """1-based ranks of ``values``, ties given their mean rank."""
+    order = sorted(range(len(values)), key=values.__getitem__)
+    out = [0.0] * len(values)
+    i = 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            out[order[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return out
+
+
+def spearman(x: list[float], y: list[float]) -> float:
+    """Spearman's rank correlation: Pearson's r of the ranks."""
+    return statistics.correlation(ranks(x), ranks(y))
+
+
+def spread_line(label: str, values: list[float], chosen: float) -> str:
+    """Median and range of a group's test-cell errors, and how many of them beat the chosen pair."""
+    values = sorted(values)
+    beaten = sum(v < chosen for v in values)
+    return f"the {len(values)} {label} median {statistics.median(values):.3f} (range {values[0]:.3f}-{values[-1]:.3f}); {beaten} of them below the chosen pair"
+
+
 def final_pair_name(pair: dict[str, Any], finals: dict[str, str]) -> str | None:
     """``h_seedA__s_seedB`` when both of a scored pair's candidates are their runs' final policies."""
     runs = [pair[p].rsplit("@", 1) for p in PLANES]
@@ -61,6 +94,8 @@ def arm_report(arm: str) -> list[str]:
     chosen_test = cells_of(DIR / arm / "test")
     final_tests = {d.name: cells_of(d) for d in sorted((DIR / arm / "test" / "final_pairs").iterdir()) if d.is_dir()}
     scored_finals = {n: p["score_cm"] for p in pairs if (n := final_pair_name(p, finals))}
+    scored_dir = DIR / arm / "test" / "scored_pairs"
+    scored_tests = {scored_pair_name(p): cells_of(scored_dir / scored_pair_name(p)) for p in pairs} if scored_dir.is_dir() else {}
     qualified = [c for c in candidates if c["qualified"]]
 
     out = [f"## The {arm} arm", ""]
@@ -83,13 +118,14 @@ def arm_report(arm: str) -> list[str]:
         same = " = the chosen pair" if name == final_pair_name(winner, finals) else ""
         out.append(f"| {name} (final policies{same}) | {score} | " + " | ".join(f"{tests[c][0]:.3f} ± {tests[c][1]:.3f}" for c in cells) + " |")
     for c in cells:
-        values = sorted(t[c][0] for t in final_tests.values())
-        beaten = sum(v < chosen_test[c][0] for v in values)
-        out.append("")
-        out.append(
-            f"- {c}: chosen {chosen_test[c][0]:.3f} cm; the {len(values)} final-policy pairs median {statistics.median(values):.3f} "
-            f"(range {values[0]:.3f}-{values[-1]:.3f}); {beaten} of them below the chosen pair."
-        )
+        line = f"- {c}: chosen {chosen_test[c][0]:.3f} cm; " + spread_line("final-policy pairs", [t[c][0] for t in final_tests.values()], chosen_test[c][0])
+        if scored_tests:
+            scored = [scored_tests[scored_pair_name(p)][c][0] for p in pairs]
+            rho = spearman([p["score_cm"] for p in pairs], scored)
+            line += f"; {spread_line('pairs scored', scored, chosen_test[c][0])}; Spearman's rho between their validation score and this cell {rho:.2f}"
+        out += ["", line + "."]
+    if not scored_tests:
+        out += ["", "The test cells of the pairs scored but not chosen are not measured on this arm: their candidates' snapshots were kept outside git, lost with the machine they ran on."]
     out += ["", "### Every candidate", ""]
     out.append("| candidate | plane | own plane (cm) | home (cm) | qualified | best validation of its pairs (cm) |")
     out.append("|---|---|---|---|---|---|")
@@ -98,13 +134,16 @@ def arm_report(arm: str) -> list[str]:
         best = f"{best_of[c['name']]:.3f}" if c["name"] in best_of else "–"
         out.append(f"| {c['name']}{mark} | {c['plane']} | {c['own_error_cm']:.3f} | {c['own_home_cm']:.3f} | {'yes' if c['qualified'] else 'no'} | {best} |")
     out += ["", "### Every pair scored", ""]
-    out.append("| round | horizontal | sagittal | validation (cm) | lower | tilted |")
-    out.append("|---|---|---|---|---|---|")
+    test_columns = cells if scored_tests else []
+    out.append("| round | horizontal | sagittal | validation (cm) | lower | tilted |" + "".join(f" test: {c} |" for c in test_columns))
+    out.append("|---|---|---|---|---|---|" + "---|" * len(test_columns))
     for p in pairs:
         mark = "**" if p is winner else ""
+        tests = [scored_tests[scored_pair_name(p)][c] for c in test_columns]
         out.append(
             f"| {p['round']} | {p['horizontal']} | {p['sagittal']} | {mark}{p['score_cm']:.3f}{mark} | "
             f"{p['per_set_cm']['lower']:.3f} ± {p['per_set_std_cm']['lower']:.3f} | {p['per_set_cm']['tilted']:.3f} ± {p['per_set_std_cm']['tilted']:.3f} |"
+            + "".join(f" {m:.3f} ± {sd:.3f} |" for m, sd in tests)
         )
     return out + [""]
 
@@ -123,9 +162,9 @@ def main() -> None:
         "Test cells: 3 repeats x 8 targets x 500 generations from 0, seed 0, on the original arm.\n"
     )
     print(
-        "The test cells of the pairs scored on validation but not chosen are not here: their repertories came from "
-        "snapshots kept outside git, lost with the machine they ran on. The nine pairs of each arm's final policies were "
-        "tested before the store was lost.\n"
+        "Every pair scored has its test cells beside its validation score where they were measured, after the choice "
+        "(`sh results/selection/test_scored_pairs.sh <arm>`, on the candidates' snapshots rebuilt by "
+        "`train_candidates.sh`); the nine pairs of each arm's final policies were tested on every arm.\n"
     )
     for arm in ARMS:
         print("\n".join(arm_report(arm)))

@@ -7,13 +7,6 @@
 ARM=${1:-original}
 C=$STORE/$ARM/cache
 for h in $(runs $ARM horizontal); do for s in $(runs $ARM sagittal); do
-  out=$DIR/$ARM/test/final_pairs/${h}__$s
-  mkdir -p $out
-  for cell in $(test_cells $ARM); do
-    target=${cell%%:*}; lh=$(echo $cell | cut -d: -f2); ls=$(echo $cell | cut -d: -f3)
-    txt=$out/${target}__Lh${lh}_Ls${ls}.txt
-    [ -s $txt ] || $S generalize --repertory $C/${h}_at_8000000.npz:$lh --repertory $C/${s}_at_8000000.npz:$ls \
-      --target-set $target --repeats 3 --seed 0 --params '{"arm": {"geometry": "authors"}}' 2>/dev/null > $txt
-  done
+  test_pair $ARM $C/${h}_at_8000000.npz $C/${s}_at_8000000.npz $DIR/$ARM/test/final_pairs/${h}__$s
 done; done
 grep -H "error at the target" $DIR/$ARM/test/final_pairs/*/*.txt
