@@ -1,8 +1,6 @@
 #!/bin/sh
 # Table 3 at the paper's cells, on the authors' arm, from the original arm's two shipped
-# policies (POLICIES, default assets/policies; this folder's files are from the two shipped
-# before the selection, the recipe search's 6.4 M-step pair, in git at commit 9b14dba:
-# the command skips every file already here, so give the shipped ones now another OUT), under both hand readings
+# policies (POLICIES, default assets/policies: the pair the selection chose), under both hand readings
 # (TaskParams.hand_reading): ours ("after_step", the default) and the authors' ("authors":
 # the pose one step late, as their mujoco-py loop read it). The policies are the same under
 # both; only the evaluation and the CMA-ES objective read the hand differently. Every
