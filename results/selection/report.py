@@ -19,6 +19,8 @@ import statistics
 from pathlib import Path
 from typing import Any
 
+from scipy.stats import spearmanr
+
 DIR = Path(__file__).resolve().parent
 ARMS = ("original", "shorter", "longer")
 PLANES = ("horizontal", "sagittal")
@@ -41,26 +43,6 @@ def cells_of(folder: Path) -> dict[str, tuple[float, float]]:
 def scored_pair_name(pair: dict[str, Any]) -> str:
     """A scored pair's folder under ``test/scored_pairs``: its candidates as cache files name them."""
     return "__".join(pair[p].replace("@", "_at_") for p in PLANES)
-
-
-def ranks(values: list[float]) -> list[float]:
-    """1-based ranks of ``values``, ties given their mean rank."""
-    order = sorted(range(len(values)), key=values.__getitem__)
-    out = [0.0] * len(values)
-    i = 0
-    while i < len(order):
-        j = i
-        while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
-            j += 1
-        for k in range(i, j + 1):
-            out[order[k]] = (i + j) / 2 + 1
-        i = j + 1
-    return out
-
-
-def spearman(x: list[float], y: list[float]) -> float:
-    """Spearman's rank correlation: Pearson's r of the ranks."""
-    return statistics.correlation(ranks(x), ranks(y))
 
 
 def spread_line(label: str, values: list[float], chosen: float) -> str:
@@ -121,7 +103,7 @@ def arm_report(arm: str) -> list[str]:
         line = f"- {c}: chosen {chosen_test[c][0]:.3f} cm; " + spread_line("final-policy pairs", [t[c][0] for t in final_tests.values()], chosen_test[c][0])
         if scored_tests:
             scored = [scored_tests[scored_pair_name(p)][c][0] for p in pairs]
-            rho = spearman([p["score_cm"] for p in pairs], scored)
+            rho = spearmanr([p["score_cm"] for p in pairs], scored).statistic
             line += f"; {spread_line('pairs scored', scored, chosen_test[c][0])}; Spearman's rho between their validation score and this cell {rho:.2f}"
         out += ["", line + "."]
     if not scored_tests:
