@@ -7,8 +7,8 @@ candidate's own-plane error and whether it qualified, every pair scored on lower
 tilted, the choice), the chosen pair's test cells (``<arm>/test/*.txt``, searched once after
 the choice), the test cells of the nine pairs of the runs' final policies
 (``<arm>/test/final_pairs``), which is what taking each run's last policy, without
-validation, would have given, and, where they were measured, the test cells of every pair
-scored (``<arm>/test/scored_pairs``), which is what the validation score ranked.
+validation, would have given, and the test cells of every pair scored
+(``<arm>/test/scored_pairs``), which is what the validation score ranked.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def arm_report(arm: str) -> list[str]:
     final_tests = {d.name: cells_of(d) for d in sorted((DIR / arm / "test" / "final_pairs").iterdir()) if d.is_dir()}
     scored_finals = {n: p["score_cm"] for p in pairs if (n := final_pair_name(p, finals))}
     scored_dir = DIR / arm / "test" / "scored_pairs"
-    scored_tests = {scored_pair_name(p): cells_of(scored_dir / scored_pair_name(p)) for p in pairs} if scored_dir.is_dir() else {}
+    scored_tests = {scored_pair_name(p): cells_of(scored_dir / scored_pair_name(p)) for p in pairs}
     qualified = [c for c in candidates if c["qualified"]]
 
     out = [f"## The {arm} arm", ""]
@@ -101,13 +101,10 @@ def arm_report(arm: str) -> list[str]:
         out.append(f"| {name} (final policies{same}) | {score} | " + " | ".join(f"{tests[c][0]:.3f} ± {tests[c][1]:.3f}" for c in cells) + " |")
     for c in cells:
         line = f"- {c}: chosen {chosen_test[c][0]:.3f} cm; " + spread_line("final-policy pairs", [t[c][0] for t in final_tests.values()], chosen_test[c][0])
-        if scored_tests:
-            scored = [scored_tests[scored_pair_name(p)][c][0] for p in pairs]
-            rho = spearmanr([p["score_cm"] for p in pairs], scored).statistic
-            line += f"; {spread_line('pairs scored', scored, chosen_test[c][0])}; Spearman's rho between their validation score and this cell {rho:.2f}"
+        scored = [scored_tests[scored_pair_name(p)][c][0] for p in pairs]
+        rho = spearmanr([p["score_cm"] for p in pairs], scored).statistic
+        line += f"; {spread_line('pairs scored', scored, chosen_test[c][0])}; Spearman's rho between their validation score and this cell {rho:.2f}"
         out += ["", line + "."]
-    if not scored_tests:
-        out += ["", "The test cells of the pairs scored but not chosen are not measured on this arm: their candidates' snapshots were kept outside git, lost with the machine they ran on."]
     out += ["", "### Every candidate", ""]
     out.append("| candidate | plane | own plane (cm) | home (cm) | qualified | best validation of its pairs (cm) |")
     out.append("|---|---|---|---|---|---|")
@@ -116,12 +113,11 @@ def arm_report(arm: str) -> list[str]:
         best = f"{best_of[c['name']]:.3f}" if c["name"] in best_of else "–"
         out.append(f"| {c['name']}{mark} | {c['plane']} | {c['own_error_cm']:.3f} | {c['own_home_cm']:.3f} | {'yes' if c['qualified'] else 'no'} | {best} |")
     out += ["", "### Every pair scored", ""]
-    test_columns = cells if scored_tests else []
-    out.append("| round | horizontal | sagittal | validation (cm) | lower | tilted |" + "".join(f" test: {c} |" for c in test_columns))
-    out.append("|---|---|---|---|---|---|" + "---|" * len(test_columns))
+    out.append("| round | horizontal | sagittal | validation (cm) | lower | tilted |" + "".join(f" test: {c} |" for c in cells))
+    out.append("|---|---|---|---|---|---|" + "---|" * len(cells))
     for p in pairs:
         mark = "**" if p is winner else ""
-        tests = [scored_tests[scored_pair_name(p)][c] for c in test_columns]
+        tests = [scored_tests[scored_pair_name(p)][c] for c in cells]
         out.append(
             f"| {p['round']} | {p['horizontal']} | {p['sagittal']} | {mark}{p['score_cm']:.3f}{mark} | "
             f"{p['per_set_cm']['lower']:.3f} ± {p['per_set_std_cm']['lower']:.3f} | {p['per_set_cm']['tilted']:.3f} ± {p['per_set_std_cm']['tilted']:.3f} |"
@@ -144,9 +140,9 @@ def main() -> None:
         "Test cells: 3 repeats x 8 targets x 500 generations from 0, seed 0, on the original arm.\n"
     )
     print(
-        "Every pair scored has its test cells beside its validation score where they were measured, after the choice "
+        "Every pair scored has its test cells beside its validation score, searched after the choice "
         "(`sh results/selection/test_scored_pairs.sh <arm>`, on the candidates' snapshots rebuilt by "
-        "`train_candidates.sh`); the nine pairs of each arm's final policies were tested on every arm.\n"
+        "`train_candidates.sh`), as have the nine pairs of each arm's final policies.\n"
     )
     for arm in ARMS:
         print("\n".join(arm_report(arm)))
