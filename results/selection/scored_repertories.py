@@ -15,14 +15,9 @@ import json
 import sys
 from pathlib import Path
 
-from synergy_core.experiment.candidates import cached_candidate, policy_file_loader
+from synergy_core.experiment.candidates import cache_stem, cached_candidate, policy_file_loader
 
 DIR = Path(__file__).resolve().parent
-
-
-def cache_stem(name: str) -> str:
-    """The cache's file stem of candidate ``name`` (``h_seed2@8000000``), as select writes it."""
-    return name.replace("@", "_at_")
 
 
 def ensure_in_cache(record: dict, arm_store: Path) -> None:

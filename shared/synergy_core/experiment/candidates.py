@@ -27,10 +27,16 @@ from . import files, graph
 from .plan import TRAINED_SETS, ExperimentPlan, policy_key
 
 
+def cache_stem(name: str) -> str:
+    """The file stem under which ``cached_candidate`` keeps candidate ``name`` (``h_seed2@8000000``
+    -> ``h_seed2_at_8000000``)."""
+    return name.replace("/", "__").replace("@", "_at_").replace(":", "_")
+
+
 def cached_candidate(name: str, handle: Callable[[], PolicyHandle], meta: dict[str, Any], cache: Path | None) -> Candidate:
     """A candidate, its extraction and own-plane errors read from ``cache`` when there
     (``handle`` is then never called), else prepared and written there."""
-    stem = name.replace("/", "__").replace("@", "_at_").replace(":", "_")
+    stem = cache_stem(name)
     if cache is not None and (cache / f"{stem}.json").is_file():
         info = json.loads((cache / f"{stem}.json").read_text())
         extraction = ExtractionResult.from_arrays(files.read_npz(cache / f"{stem}.npz"))
